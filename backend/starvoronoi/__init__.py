@@ -1,0 +1,6 @@
+"""Exact 3D Voronoi diagrams with star-shaped polyhedral metrics."""
+
+__version__ = "0.1.0"
+
+from starvoronoi.geometry.domain import Box, Domain
+from starvoronoi.geometry.metric import Metric

@@ -1,0 +1,26 @@
+"""Tolerances and limits, in one place.
+
+Relative tolerances are multiplied by the scale of the object they apply to
+(e.g. the bounding-box diagonal of a domain, or the largest vertex norm of a
+metric), so results do not depend on the unit of length.
+"""
+
+GEOMETRIC_TOLERANCE = 1e-10
+"""Relative tolerance for geometric predicates (point on plane, coplanarity,
+degenerate triangle), relative to the scene scale."""
+
+WELD_TOLERANCE = 1e-9
+"""Relative distance below which two computed points are the same vertex."""
+
+SOLID_ANGLE_TOLERANCE = 1e-8
+"""Absolute tolerance (steradians) on the total solid angle 4*pi of a metric."""
+
+CONE_TOLERANCE = 1e-12
+"""A point belongs to a metric cone when all its cone coordinates are at least
+``-CONE_TOLERANCE * |w|_1``; makes cone look-up robust on shared cone edges."""
+
+MAX_METRIC_VERTICES = 10_000
+"""Largest accepted number of metric vertices; metrics are meant to be small."""
+
+MAX_DOMAIN_TRIANGLES = 1_000_000
+"""Largest accepted number of domain triangles."""

@@ -1,0 +1,239 @@
+"""Domains that bound a diagram: closed, outward-oriented triangle meshes."""
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import ConvexHull, cKDTree
+
+from starvoronoi import config
+from starvoronoi.geometry.mesh_checks import validate_closed_mesh
+from starvoronoi.geometry.triangles import (
+    find_self_intersections,
+    min_distance_to_triangles,
+    winding_numbers,
+)
+
+
+class Domain:
+    """A closed, outward-oriented, manifold triangle mesh, convex or not.
+
+    Parameters
+    ----------
+    vertices : (V, 3) array_like
+        Vertex positions, in length units.
+    faces : (F, 3) array_like of int
+        Triangles, counter-clockwise seen from outside.
+
+    Raises
+    ------
+    ValueError
+        If the arrays are malformed, the mesh is not closed, manifold and
+        consistently oriented, it encloses no positive volume (faces oriented
+        inward), or two triangles without a common vertex cross each other.
+        Coplanar overlaps and crossings between triangles sharing a vertex are
+        not detected.
+
+    Attributes
+    ----------
+    vertices : (V, 3) float64 array
+    faces : (F, 3) int64 array
+    volume : float
+        Enclosed volume, in length units cubed.
+    bounds : tuple of two (3,) float arrays
+        Lowest and highest corner of the axis-aligned bounding box.
+    is_convex : bool
+        Every vertex lies on or behind every face plane (within tolerance).
+    plane_normals : (P, 3) float64 array
+        Unit outward normals of the distinct supporting planes.
+    plane_offsets : (P,) float64 array
+        ``b`` in the plane equation ``n . x + b = 0``.
+    face_plane : (F,) int64 array
+        Plane index of each triangle; coplanar triangles (same unit normal and
+        offset within tolerance relative to the domain size) share one.
+    is_box : bool
+        False; True for :class:`Box`.
+
+    All arrays are read-only.
+    """
+
+    is_box = False
+
+    def __init__(self, vertices, faces):
+        mesh = validate_closed_mesh(vertices, faces, "domain")
+        if len(mesh.faces) > config.MAX_DOMAIN_TRIANGLES:
+            raise ValueError(
+                f"domain has {len(mesh.faces)} triangles, more than "
+                f"config.MAX_DOMAIN_TRIANGLES = {config.MAX_DOMAIN_TRIANGLES}"
+            )
+        self.vertices = mesh.vertices
+        self.faces = mesh.faces
+        self._corners = self.vertices[self.faces]
+        self.bounds = (self.vertices.min(axis=0), self.vertices.max(axis=0))
+        self._scale = float(np.linalg.norm(self.bounds[1] - self.bounds[0]))
+
+        a, b, c = self._corners[:, 0], self._corners[:, 1], self._corners[:, 2]
+        # Divergence theorem with the origin as apex: signed tetrahedron volumes.
+        self.volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+        if self.volume <= config.GEOMETRIC_TOLERANCE * self._scale**3:
+            raise ValueError(
+                f"domain faces are oriented inward (enclosed volume {self.volume:.6g} is not positive)"
+            )
+        crossings = find_self_intersections(
+            self.vertices, self.faces, config.GEOMETRIC_TOLERANCE * self._scale
+        )
+        if len(crossings):
+            i, j = crossings[0]
+            raise ValueError(f"domain mesh self-intersects: triangles {i} and {j} cross")
+
+        normals = np.cross(b - a, c - a)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        offsets = -np.einsum("ij,ij->i", normals, a)
+        self.face_plane = _group_planes(normals, offsets / self._scale)
+        # Each plane is the mean of its members, which agree within tolerance.
+        count = np.bincount(self.face_plane)
+        plane_normals = np.stack(
+            [np.bincount(self.face_plane, weights=normals[:, k]) for k in range(3)], axis=1
+        )
+        self.plane_normals = plane_normals / np.linalg.norm(plane_normals, axis=1, keepdims=True)
+        self.plane_offsets = np.bincount(self.face_plane, weights=offsets) / count
+        self.is_convex = self._locally_convex(mesh.edges, mesh.face_edges, normals, offsets) and (
+            abs(ConvexHull(self.vertices).volume - self.volume)
+            <= config.GEOMETRIC_TOLERANCE * self._scale**3
+        )
+        for array in (self.vertices, self.faces, self.plane_normals, self.plane_offsets, self.face_plane,
+                      *self.bounds):
+            array.flags.writeable = False
+
+    def _locally_convex(self, edges, face_edges, normals, offsets):
+        """Whether, across every edge, the neighbouring face bends away (not inward).
+
+        Together with the enclosed volume equalling the convex hull's volume this
+        is the same as every vertex lying behind every face plane, at a cost of
+        O(F log F) instead of O(F V).
+        """
+        # Half-edge k of face f runs faces[f, k] -> faces[f, k + 1]; its apex is the third vertex.
+        apex = self.faces[:, [2, 0, 1]]
+        order = np.argsort(face_edges.ravel(), kind="stable")
+        half_a, half_b = order[0::2], order[1::2]
+        face_a, face_b = half_a // 3, half_b // 3
+        apex_b = apex.ravel()[half_b]
+        apex_a = apex.ravel()[half_a]
+        height_b = np.einsum("ij,ij->i", normals[face_a], self.vertices[apex_b]) + offsets[face_a]
+        height_a = np.einsum("ij,ij->i", normals[face_b], self.vertices[apex_a]) + offsets[face_b]
+        limit = config.GEOMETRIC_TOLERANCE * self._scale
+        return bool(np.all(height_a <= limit) and np.all(height_b <= limit))
+
+    def __repr__(self):
+        return f"{type(self).__name__}({len(self.vertices)} vertices, {len(self.faces)} faces)"
+
+    def contains(self, points):
+        """Whether points lie inside, by generalized winding number.
+
+        Parameters
+        ----------
+        points : (n, 3) array_like
+
+        Returns
+        -------
+        (n,) bool array
+            Winding number above 1/2; unspecified for points on the boundary.
+        """
+        return winding_numbers(self._as_points(points), self._corners) > 0.5
+
+    def distance_to_boundary(self, points):
+        """Unsigned Euclidean distance from points to the boundary surface.
+
+        Parameters
+        ----------
+        points : (n, 3) array_like
+
+        Returns
+        -------
+        (n,) float array
+            In length units.
+        """
+        return min_distance_to_triangles(self._as_points(points), self._corners)
+
+    @staticmethod
+    def _as_points(points):
+        points = np.asarray(points, dtype=np.float64)
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise ValueError(f"points must be an (n, 3) array, got shape {points.shape}")
+        return points
+
+
+def _group_planes(normals, scaled_offsets):
+    """Index triangles by supporting plane, merging planes equal within tolerance.
+
+    Parameters
+    ----------
+    normals : (F, 3) float array
+        Unit normals.
+    scaled_offsets : (F,) float array
+        Plane offsets divided by the domain size.
+
+    Returns
+    -------
+    (F,) int64 array
+        Plane index per triangle, numbered by first appearance.
+    """
+    features = np.column_stack([normals, scaled_offsets])
+    tolerance = config.WELD_TOLERANCE
+    # Rounding to cells of half the tolerance collapses the many triangles of one
+    # plane to a few keys; a k-d tree then merges keys closer than the tolerance
+    # (a plane's triangles may straddle a cell border).
+    keys, key_of_face = np.unique(np.round(features / (tolerance / 2.0)), axis=0, return_inverse=True)
+    key_of_face = key_of_face.ravel()
+    representatives = features[np.unique(key_of_face, return_index=True)[1]]
+    pairs = cKDTree(representatives).query_pairs(3.0 * tolerance, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(keys), len(keys)))
+    _, group_of_key = connected_components(graph, directed=False)
+    group = group_of_key[key_of_face]
+    # Renumber by first appearance so that plane indices follow face order.
+    _, first_face, plane_of_group = np.unique(group, return_index=True, return_inverse=True)
+    rank = np.argsort(np.argsort(first_face))
+    return rank[plane_of_group.ravel()].astype(np.int64)
+
+
+class Box(Domain):
+    """An axis-aligned box, triangulated as 12 outward triangles.
+
+    Parameters
+    ----------
+    lo, hi : (3,) array_like
+        Lowest and highest corner, in length units; ``lo < hi`` componentwise.
+
+    Attributes
+    ----------
+    lo, hi : (3,) float64 arrays
+    is_box : bool
+        True.
+    """
+
+    is_box = True
+
+    def __init__(self, lo, hi):
+        lo = np.array(lo, dtype=np.float64)
+        hi = np.array(hi, dtype=np.float64)
+        if lo.shape != (3,) or hi.shape != (3,):
+            raise ValueError(f"box corners must have shape (3,), got {lo.shape} and {hi.shape}")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise ValueError("box corners must be finite")
+        if not np.all(lo < hi):
+            raise ValueError(f"box needs lo < hi componentwise, got lo={lo} and hi={hi}")
+        # Corner index bits: x = bit 0, y = bit 1, z = bit 2.
+        corners = np.array([[(hi if (k >> axis) & 1 else lo)[axis] for axis in range(3)] for k in range(8)])
+        quads = [
+            (0, 2, 3, 1),  # z = lo
+            (4, 5, 7, 6),  # z = hi
+            (0, 1, 5, 4),  # y = lo
+            (2, 6, 7, 3),  # y = hi
+            (0, 4, 6, 2),  # x = lo
+            (1, 3, 7, 5),  # x = hi
+        ]
+        faces = [tri for p, q, r, s in quads for tri in ((p, q, r), (p, r, s))]
+        super().__init__(corners, faces)
+        self.lo = lo
+        self.hi = hi
+        self.lo.flags.writeable = False
+        self.hi.flags.writeable = False
