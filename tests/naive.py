@@ -972,38 +972,66 @@ class HandDiagram:
         self.boundary_sites = np.asarray(boundary_sites, np.int64).reshape(-1)
 
 
-def box_cells_diagram(lo, hi, splits_x):
-    """Exact hand-made diagram of slabs ``x in [s_k, s_{k+1}]`` of a box.
+def grid_cells_diagram(xs, ys, zs):
+    """Exact hand-made diagram whose cells are the boxes of a rectilinear grid.
 
-    Cell ``k`` is the slab between consecutive ``splits_x`` (which include
-    ``lo[0]`` and ``hi[0]``); interfaces are the planes ``x = s_k``, normal +x.
-    Useful for metrics whose bisectors are those planes (e.g. the octahedron
-    metric with sites on a line parallel to x, at the slab centres).
+    ``xs, ys, zs`` are increasing grid coordinates (the domain is the box from
+    their first to their last values). Cell ``(ix, iy, iz)`` has index
+    ``(ix * (len(ys) - 1) + iy) * (len(zs) - 1) + iz``. Every grid face is
+    split into two triangles; interfaces point from the lower cell to the upper.
+    It is the exact diagram of sites at the box centres with the octahedron
+    (L1) metric when the grid is uniform, and of slabs (one row) with sites on
+    a line parallel to x at the right places.
     """
-    lo = np.asarray(lo, float)
-    hi = np.asarray(hi, float)
-    xs = np.asarray(splits_x, float)
-    m = len(xs)
-    verts = np.array([[x, y, z] for x in xs for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    g = [np.asarray(x, float) for x in (xs, ys, zs)]
+    m = [len(x) for x in g]
+    c_ = [k - 1 for k in m]
+    verts = np.array([[x, y, z] for x in g[0] for y in g[1] for z in g[2]])
 
-    def vid(ix, iy, iz):
-        return 4 * ix + 2 * iy + iz
+    def vid(i, j, k):
+        return (i * m[1] + j) * m[2] + k
+
+    def cid(i, j, k):
+        return (i * c_[1] + j) * c_[2] + k
 
     interfaces, isites, boundary, bsites = [], [], [], []
-    for k in range(1, m - 1):  # plane x = xs[k], normal +x: from cell k-1 to k
-        a, b, c, e = vid(k, 0, 0), vid(k, 1, 0), vid(k, 1, 1), vid(k, 0, 1)
-        interfaces += [(a, b, c), (a, c, e)]
-        isites += [(k - 1, k)] * 2
-    for k in range(m - 1):
-        bv, bt = box_mesh([xs[k], lo[1], lo[2]], [xs[k + 1], hi[1], hi[2]])
-        # map the 8 box vertices (bit0 = x, bit1 = y, bit2 = z) to the global ones
-        g = [vid(k + (q & 1), (q >> 1) & 1, (q >> 2) & 1) for q in range(8)]
-        for tri in bt:
-            x_of = [q & 1 for q in tri]
-            if k > 0 and x_of == [0, 0, 0]:
-                continue  # internal face at xs[k]
-            if k < m - 2 and x_of == [1, 1, 1]:
-                continue  # internal face at xs[k+1]
-            boundary.append([g[q] for q in tri])
-            bsites.append(k)
+    for axis in range(3):
+        u, w = [a for a in range(3) if a != axis]
+        for p in range(m[axis]):  # plane index along axis
+            for i in range(c_[u]):
+                for j in range(c_[w]):
+                    corners = []
+                    for du, dw in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                        idx = [0, 0, 0]
+                        idx[axis], idx[u], idx[w] = p, i + du, j + dw
+                        corners.append(vid(*idx))
+                    quad = np.array(corners)
+                    # orient the quad so its normal is +axis
+                    nrm = np.cross(verts[quad[1]] - verts[quad[0]], verts[quad[2]] - verts[quad[0]])
+                    if nrm[axis] < 0:
+                        quad = quad[::-1]
+                    tris = [(quad[0], quad[1], quad[2]), (quad[0], quad[2], quad[3])]
+                    below = [0, 0, 0]
+                    below[u], below[w] = i, j
+                    if 0 < p < m[axis] - 1:
+                        lo_c = list(below)
+                        lo_c[axis] = p - 1
+                        hi_c = list(below)
+                        hi_c[axis] = p
+                        interfaces += tris
+                        isites += [(cid(*lo_c), cid(*hi_c))] * 2
+                    elif p == 0:
+                        below[axis] = 0
+                        boundary += [t[::-1] for t in tris]  # normal -axis
+                        bsites += [cid(*below)] * 2
+                    else:
+                        below[axis] = p - 1
+                        boundary += tris
+                        bsites += [cid(*below)] * 2
     return HandDiagram(verts, interfaces, isites, boundary, bsites)
+
+
+def grid_sites(xs, ys, zs):
+    """Centres of the boxes of :func:`grid_cells_diagram`, in its cell order."""
+    cx, cy, cz = (0.5 * (np.asarray(x[1:], float) + np.asarray(x[:-1], float)) for x in (xs, ys, zs))
+    return np.array([[x, y, z] for x in cx for y in cy for z in cz])
