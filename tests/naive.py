@@ -1035,3 +1035,43 @@ def grid_sites(xs, ys, zs):
     """Centres of the boxes of :func:`grid_cells_diagram`, in its cell order."""
     cx, cy, cz = (0.5 * (np.asarray(x[1:], float) + np.asarray(x[:-1], float)) for x in (xs, ys, zs))
     return np.array([[x, y, z] for x in cx for y in cy for z in cz])
+
+
+# --------------------------------------------------------------------------
+# Test data
+# --------------------------------------------------------------------------
+
+
+def random_sites(n, domain, rng, margin=1e-3, separation=1e-3, max_tries=1000):
+    """``n`` random sites inside ``domain``, at least ``margin`` from its surface
+    and ``separation`` from each other (both in length units)."""
+    dv, dt = domain_mesh(domain)
+    lo, hi = dv.min(axis=0), dv.max(axis=0)
+    out = np.zeros((0, 3))
+    for _ in range(max_tries):
+        p = lo + (hi - lo) * rng.random((2 * n + 8, 3))
+        p = p[winding_number(p, dv, dt) > 0.5]
+        if len(p):
+            p = p[point_mesh_distance(p, dv, dt)[0] >= margin]
+        for q in p:
+            if len(out) == n:
+                break
+            if len(out) == 0 or np.linalg.norm(out - q, axis=1).min() >= separation:
+                out = np.vstack([out, q])
+        if len(out) == n:
+            return out
+    raise RuntimeError("could not place the sites")
+
+
+def tie_fraction(sites, metrics, domain, n_points=2000, seed=0, rtol=1e-12):
+    """Fraction of random domain points whose two nearest sites are tied.
+
+    A positive fraction means the input has full-dimensional ties (e.g. L1 or
+    L-infinity sites on a diagonal) and no diagram is well defined there: a test
+    case must not be built like that.
+    """
+    rng = np.random.default_rng(seed)
+    dv, dt = domain_mesh(domain)
+    p = random_points_in_mesh(dv, dt, n_points, rng)
+    _, d1, d2 = nearest_sites(p, sites, metrics)
+    return float(np.mean(d2 - d1 <= rtol * d2))
