@@ -161,9 +161,9 @@ class Metric:
         limit = config.GEOMETRIC_TOLERANCE * np.prod(np.linalg.norm([a, b, c], axis=2), axis=0)
         if np.any(det <= limit):
             f = int(np.argmax(det <= limit))
-            how = "seen from behind" if det[f] < -limit[f] else "seen edge-on"
+            where = "on its outer side" if det[f] < -limit[f] else "in its plane"
             raise ValueError(
-                f"metric is not star-shaped with respect to the origin: face {f} is {how} from the origin"
+                f"metric is not star-shaped with respect to the origin: face {f} has the origin {where}"
             )
 
     def __repr__(self):
