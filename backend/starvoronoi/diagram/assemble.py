@@ -1,0 +1,237 @@
+"""From labelled convex piece faces to a conforming, triangulated diagram.
+
+The pieces of a cell tile it, but their faces are split by planes that are not features of the diagram
+(another site's cone separators, domain leaves). Assembly turns them into the diagram's faces:
+
+1. weld coincident vertices (shared by neighbouring pieces and cells);
+2. split every face edge at the welded vertices lying on it, so neighbouring faces share their edges;
+3. per face group (one interface piece ``(i, f; j, g)`` or one cell's part of one domain plane), cancel the
+   half-edges shared by two of the group's polygons: what remains are the group's boundary loops
+   (outer loops counter-clockwise, holes clockwise, seen from the face normal);
+4. drop loop vertices where the loop runs straight, unless the vertex is a diagram vertex in its own right;
+5. split edges again at the vertices that remain (no T-junctions), and triangulate each group's loops.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ._assemble_kernels import chain_loops, simplify_loops, split_edges_at_vertices
+
+
+@dataclass
+class FaceSoup:
+    """Labelled polygons of all cells, as produced by the cell kernels.
+
+    ``labels (m, 5)`` rows ``(kind, other_site, cone_i, cone_other, plane_id)``; ``cell (m,)`` the site each
+    polygon's piece belongs to.
+    """
+
+    pos: np.ndarray
+    vertex_planes: np.ndarray
+    poly_start: np.ndarray
+    poly_vertices: np.ndarray
+    labels: np.ndarray
+    cell: np.ndarray
+
+
+@dataclass
+class Assembled:
+    vertices: np.ndarray
+    vertex_members: list  # per output vertex: indices into FaceSoup.pos that were welded into it
+    group_triangles: np.ndarray  # (nt, 3) output vertex ids
+    triangle_group: np.ndarray  # (nt,) group index
+    group_labels: np.ndarray  # (ng, 5) label of each group
+    group_cell: np.ndarray  # (ng,)
+    loop_vertices_of_group: list  # per group: array of output vertex ids on its loops
+
+
+def weld(pos, tolerance):
+    """Representative index per point: points closer than ``tolerance`` (transitively) share one."""
+    tree = cKDTree(pos)
+    pairs = tree.query_pairs(tolerance, output_type="ndarray")
+    n = pos.shape[0]
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    n_comp, comp = connected_components(graph, directed=False)
+    return n_comp, comp.astype(np.int64)
+
+
+def _group_keys(labels, cell):
+    """One integer group per (cell, kind, other, cones) for interfaces and (cell, plane) for boundary."""
+    key = np.column_stack([cell, labels[:, 0], labels[:, 1], labels[:, 2], labels[:, 3], labels[:, 4]])
+    boundary = labels[:, 0] == 1
+    key[boundary, 2] = -1
+    key[boundary, 3] = -1
+    key[boundary, 4] = -1
+    key[~boundary, 5] = -1
+    uniq, group = np.unique(key, axis=0, return_inverse=True)
+    return uniq, group.ravel()
+
+
+def assemble(soup, tolerance, protected_fn, triangulate):
+    """Weld, merge, conform and triangulate a face soup.
+
+    ``protected_fn(vertex_ids_of_members) -> bool array`` marks welded vertices that must survive
+    simplification. ``triangulate(loops_2d) -> (t, 3)`` triangulates a list of 2D loops (indices into their
+    concatenation).
+    """
+    n_welded, rep = weld(soup.pos, tolerance)
+    # welded position: the first member's (positions are recomputed from planes by the caller)
+    first = np.full(n_welded, -1, dtype=np.int64)
+    order = np.argsort(rep, kind="stable")
+    first_idx = np.searchsorted(rep[order], np.arange(n_welded))
+    first = order[first_idx]
+    welded_pos = soup.pos[first]
+
+    group_key, poly_group = _group_keys(soup.labels, soup.cell)
+    n_groups = group_key.shape[0]
+    # per polygon: welded loops
+    loop_vertices = rep[soup.poly_vertices]
+    poly_of_vertex = np.repeat(np.arange(len(soup.poly_start) - 1), np.diff(soup.poly_start))
+
+    # half-edges with their group
+    starts = soup.poly_start
+    nxt = np.arange(1, len(loop_vertices) + 1)
+    ends = starts[1:] - 1
+    nxt[ends] = starts[:-1]
+    he_from = loop_vertices
+    he_to = loop_vertices[nxt]
+    he_group = poly_group[poly_of_vertex]
+    keep = he_from != he_to
+    he_from, he_to, he_group = he_from[keep], he_to[keep], he_group[keep]
+
+    protected = protected_fn(rep, n_welded)
+
+    he_from, he_to, he_group = split_edges_at_vertices(welded_pos, he_from, he_to, he_group,
+                                                       _vertex_mask(n_welded, he_from, he_to), tolerance)
+    he_from, he_to, he_group = _cancel_twins(he_from, he_to, he_group)
+
+    group_normal = _group_normals(welded_pos, he_from, he_to, he_group, n_groups)
+    loops_start, loops_vertex, loops_group = chain_loops(welded_pos, he_from, he_to, he_group, group_normal)
+    loops_start, loops_vertex = simplify_loops(welded_pos, loops_start, loops_vertex, protected, tolerance)
+
+    # conform: split loop edges at every vertex still in use
+    used = np.zeros(n_welded, dtype=np.bool_)
+    used[loops_vertex] = True
+    he_from, he_to, he_group, he_loop = _loop_half_edges(loops_start, loops_vertex, loops_group)
+    lf, lt, lg = split_edges_at_vertices(welded_pos, he_from, he_to, he_loop, used, tolerance)
+    # lg is now the loop index; rebuild loops in order (split edges keep their order within a loop)
+    loops = _rebuild_loops(lf, lt, lg, len(loops_start) - 1)
+
+    triangles = []
+    triangle_group = []
+    loops_by_group = [[] for _ in range(n_groups)]
+    for loop_index, loop in enumerate(loops):
+        if len(loop) >= 3:
+            loops_by_group[loops_group[loop_index]].append(loop)
+    group_loop_vertices = []
+    for g in range(n_groups):
+        group_loops = loops_by_group[g]
+        if not group_loops:
+            group_loop_vertices.append(np.zeros(0, dtype=np.int64))
+            continue
+        ids = np.concatenate(group_loops)
+        group_loop_vertices.append(ids)
+        u, v = _plane_basis(group_normal[g])
+        pts = welded_pos[ids]
+        loops2d = [np.column_stack([welded_pos[lp] @ u, welded_pos[lp] @ v]) for lp in group_loops]
+        tri = triangulate(loops2d)
+        if len(tri) == 0:
+            continue
+        triangles.append(ids[tri])
+        triangle_group.append(np.full(len(tri), g, dtype=np.int64))
+        del pts
+    if triangles:
+        triangles = np.concatenate(triangles)
+        triangle_group = np.concatenate(triangle_group)
+    else:
+        triangles = np.zeros((0, 3), dtype=np.int64)
+        triangle_group = np.zeros(0, dtype=np.int64)
+
+    group_cell = group_key[:, 0]
+    group_labels = np.column_stack([group_key[:, 1], group_key[:, 2], group_key[:, 3], group_key[:, 4],
+                                    group_key[:, 5]])
+    members = _members(rep, n_welded)
+    return Assembled(welded_pos, members, triangles, triangle_group, group_labels, group_cell,
+                     group_loop_vertices)
+
+
+def _vertex_mask(n, a, b):
+    mask = np.zeros(n, dtype=np.bool_)
+    mask[a] = True
+    mask[b] = True
+    return mask
+
+
+def _members(rep, n):
+    order = np.argsort(rep, kind="stable")
+    bounds = np.searchsorted(rep[order], np.arange(n + 1))
+    return [order[bounds[k]:bounds[k + 1]] for k in range(n)]
+
+
+def _cancel_twins(he_from, he_to, he_group):
+    """Remove pairs of opposite half-edges within a group (shared edges of the group's polygons)."""
+    n = he_from.max() + 1 if len(he_from) else 1
+    fwd = (he_group * n + he_from) * n + he_to
+    bwd = (he_group * n + he_to) * n + he_from
+    # count each directed edge; opposite pairs cancel one for one
+    keys, inverse, counts = np.unique(fwd, return_inverse=True, return_counts=True)
+    rev_pos = np.searchsorted(keys, bwd)
+    rev_pos = np.minimum(rev_pos, len(keys) - 1)
+    rev_count = np.where(keys[rev_pos] == bwd, counts[rev_pos], 0)
+    own = counts[inverse.ravel()]
+    # keep an edge if its direction outnumbers the opposite one (a surplus of one normally)
+    rank = _rank_within(fwd)
+    keep = rank < own - np.minimum(own, rev_count)
+    return he_from[keep], he_to[keep], he_group[keep]
+
+
+def _rank_within(keys):
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    starts = np.searchsorted(sorted_keys, sorted_keys, side="left")
+    rank_sorted = np.arange(len(keys)) - starts
+    rank = np.empty_like(rank_sorted)
+    rank[order] = rank_sorted
+    return rank
+
+
+def _group_normals(pos, he_from, he_to, he_group, n_groups):
+    """Unit normal of each group from its boundary half-edges (Newell's formula)."""
+    p = pos[he_from]
+    q = pos[he_to]
+    contrib = np.column_stack([(p[:, 1] - q[:, 1]) * (p[:, 2] + q[:, 2]),
+                               (p[:, 2] - q[:, 2]) * (p[:, 0] + q[:, 0]),
+                               (p[:, 0] - q[:, 0]) * (p[:, 1] + q[:, 1])])
+    normal = np.zeros((n_groups, 3))
+    np.add.at(normal, he_group, contrib)
+    length = np.linalg.norm(normal, axis=1)
+    length[length == 0] = 1.0
+    return normal / length[:, None]
+
+
+def _plane_basis(normal):
+    """Orthonormal ``u, v`` with ``u x v = normal``."""
+    helper = np.eye(3)[np.argmin(np.abs(normal))]
+    u = np.cross(helper, normal)
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    return u, v
+
+
+def _loop_half_edges(loops_start, loops_vertex, loops_group):
+    n_loops = len(loops_start) - 1
+    loop_of = np.repeat(np.arange(n_loops), np.diff(loops_start))
+    nxt = np.arange(1, len(loops_vertex) + 1)
+    nxt[loops_start[1:] - 1] = loops_start[:-1]
+    return loops_vertex, loops_vertex[nxt], loops_group[loop_of], loop_of
+
+
+def _rebuild_loops(he_from, he_to, he_loop, n_loops):
+    """Loops from their (split, still ordered) half-edges."""
+    order = np.argsort(he_loop, kind="stable")
+    bounds = np.searchsorted(he_loop[order], np.arange(n_loops + 1))
+    return [he_from[order[bounds[k]:bounds[k + 1]]] for k in range(n_loops)]

@@ -1,0 +1,123 @@
+"""Convex leaves of a domain: a binary space partition by the domain's own face planes.
+
+Every leaf is a convex polytope that lies entirely inside or entirely outside the domain; the inside
+leaves tile the domain, so clipping a convex cell piece to each leaf keeps every clip an exact half-space
+cut, for convex and non-convex domains alike. A convex domain gives one inside leaf.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._polytope import box_polytope, clip
+
+
+@dataclass
+class Leaves:
+    """Inside leaves as oriented planes: leaf ``k`` is ``normal . x + offset <= 0`` for rows
+    ``start[k]:start[k+1]``; ``plane_id`` names each plane, ``lo``/``hi`` bound each leaf."""
+
+    start: np.ndarray
+    normal: np.ndarray
+    offset: np.ndarray
+    plane_id: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def box_leaves(lo, hi):
+    """The box itself as the only leaf, with plane ids 0..5 (-x, +x, -y, +y, -z, +z)."""
+    normal = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]], dtype=float)
+    offset = np.array([lo[0], -hi[0], lo[1], -hi[1], lo[2], -hi[2]], dtype=float)
+    return Leaves(np.array([0, 6]), normal, offset, np.arange(6), lo[None, :].copy(), hi[None, :].copy())
+
+
+def _crosses(triangle, normals, offsets, tol):
+    """Whether a triangle meets the open interior of the polytope given by half-spaces (positive area)."""
+    poly = triangle
+    for n, b in zip(normals, offsets):
+        s = poly @ n + b
+        if np.all(s >= -tol):
+            return False
+        if np.all(s <= -tol):
+            continue
+        keep = []
+        m = len(poly)
+        for k in range(m):
+            p, q = poly[k], poly[(k + 1) % m]
+            sp, sq = s[k], s[(k + 1) % m]
+            if sp < -tol:
+                keep.append(p)
+            if (sp < -tol) != (sq < -tol):
+                t = (sp + tol) / (sp - sq)
+                keep.append(p + t * (q - p))
+        poly = np.array(keep)
+        if len(poly) < 3:
+            return False
+    area = 0.5 * np.linalg.norm(np.cross(poly[1:-1] - poly[0], poly[2:] - poly[0]).sum(axis=0))
+    return area > tol * tol
+
+
+def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
+    """Inside leaves of ``domain`` within the box ``[lo, hi]`` (which must contain the domain strictly).
+
+    Domain plane ``p`` gets the id ``first_plane_id + p``; the box planes have ids 0..5.
+    """
+    normals = domain.plane_normals
+    offsets = domain.plane_offsets
+    corners = domain.vertices[domain.faces]
+    plane_table_n = np.vstack([box_leaves(lo, hi).normal, normals])
+    plane_table_b = np.concatenate([box_leaves(lo, hi).offset, offsets])
+    start_poly = box_polytope(lo, hi, np.arange(6, dtype=np.int64))
+    stack = [(start_poly, [], np.arange(len(domain.faces)))]
+    leaves = []
+    n_leaves = 0
+    while stack:
+        poly, halfspaces, candidates = stack.pop()
+        n_leaves += 1
+        if n_leaves > max_leaves:
+            raise ValueError(f"the domain needs more than {max_leaves} convex pieces; simplify its mesh")
+        hs_n = np.array([h[0] for h in halfspaces]).reshape(-1, 3)
+        hs_b = np.array([h[1] for h in halfspaces])
+        box = box_leaves(poly[0].min(axis=0), poly[0].max(axis=0))
+        all_n = np.vstack([hs_n, box.normal])
+        all_b = np.concatenate([hs_b, box.offset])
+        crossing = [t for t in candidates if _crosses(corners[t], all_n, all_b, tol)]
+        if not crossing:
+            interior = poly[0].mean(axis=0)
+            if domain.contains(interior[None, :])[0]:
+                leaves.append(poly)
+            continue
+        plane = domain.face_plane[crossing[0]]
+        n, b = normals[plane], offsets[plane]
+        rest = np.array([t for t in crossing if domain.face_plane[t] != plane], dtype=np.int64)
+        pid = first_plane_id + plane
+        for sign in (1.0, -1.0):
+            status, part = clip(poly, sign * n, sign * b, pid, tol)
+            if status == 2:
+                continue
+            if status < 0:
+                raise ValueError("the domain mesh is numerically degenerate (a convex split failed)")
+            stack.append((part, halfspaces + [(sign * n, sign * b)], rest))
+    return _leaves_from_polytopes(leaves, plane_table_n, plane_table_b, first_plane_id)
+
+
+def _leaves_from_polytopes(polys, table_n, table_b, first_plane_id):
+    start = [0]
+    normal, offset, plane_id, lo, hi = [], [], [], [], []
+    for pos, _, face_plane, face_start, face_vertices in polys:
+        for f, pid in enumerate(face_plane):
+            table_row = pid if pid < 6 else 6 + (pid - first_plane_id)
+            n, b = table_n[table_row], table_b[table_row]
+            # orient outward from this leaf: the leaf's vertices lie behind the plane
+            centre = pos.mean(axis=0)
+            if centre @ n + b > 0:
+                n, b = -n, -b
+            normal.append(n)
+            offset.append(b)
+            plane_id.append(pid)
+        start.append(len(normal))
+        lo.append(pos.min(axis=0))
+        hi.append(pos.max(axis=0))
+    return Leaves(np.array(start, dtype=np.int64), np.array(normal).reshape(-1, 3), np.array(offset),
+                  np.array(plane_id, dtype=np.int64), np.array(lo).reshape(-1, 3), np.array(hi).reshape(-1, 3))

@@ -1,0 +1,528 @@
+"""The bounded star-shaped Voronoi diagram: ``voronoi(sites, metrics, domain)``."""
+
+from dataclasses import dataclass, field
+
+import manifold3d
+import numpy as np
+from numba.typed import List
+from scipy.spatial import cKDTree
+
+from starvoronoi import config
+from starvoronoi.geometry.domain import Domain
+from starvoronoi.geometry.metric import Metric
+
+from . import _cells
+from .assemble import FaceSoup, assemble
+from .bsp import box_leaves, domain_leaves
+
+VERTEX_TYPES = ("3B", "2B1M", "2B1V", "1B1M1V", "1B2V", "2M1V", "MM1V", "1M2V", "3V")
+"""Vertex types of the paper's Table 1 (math.md §3), the codes of ``Diagram.vertex_types``."""
+
+PLANE_BOUNDARY, PLANE_SEPARATOR, PLANE_BISECTOR = 0, 1, 2
+
+
+@dataclass
+class ConeTables:
+    """Every site's metric cones, flattened (cone ``c`` of site ``i`` is ``cone_offset[i] <= c < ...[i+1]``).
+
+    ``corners (C, 3, 3)`` the metric face's vertices (rows a, b, c, relative to the site);
+    ``inverse (C, 3, 3)`` maps ``p - site`` to cone coordinates; ``grad (C, 3)`` the gradient of the
+    distance inside the cone; ``sep_normal (C, 3, 3)`` unit normals ``a x b`` of the cone's three separators
+    (pointing into the cone); ``sep_id (C, 3)`` each separator's index; ``sep_site``/``sep_edge`` the site and
+    metric-edge vertex pair of every separator.
+    """
+
+    cone_offset: np.ndarray
+    corners: np.ndarray
+    inverse: np.ndarray
+    grad: np.ndarray
+    sep_normal: np.ndarray
+    sep_id: np.ndarray
+    sep_site: np.ndarray
+    sep_edge: np.ndarray
+    cone_site: np.ndarray
+    cone_face: np.ndarray
+    site_rmax: np.ndarray
+
+
+def _cone_tables(metrics):
+    """Cone tables for one metric per site (shared metrics are processed once)."""
+    per_metric = {}
+    for m in metrics:
+        if id(m) in per_metric:
+            continue
+        corners = m.vertices[m.faces]  # (F, 3 corners, 3)
+        inverse = np.linalg.inv(corners.transpose(0, 2, 1))
+        grad = inverse.sum(axis=1)
+        a = corners
+        b = np.roll(corners, -1, axis=1)
+        sep = np.cross(a, b)
+        sep /= np.linalg.norm(sep, axis=2, keepdims=True)
+        per_metric[id(m)] = (corners, inverse, grad, sep, m.face_edges, m.edges, m.r_max)
+    counts = np.array([len(m.faces) for m in metrics])
+    edge_counts = np.array([len(m.edges) for m in metrics])
+    cone_offset = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    sep_offset = np.concatenate([[0], np.cumsum(edge_counts)]).astype(np.int64)
+    parts = [per_metric[id(m)] for m in metrics]
+    n_sites = len(metrics)
+    return ConeTables(
+        cone_offset=cone_offset,
+        corners=np.ascontiguousarray(np.concatenate([p[0] for p in parts])),
+        inverse=np.ascontiguousarray(np.concatenate([p[1] for p in parts])),
+        grad=np.ascontiguousarray(np.concatenate([p[2] for p in parts])),
+        sep_normal=np.ascontiguousarray(np.concatenate([p[3] for p in parts])),
+        sep_id=np.ascontiguousarray(np.concatenate([p[4] + sep_offset[i] for i, p in enumerate(parts)])
+                                    .astype(np.int64)),
+        sep_site=np.repeat(np.arange(n_sites), edge_counts).astype(np.int64),
+        sep_edge=np.concatenate([p[5] for p in parts]).astype(np.int64),
+        cone_site=np.repeat(np.arange(n_sites), counts).astype(np.int64),
+        cone_face=np.concatenate([np.arange(c) for c in counts]).astype(np.int64),
+        site_rmax=np.array([p[6] for p in parts], dtype=float),
+    )
+
+
+@dataclass
+class PlaneIds:
+    """The integer naming of every closed-form plane (see ``_cells``); ``plane_kind``/``coefficients``
+    turn ids back into planes."""
+
+    n_boundary: int
+    n_separators: int
+    n_cones: int
+
+    def kind(self, ids):
+        ids = np.asarray(ids)
+        return np.where(ids < self.n_boundary, PLANE_BOUNDARY,
+                        np.where(ids < self.n_boundary + self.n_separators, PLANE_SEPARATOR, PLANE_BISECTOR))
+
+    def separator(self, ids):
+        return np.asarray(ids) - self.n_boundary
+
+    def bisector_cones(self, ids):
+        local = np.asarray(ids) - self.n_boundary - self.n_separators
+        return local // self.n_cones, local % self.n_cones
+
+
+@dataclass
+class Diagram:
+    """A bounded star-shaped Voronoi diagram (api.md).
+
+    Attributes
+    ----------
+    vertices : (nv, 3) float64
+        Voronoi vertices, each stored once.
+    interfaces : (ni, 3) int64
+        Triangles covering the faces between two cells.
+    interface_sites : (ni, 2) int64
+        ``(i, j)``: the triangle separates cell ``i`` from ``j``; its normal points from ``i`` into ``j``.
+    interface_cones : (ni, 2) int64
+        The metric face of site ``i`` and of site ``j`` whose cones hold the triangle (the bisector piece).
+    boundary : (nb, 3) int64
+        Triangles covering the domain boundary, normal pointing out of the domain.
+    boundary_sites : (nb,) int64
+        The cell each boundary triangle belongs to.
+    vertex_planes : (nv, 3) int64
+        Ids of three independent closed-form planes through each vertex (its definition; see ``planes``).
+    vertex_types : (nv,) int64
+        Index into ``VERTEX_TYPES`` (the paper's Table 1), or -1 for a vertex of no listed type.
+    """
+
+    vertices: np.ndarray
+    interfaces: np.ndarray
+    interface_sites: np.ndarray
+    interface_cones: np.ndarray
+    boundary: np.ndarray
+    boundary_sites: np.ndarray
+    vertex_planes: np.ndarray
+    vertex_types: np.ndarray
+    sites: np.ndarray
+    metrics: list
+    domain: Domain
+    planes: "PlaneTable" = field(repr=False)
+
+    def cell_surface(self, i):
+        """Closed, outward-oriented triangles of cell ``i`` (interfaces flipped where ``i`` is second)."""
+        first = self.interfaces[self.interface_sites[:, 0] == i]
+        second = self.interfaces[self.interface_sites[:, 1] == i][:, ::-1]
+        return np.vstack([first, second, self.boundary[self.boundary_sites == i]])
+
+    def save(self, path):
+        """Write the diagram to ``.obj``, ``.ply`` or ``.stl``.
+
+        Every cell's closed surface is written as its own labelled part (an OBJ group ``cell_<i>``, the PLY
+        face property ``cell``); STL has no labels. Interface triangles therefore appear once per cell.
+        """
+        from starvoronoi.io import write_mesh
+
+        tris, labels = [], []
+        for i in range(len(self.sites)):
+            surface = self.cell_surface(i)
+            tris.append(surface)
+            labels.append(np.full(len(surface), i, dtype=np.int64))
+        write_mesh(path, self.vertices, np.vstack(tris), np.concatenate(labels))
+
+
+@dataclass
+class PlaneTable:
+    """Closed-form planes ``n . x + b = 0`` from their ids and the diagram's inputs."""
+
+    ids: PlaneIds
+    cones: ConeTables
+    sites: np.ndarray
+    box_normal: np.ndarray
+    box_offset: np.ndarray
+    domain_normal: np.ndarray
+    domain_offset: np.ndarray
+
+    def coefficients(self, plane_ids):
+        """``(normals (m, 3), offsets (m,))`` of the planes ``plane_ids`` (not normalised)."""
+        plane_ids = np.asarray(plane_ids, dtype=np.int64).ravel()
+        normal = np.zeros((len(plane_ids), 3))
+        offset = np.zeros(len(plane_ids))
+        kind = self.ids.kind(plane_ids)
+        b = kind == PLANE_BOUNDARY
+        box = b & (plane_ids < 6)
+        normal[box] = self.box_normal[plane_ids[box]]
+        offset[box] = self.box_offset[plane_ids[box]]
+        dom = b & (plane_ids >= 6)
+        normal[dom] = self.domain_normal[plane_ids[dom] - 6]
+        offset[dom] = self.domain_offset[plane_ids[dom] - 6]
+        s = kind == PLANE_SEPARATOR
+        sep = self.ids.separator(plane_ids[s])
+        site = self.sites[self.cones.sep_site[sep]]
+        # a separator's normal is a x b of its metric edge, in the site's frame
+        edge_cone, edge_k = _separator_cone(self.cones, sep)
+        n_sep = self.cones.sep_normal[edge_cone, edge_k]
+        normal[s] = n_sep
+        offset[s] = -np.einsum("ij,ij->i", n_sep, site)
+        v = kind == PLANE_BISECTOR
+        ca, cb = self.ids.bisector_cones(plane_ids[v])
+        ga, gb = self.cones.grad[ca], self.cones.grad[cb]
+        sa, sb = self.sites[self.cones.cone_site[ca]], self.sites[self.cones.cone_site[cb]]
+        normal[v] = ga - gb
+        offset[v] = -np.einsum("ij,ij->i", ga, sa) + np.einsum("ij,ij->i", gb, sb)
+        return normal, offset
+
+
+def _separator_cone(cones, sep):
+    """For each separator, one (cone, edge slot) that has it."""
+    flat = cones.sep_id.ravel()
+    first = np.full(cones.sep_site.shape[0], -1, dtype=np.int64)
+    order = np.argsort(flat, kind="stable")
+    idx = np.searchsorted(flat[order], np.arange(cones.sep_site.shape[0]))
+    first = order[idx]
+    slot = first[sep]
+    return slot // 3, slot % 3
+
+
+def _validate(sites, metrics, domain):
+    sites = np.asarray(sites, dtype=float) if not isinstance(sites, np.ndarray) else sites.astype(float)
+    if sites.ndim != 2 or sites.shape[1] != 3:
+        raise ValueError(f"sites must have shape (n, 3), got {sites.shape}")
+    if len(sites) == 0:
+        raise ValueError("sites is empty: at least one site is needed")
+    if not np.all(np.isfinite(sites)):
+        raise ValueError("sites contain NaN or infinite coordinates")
+    if isinstance(metrics, Metric):
+        metrics = [metrics] * len(sites)
+    else:
+        metrics = list(metrics)
+        if len(metrics) != len(sites):
+            raise ValueError(f"got {len(metrics)} metrics for {len(sites)} sites: give one, or one per site")
+        for k, m in enumerate(metrics):
+            if not isinstance(m, Metric):
+                raise ValueError(f"metrics[{k}] is a {type(m).__name__}, not a starvoronoi.Metric")
+    if not isinstance(domain, Domain):
+        raise ValueError(f"domain must be a starvoronoi.Box or Domain, got {type(domain).__name__}")
+    lo, hi = domain.bounds
+    scale = float(np.linalg.norm(hi - lo))
+    tol = config.WELD_TOLERANCE * scale
+    inside = domain.contains(sites)
+    if not np.all(inside):
+        k = int(np.flatnonzero(~inside)[0])
+        raise ValueError(f"site {k} at {sites[k].tolist()} lies outside the domain")
+    gap = domain.distance_to_boundary(sites)
+    if np.any(gap <= tol * 10):
+        k = int(np.flatnonzero(gap <= tol * 10)[0])
+        raise ValueError(f"site {k} at {sites[k].tolist()} lies on the domain boundary")
+    pairs = cKDTree(sites).query_pairs(tol * 10, output_type="ndarray")
+    if len(pairs):
+        a, b = pairs[0]
+        raise ValueError(f"sites {a} and {b} coincide (closer than {tol * 10:.3g})")
+    return np.ascontiguousarray(sites), metrics, scale
+
+
+def voronoi(sites, metrics, domain):
+    """The star-shaped Voronoi diagram of ``sites`` inside ``domain``.
+
+    Parameters
+    ----------
+    sites : (n, 3) array_like
+        Site positions strictly inside the domain (length units).
+    metrics : Metric or sequence of n Metric
+        One metric polyhedron for all sites, or one per site (in the site's frame, not translated).
+    domain : Box or Domain
+        The bounded region; convex or not.
+
+    Returns
+    -------
+    Diagram
+
+    Raises
+    ------
+    ValueError
+        For sites outside the domain or on its boundary, coincident sites, NaN/inf, wrong shapes or counts.
+    """
+    sites, metrics, scale = _validate(sites, metrics, domain)
+    tol = config.GEOMETRIC_TOLERANCE * scale
+    weld_tol = config.WELD_TOLERANCE * scale
+    cones = _cone_tables(metrics)
+    n_sites = len(sites)
+    lo, hi = domain.bounds
+    if domain.is_box:
+        bbox_lo, bbox_hi = lo.astype(float), hi.astype(float)
+        leaves = box_leaves(bbox_lo, bbox_hi)
+        n_boundary = 6
+        domain_normal = np.zeros((0, 3))
+        domain_offset = np.zeros(0)
+    else:
+        margin = 0.05 * (hi - lo) + scale * 1e-3
+        bbox_lo, bbox_hi = lo - margin, hi + margin
+        n_boundary = 6 + len(domain.plane_normals)
+        leaves = domain_leaves(domain, bbox_lo, bbox_hi, 6, tol)
+        domain_normal = domain.plane_normals
+        domain_offset = domain.plane_offsets
+    box = box_leaves(bbox_lo, bbox_hi)
+    ids = PlaneIds(n_boundary, len(cones.sep_site), int(cones.cone_offset[-1]))
+    planes = PlaneTable(ids, cones, sites, box.normal, box.offset, domain_normal, domain_offset)
+
+    soup = _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain.is_box, tol, scale)
+    protected_fn = _protect_boundary_cone_changes(soup, ids, cones)
+    result = assemble(soup, weld_tol, protected_fn, _triangulate)
+    return _diagram(result, soup, sites, metrics, domain, planes, ids, cones)
+
+
+def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, is_box, tol, scale):
+    n_sites = len(sites)
+    tree = cKDTree(sites)
+    rmax_all = float(cones.site_rmax.max())
+    bbox_ids = np.arange(6, dtype=np.int64)
+    probe = 1e-7 * scale
+    parts = []
+    k_default = min(n_sites, config.NEIGHBOUR_BATCH)
+    for i in range(n_sites):
+        k = k_default
+        while True:
+            # the k nearest other sites, and the distance of the next one (inf when all are included)
+            count = min(n_sites, k + 2)
+            dist, idx = tree.query(sites[i], k=count)
+            dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
+            others = idx != i
+            dist, idx = dist[others], idx[others].astype(np.int64)
+            if count < n_sites:
+                neighbours, next_distance = idx[:-1], float(dist[-1])
+            else:
+                neighbours, next_distance = idx, np.inf
+            pieces, piece_cone, status = _cells.cell_pieces(
+                i, sites, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id, cones.site_rmax,
+                rmax_all, neighbours, next_distance, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary,
+                ids.n_separators, ids.n_cones, tol, config.MAX_PIECES_PER_CELL)
+            if status == 1 and count < n_sites:
+                k *= 4
+                continue
+            break
+        if status == 2:
+            raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
+        if status == 3:
+            raise ValueError(f"cell {i} needs more than {config.MAX_PIECES_PER_CELL} convex pieces")
+        if not is_box:
+            pieces, piece_cone = _cells.clip_to_leaves(pieces, piece_cone, leaves.start, leaves.normal,
+                                                       leaves.offset, leaves.plane_id, leaves.lo, leaves.hi,
+                                                       tol)
+        labelled = _cells.label_faces(i, pieces, piece_cone, sites, cones.cone_offset, cones.inverse,
+                                      cones.site_rmax, neighbours, leaves.start, leaves.normal, leaves.offset,
+                                      leaves.lo, leaves.hi, probe, tol)
+        parts.append(labelled)
+    offsets = np.cumsum([0] + [len(p[0]) for p in parts])
+    poly_offsets = np.cumsum([0] + [len(p[3]) for p in parts])
+    pos = np.concatenate([p[0] for p in parts])
+    vertex_planes = np.concatenate([p[1] for p in parts])
+    poly_start = np.concatenate([[0]] + [p[2][1:] + poly_offsets[k] for k, p in enumerate(parts)])
+    poly_vertices = np.concatenate([p[3] + offsets[k] for k, p in enumerate(parts)])
+    labels = np.concatenate([p[4] for p in parts])
+    cell = np.concatenate([np.full(len(p[4]), k, dtype=np.int64) for k, p in enumerate(parts)])
+    vertex_cell = np.concatenate([np.full(len(p[0]), k, dtype=np.int64) for k, p in enumerate(parts)])
+    soup = FaceSoup(pos, vertex_planes, poly_start.astype(np.int64), poly_vertices.astype(np.int64), labels,
+                    cell)
+    soup.vertex_cell = vertex_cell
+    return soup
+
+
+def _protect_boundary_cone_changes(soup, ids, cones):
+    """Mark welded vertices where the owner's cone changes along a domain edge (type 2B1M).
+
+    Such a point lies on a straight domain edge, so simplification would drop it, but it is a vertex of the
+    diagram: the edge's labels change there.
+    """
+    vp = soup.vertex_planes
+    kind = ids.kind(vp)
+    n_b = (kind == PLANE_BOUNDARY).sum(axis=1)
+    distinct_b = (vp[:, 0] != vp[:, 1]) | (kind[:, 0] != PLANE_BOUNDARY) | (kind[:, 1] != PLANE_BOUNDARY)
+    sep_slot = np.argmax(kind == PLANE_SEPARATOR, axis=1)
+    sep_plane = vp[np.arange(len(vp)), sep_slot]
+    has_sep = (kind == PLANE_SEPARATOR).sum(axis=1) == 1
+    own = np.zeros(len(vp), dtype=bool)
+    own[has_sep] = cones.sep_site[ids.separator(sep_plane[has_sep])] == soup.vertex_cell[has_sep]
+    member_flag = (n_b == 2) & distinct_b & has_sep & own
+
+    def protected(rep, n_welded):
+        flag = np.zeros(n_welded, dtype=bool)
+        flag[rep[member_flag]] = True
+        return flag
+
+    return protected
+
+
+def _triangulate(loops2d):
+    """Triangles of a planar region given by its loops (outer counter-clockwise, holes clockwise).
+
+    ``manifold3d.triangulate`` is used because it is robust to collinear and nearly-degenerate input and
+    keeps every input vertex, which the conforming mesh needs (the vertices inserted on straight edges).
+    """
+    if len(loops2d) == 1 and len(loops2d[0]) == 3:
+        return np.array([[0, 1, 2]], dtype=np.int64)
+    return np.asarray(manifold3d.triangulate([np.ascontiguousarray(lp) for lp in loops2d]),
+                      dtype=np.int64).reshape(-1, 3)
+
+
+def _diagram(result, soup, sites, metrics, domain, planes, ids, cones):
+    tri = result.group_triangles
+    groups = result.triangle_group
+    labels = result.group_labels[groups]  # (kind, other, cone_i, cone_other, plane)
+    cell = result.group_cell[groups]
+    used = np.unique(tri)
+    renumber = -np.ones(len(result.vertices), dtype=np.int64)
+    renumber[used] = np.arange(len(used))
+    tri = renumber[tri]
+    is_interface = labels[:, 0] == _cells.KIND_INTERFACE
+    interfaces = tri[is_interface]
+    interface_sites = np.column_stack([cell[is_interface], labels[is_interface, 1]])
+    interface_cones = np.column_stack([cones.cone_face[labels[is_interface, 2]],
+                                       cones.cone_face[labels[is_interface, 3]]])
+    boundary = tri[~is_interface]
+    boundary_sites = cell[~is_interface]
+    boundary_planes = labels[~is_interface, 4]
+
+    incidence = _vertex_incidence(len(used), interfaces, interface_sites, interface_cones, boundary,
+                                  boundary_sites, boundary_planes, cones)
+    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, ids, cones, incidence)
+    vertex_types = _vertex_types(len(used), incidence)
+    return Diagram(vertices=vertices, interfaces=interfaces, interface_sites=interface_sites,
+                   interface_cones=interface_cones, boundary=boundary, boundary_sites=boundary_sites,
+                   vertex_planes=vertex_planes, vertex_types=vertex_types, sites=sites, metrics=metrics,
+                   domain=domain, planes=planes)
+
+
+@dataclass
+class _Incidence:
+    """What meets at each vertex, as sorted unique (vertex, item) key arrays."""
+
+    site_keys: np.ndarray  # vertex * n_sites + site
+    cone_keys: np.ndarray  # vertex * n_cones + global cone
+    boundary_keys: np.ndarray  # vertex * n_boundary + boundary plane
+    n_sites: int
+    n_cones: int
+    n_boundary: int
+    cone_site: np.ndarray  # global cone -> its site
+
+
+def _vertex_incidence(nv, interfaces, interface_sites, interface_cones, boundary, boundary_sites,
+                      boundary_planes, cones):
+    n_sites = len(cones.cone_offset) - 1
+    n_cones = int(cones.cone_offset[-1])
+    n_boundary = int(boundary_planes.max()) + 1 if len(boundary_planes) else 1
+    v_i = interfaces.ravel()
+    s_a = np.repeat(interface_sites[:, 0], 3)
+    s_b = np.repeat(interface_sites[:, 1], 3)
+    c_a = cones.cone_offset[s_a] + np.repeat(interface_cones[:, 0], 3)
+    c_b = cones.cone_offset[s_b] + np.repeat(interface_cones[:, 1], 3)
+    v_b = boundary.ravel()
+    s_c = np.repeat(boundary_sites, 3)
+    p_b = np.repeat(boundary_planes, 3)
+    site_keys = np.unique(np.concatenate([v_i * n_sites + s_a, v_i * n_sites + s_b, v_b * n_sites + s_c]))
+    cone_keys = np.unique(np.concatenate([v_i * n_cones + c_a, v_i * n_cones + c_b]))
+    boundary_keys = np.unique(v_b * n_boundary + p_b)
+    return _Incidence(site_keys, cone_keys, boundary_keys, n_sites, n_cones, n_boundary, cones.cone_site)
+
+
+def _vertex_types(nv, inc):
+    """Table 1 type of each vertex from the boundary planes, sites and cones that meet there."""
+    b = np.bincount(inc.boundary_keys // inc.n_boundary, minlength=nv)
+    s = np.bincount(inc.site_keys // inc.n_sites, minlength=nv)
+    # cones of each site around each vertex: the most and the fewest over the vertex's sites
+    cone_v = inc.cone_keys // inc.n_cones
+    pair = cone_v * inc.n_sites + inc.cone_site[inc.cone_keys % inc.n_cones]
+    uniq, counts = np.unique(pair, return_counts=True)
+    max_cones = np.zeros(nv, dtype=np.int64)
+    min_cones = np.full(nv, np.iinfo(np.int64).max, dtype=np.int64)
+    np.maximum.at(max_cones, uniq // inc.n_sites, counts)
+    np.minimum.at(min_cones, uniq // inc.n_sites, counts)
+    types = np.full(nv, -1, dtype=np.int64)
+    code = {name: k for k, name in enumerate(VERTEX_TYPES)}
+    types[b >= 3] = code["3B"]
+    types[(b == 2) & (s >= 2)] = code["2B1V"]
+    types[(b == 2) & (s == 1)] = code["2B1M"]
+    types[(b == 1) & (s >= 3)] = code["1B2V"]
+    types[(b == 1) & (s == 2)] = code["1B1M1V"]
+    interior = b == 0
+    types[interior & (s >= 4)] = code["3V"]
+    types[interior & (s == 3)] = code["1M2V"]
+    two = interior & (s == 2)
+    types[two & (max_cones >= 3)] = code["2M1V"]
+    types[two & (max_cones == 2) & (min_cones == 2)] = code["MM1V"]
+    return types
+
+
+def _vertex_definitions(result, used, soup, planes, ids, cones, inc):
+    """Three independent planes per vertex, and the vertex recomputed from them.
+
+    Among the plane triples of the welded piece vertices, prefer triples whose planes all belong to what
+    meets at the vertex (not another site's cone separator that merely split a piece), then the best
+    conditioned one.
+    """
+    members = np.concatenate([result.vertex_members[u] for u in used])
+    member_vertex = np.repeat(np.arange(len(used)), [len(result.vertex_members[u]) for u in used])
+    triples = soup.vertex_planes[members]
+    normal, offset = planes.coefficients(triples.ravel())
+    normal = normal.reshape(-1, 3, 3)
+    offset = offset.reshape(-1, 3)
+    unit = normal / np.maximum(np.linalg.norm(normal, axis=2, keepdims=True), 1e-300)
+    det = np.abs(np.linalg.det(unit))
+    relevant = _planes_relevant(triples, member_vertex, ids, cones, inc)
+    score = relevant.sum(axis=1) * 10.0 + np.minimum(det, 1.0)
+    order = np.lexsort((-score, member_vertex))
+    first = np.searchsorted(member_vertex[order], np.arange(len(used)))
+    best = order[first]
+    vertex_planes = triples[best]
+    vertices = result.vertices[used].copy()
+    good = det[best] > 1e-6
+    solved = np.linalg.solve(normal[best][good], -offset[best][good][..., None])[..., 0]
+    vertices[good] = solved
+    return vertex_planes, vertices
+
+
+def _planes_relevant(triples, member_vertex, ids, cones, inc):
+    """Whether each plane of each triple belongs to what meets at its vertex."""
+    kind = ids.kind(triples)
+    v = np.repeat(member_vertex[:, None], 3, axis=1)
+    rel = np.zeros(triples.shape, dtype=bool)
+    b = kind == PLANE_BOUNDARY
+    rel[b] = np.isin(v[b] * inc.n_boundary + triples[b], inc.boundary_keys)
+    s = kind == PLANE_SEPARATOR
+    sep_site = cones.sep_site[ids.separator(triples[s])]
+    rel[s] = np.isin(v[s] * inc.n_sites + sep_site, inc.site_keys)
+    bi = kind == PLANE_BISECTOR
+    ca, cb = ids.bisector_cones(triples[bi])
+    rel[bi] = np.isin(v[bi] * inc.n_cones + ca, inc.cone_keys) & np.isin(v[bi] * inc.n_cones + cb,
+                                                                           inc.cone_keys)
+    return rel
