@@ -117,8 +117,11 @@ def validate_closed_mesh(vertices, faces, what):
     # Half-edge h = 3 f + k runs from faces[f, k] to faces[f, (k + 1) % 3].
     directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
     undirected = np.sort(directed, axis=1)
-    edges, edge_of_half, uses = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
-    edge_of_half = edge_of_half.ravel()
+    # One int64 key per edge: a 1-D unique is much faster than a row-wise one.
+    keys, edge_of_half, uses = np.unique(
+        undirected[:, 0] * len(vertices) + undirected[:, 1], return_inverse=True, return_counts=True
+    )
+    edges = np.stack([keys // len(vertices), keys % len(vertices)], axis=1)
     if np.any(uses > 2):
         e = int(np.argmax(uses > 2))
         raise ValueError(
@@ -176,8 +179,8 @@ def _check_single_fans(faces, first, second, what):
     n_corners = faces.size
     graph = coo_matrix((np.ones(len(links_a)), (links_a, links_b)), shape=(n_corners, n_corners))
     _, group = connected_components(graph, directed=False)
-    vertex_group = np.unique(np.stack([faces.ravel(), group], axis=1), axis=0)
-    fans = np.bincount(vertex_group[:, 0], minlength=faces.max() + 1)
+    vertex_group = np.unique(faces.ravel() * n_corners + group)
+    fans = np.bincount(vertex_group // n_corners, minlength=faces.max() + 1)
     if np.any(fans > 1):
         v = int(np.argmax(fans > 1))
         raise ValueError(

@@ -168,7 +168,9 @@ def candidate_triangle_pairs(corners):
     i = triangle[first + local // size_rep]
     j = triangle[first + local % size_rep]
     keep = i < j
-    pairs = np.unique(np.stack([i[keep], j[keep]], axis=1), axis=0)
+    # One int64 key per pair: a 1-D unique is much faster than a row-wise one.
+    keys = np.unique(i[keep] * len(corners) + j[keep])
+    pairs = np.stack([keys // len(corners), keys % len(corners)], axis=1)
     overlap = np.all(box_lo[pairs[:, 0]] <= box_hi[pairs[:, 1]], axis=1) & np.all(
         box_lo[pairs[:, 1]] <= box_hi[pairs[:, 0]], axis=1
     )
@@ -176,10 +178,12 @@ def candidate_triangle_pairs(corners):
 
 
 def segments_cross_triangles(p, q, a, b, c, tolerance):
-    """Whether segments pass strictly through the interior of triangles.
+    """Whether segments pass through triangles, from one side of the plane to the other.
 
-    Touching (an endpoint on the triangle, the segment in its plane, the
-    crossing on the triangle's border) does not count.
+    The crossing point may lie on the triangle's border (so a segment crossing
+    an edge shared by two coplanar triangles is caught), but the endpoints must
+    lie strictly on opposite sides of the plane: segments that end on the
+    triangle or run in its plane do not count.
 
     Parameters
     ----------
@@ -189,8 +193,8 @@ def segments_cross_triangles(p, q, a, b, c, tolerance):
         Triangle corners.
     tolerance : float
         Absolute distance below which an endpoint counts as on the triangle's
-        plane. The crossing must also lie inside the triangle by a barycentric
-        margin of ``config.GEOMETRIC_TOLERANCE``.
+        plane. The crossing may lie outside the triangle by a barycentric margin
+        of ``config.GEOMETRIC_TOLERANCE``.
 
     Returns
     -------
@@ -212,16 +216,16 @@ def segments_cross_triangles(p, q, a, b, c, tolerance):
     beta = np.einsum("ij,ij->i", np.cross(ax, c[s] - a[s]), normal[s]) / normal_sq
     gamma = np.einsum("ij,ij->i", np.cross(b[s] - a[s], ax), normal[s]) / normal_sq
     margin = config.GEOMETRIC_TOLERANCE
-    result[s] = (beta > margin) & (gamma > margin) & (beta + gamma < 1.0 - margin)
+    result[s] = (beta >= -margin) & (gamma >= -margin) & (beta + gamma <= 1.0 + margin)
     return result
 
 
 def find_self_intersections(vertices, faces, tolerance):
     """Pairs of triangles with no common vertex that cross each other.
 
-    Two such triangles intersect (transversally) when an edge of one passes
-    through the interior of the other. Coplanar overlaps and triangles that share
-    a vertex are not examined.
+    Two such triangles intersect transversally exactly when an edge of one passes
+    through the other (:func:`segments_cross_triangles`). Coplanar overlaps and
+    triangles that share a vertex are not examined.
 
     Parameters
     ----------
