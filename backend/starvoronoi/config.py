@@ -15,9 +15,9 @@ WELD_TOLERANCE = 1e-9
 SOLID_ANGLE_TOLERANCE = 1e-8
 """Absolute tolerance (steradians) on the total solid angle 4*pi of a metric."""
 
-CONE_TOLERANCE = 1e-12
-"""A point belongs to a metric cone when all its cone coordinates are at least
-``-CONE_TOLERANCE * |w|_1``; makes cone look-up robust on shared cone edges."""
+PLANE_TOLERANCE = 1e-9
+"""Two triangles of a domain lie in the same plane when their unit normals, and
+their plane offsets divided by the domain size, differ by less than this."""
 
 MAX_METRIC_VERTICES = 10_000
 """Largest accepted number of metric vertices; metrics are meant to be small."""

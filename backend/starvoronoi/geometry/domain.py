@@ -178,7 +178,7 @@ def _group_planes(normals, scaled_offsets):
         Plane index per triangle, numbered by first appearance.
     """
     features = np.column_stack([normals, scaled_offsets])
-    tolerance = config.WELD_TOLERANCE
+    tolerance = config.PLANE_TOLERANCE
     # Rounding to cells of half the tolerance collapses the many triangles of one
     # plane to a few keys; a k-d tree then merges keys closer than the tolerance
     # (a plane's triangles may straddle a cell border).
