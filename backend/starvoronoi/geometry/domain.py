@@ -72,8 +72,10 @@ class Domain:
         self._scale = float(np.linalg.norm(self.bounds[1] - self.bounds[0]))
 
         a, b, c = self._corners[:, 0], self._corners[:, 1], self._corners[:, 2]
-        # Divergence theorem with the origin as apex: signed tetrahedron volumes.
-        self.volume = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+        # Divergence theorem: signed volumes of tetrahedra with a common apex at
+        # the box centre (near the mesh, so little cancellation).
+        centre = 0.5 * (self.bounds[0] + self.bounds[1])
+        self.volume = float(np.einsum("ij,ij->i", a - centre, np.cross(b - centre, c - centre)).sum() / 6.0)
         if self.volume <= config.GEOMETRIC_TOLERANCE * self._scale**3:
             raise ValueError(
                 f"domain faces are oriented inward (enclosed volume {self.volume:.6g} is not positive)"
@@ -96,32 +98,16 @@ class Domain:
         )
         self.plane_normals = plane_normals / np.linalg.norm(plane_normals, axis=1, keepdims=True)
         self.plane_offsets = np.bincount(self.face_plane, weights=offsets) / count
-        self.is_convex = self._locally_convex(mesh.edges, mesh.face_edges, normals, offsets) and (
-            abs(ConvexHull(self.vertices).volume - self.volume)
-            <= config.GEOMETRIC_TOLERANCE * self._scale**3
+        # Locally convex everywhere and as large as its hull: the same as every
+        # vertex lying behind every face plane, in O(F log F) instead of O(F V).
+        self.is_convex = _is_locally_convex(
+            self.vertices, self.faces, mesh.face_edges, normals, offsets, config.GEOMETRIC_TOLERANCE * self._scale
+        ) and (
+            abs(ConvexHull(self.vertices).volume - self.volume) <= config.GEOMETRIC_TOLERANCE * self._scale**3
         )
         for array in (self.vertices, self.faces, self.plane_normals, self.plane_offsets, self.face_plane,
                       *self.bounds):
             array.flags.writeable = False
-
-    def _locally_convex(self, edges, face_edges, normals, offsets):
-        """Whether, across every edge, the neighbouring face bends away (not inward).
-
-        Together with the enclosed volume equalling the convex hull's volume this
-        is the same as every vertex lying behind every face plane, at a cost of
-        O(F log F) instead of O(F V).
-        """
-        # Half-edge k of face f runs faces[f, k] -> faces[f, k + 1]; its apex is the third vertex.
-        apex = self.faces[:, [2, 0, 1]]
-        order = np.argsort(face_edges.ravel(), kind="stable")
-        half_a, half_b = order[0::2], order[1::2]
-        face_a, face_b = half_a // 3, half_b // 3
-        apex_b = apex.ravel()[half_b]
-        apex_a = apex.ravel()[half_a]
-        height_b = np.einsum("ij,ij->i", normals[face_a], self.vertices[apex_b]) + offsets[face_a]
-        height_a = np.einsum("ij,ij->i", normals[face_b], self.vertices[apex_a]) + offsets[face_b]
-        limit = config.GEOMETRIC_TOLERANCE * self._scale
-        return bool(np.all(height_a <= limit) and np.all(height_b <= limit))
 
     def __repr__(self):
         return f"{type(self).__name__}({len(self.vertices)} vertices, {len(self.faces)} faces)"
@@ -160,6 +146,37 @@ class Domain:
         if points.ndim != 2 or points.shape[1] != 3:
             raise ValueError(f"points must be an (n, 3) array, got shape {points.shape}")
         return points
+
+
+def _is_locally_convex(vertices, faces, face_edges, normals, offsets, tolerance):
+    """Whether across every edge each face's far vertex lies on or behind the other face's plane.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float array
+    faces : (F, 3) int array
+    face_edges : (F, 3) int array
+        Edge index of each half-edge ``(faces[f, k], faces[f, (k + 1) % 3])``.
+    normals : (F, 3) float array
+        Unit outward face normals.
+    offsets : (F,) float array
+        Face plane offsets ``b`` in ``n . x + b = 0``.
+    tolerance : float
+        Absolute height above a plane still counted as on it.
+
+    Returns
+    -------
+    bool
+    """
+    # The vertex of face f opposite its half-edge k.
+    apex = faces[:, [2, 0, 1]].ravel()
+    # Sorting half-edges by edge puts the two sides of every edge next to each other.
+    order = np.argsort(face_edges.ravel(), kind="stable")
+    half_1, half_2 = order[0::2], order[1::2]
+    face_1, face_2 = half_1 // 3, half_2 // 3
+    height_2 = np.einsum("ij,ij->i", normals[face_1], vertices[apex[half_2]]) + offsets[face_1]
+    height_1 = np.einsum("ij,ij->i", normals[face_2], vertices[apex[half_1]]) + offsets[face_2]
+    return bool(np.all(height_1 <= tolerance) and np.all(height_2 <= tolerance))
 
 
 def _group_planes(normals, scaled_offsets):
