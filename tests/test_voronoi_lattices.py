@@ -296,9 +296,8 @@ def _type_names(d):
             break
     if names is None:
         pytest.skip("d.vertex_types are integer codes and no code -> name table is exposed")
-    if isinstance(names, dict):
-        return {str(names[int(t)]) for t in types}
-    return {str(names[int(t)]) for t in types}
+    codes = [int(t) for t in types if int(t) >= 0]  # negative: "no listed type"
+    return {str(names[t]) for t in codes}
 
 
 def test_every_vertex_type_occurs():
