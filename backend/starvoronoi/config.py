@@ -24,3 +24,12 @@ MAX_METRIC_VERTICES = 10_000
 
 MAX_DOMAIN_TRIANGLES = 1_000_000
 """Largest accepted number of domain triangles."""
+
+NEIGHBOUR_BATCH = 32
+"""Nearest sites first handed to a cell's construction; more are fetched (x4) when they cannot be ruled out."""
+
+MAX_PIECES_PER_CELL = 200_000
+"""Bound on the convex pieces one cell may be cut into: a safeguard against runaway input, never a hang."""
+
+MAX_TIE_SPLITS = 4
+"""How often a face bordering exactly tied sites may be split along their cone separators while labelling."""

@@ -1,5 +1,5 @@
 """The bounded diagram: construction (cell kernels), assembly and the ``Diagram`` result."""
 
-from .voronoi import VERTEX_TYPES, Diagram, voronoi
+from .bounded import VERTEX_TYPES, Diagram, voronoi
 
 __all__ = ["VERTEX_TYPES", "Diagram", "voronoi"]

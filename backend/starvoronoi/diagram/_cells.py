@@ -16,36 +16,7 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
-from ._polytope import box_polytope, clip, face_normal
-
-KIND_INTERFACE = 0
-KIND_BOUNDARY = 1
-
-
-@njit(cache=True)
-def _cone_distance(p, site, cone_inverse, first, last, tol):
-    """Star distance from ``site`` to ``p`` and the cone it falls in (cones ``first..last-1``)."""
-    rel0 = p[0] - site[0]
-    rel1 = p[1] - site[1]
-    rel2 = p[2] - site[2]
-    best_violation = -np.inf
-    best_cone = first
-    best_dist = 0.0
-    for c in range(first, last):
-        m = cone_inverse[c]
-        w0 = m[0, 0] * rel0 + m[0, 1] * rel1 + m[0, 2] * rel2
-        w1 = m[1, 0] * rel0 + m[1, 1] * rel1 + m[1, 2] * rel2
-        w2 = m[2, 0] * rel0 + m[2, 1] * rel1 + m[2, 2] * rel2
-        lowest = min(w0, min(w1, w2))
-        if lowest >= -tol:
-            return w0 + w1 + w2, c
-        # numerically on no cone: keep the least-violated one
-        if lowest > best_violation:
-            best_violation = lowest
-            best_cone = c
-            best_dist = w0 + w1 + w2
-    return best_dist, best_cone
-
+from ._polytope import box_polytope, clip
 
 @njit(cache=True)
 def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol):
@@ -151,7 +122,7 @@ def cell_pieces(i, sites, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, 
                             break
                 else:
                     # parallel cone functions: the difference is a constant; exact ties go to the lower index
-                    wins = offset > tol * dmax or (abs(offset) <= tol * dmax and k < i)
+                    wins = offset > tol or (abs(offset) <= tol and k < i)
                 if not wins:
                     continue
                 # the piece's part inside cone h of k
@@ -254,107 +225,3 @@ def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, lea
                 out.append(part)
                 out_cone.append(piece_cone[p])
     return out, out_cone
-
-
-@njit(cache=True)
-def _inside_domain(p, leaf_start, leaf_normal, leaf_offset, leaf_lo, leaf_hi):
-    for leaf in range(leaf_start.shape[0] - 1):
-        if np.any(p < leaf_lo[leaf]) or np.any(p > leaf_hi[leaf]):
-            continue
-        inside = True
-        for q in range(leaf_start[leaf], leaf_start[leaf + 1]):
-            n = leaf_normal[q]
-            if n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + leaf_offset[q] > 0.0:
-                inside = False
-                break
-        if inside:
-            return True
-    return False
-
-
-@njit(cache=True)
-def label_faces(i, pieces, piece_cone, sites, cone_offset, cone_inverse, site_rmax, neighbours,
-                leaf_start, leaf_normal, leaf_offset, leaf_lo, leaf_hi, probe, tol):
-    """Faces of the pieces that lie on the cell's surface, with what lies beyond them.
-
-    A face's label is read off a probe point just beyond an interior point of the face (``probe`` is the
-    step, a small length): outside the domain -> boundary; owned by another site ``j`` -> interface with
-    ``j`` (kept only for ``j > i``, the lower-index side carries every interface); owned by ``i`` -> internal.
-
-    Returns ``(pos, vertex_planes, poly_start, poly_vertices, labels)`` with ``labels (m, 5)`` rows
-    ``(kind, other_site, cone_i, cone_other, plane_id)``.
-    """
-    n_total_v = 0
-    n_total_fv = 0
-    n_total_f = 0
-    for p in range(len(pieces)):
-        n_total_v += pieces[p][0].shape[0]
-        n_total_fv += pieces[p][4].shape[0]
-        n_total_f += pieces[p][2].shape[0]
-    pos_out = np.empty((n_total_v, 3))
-    planes_out = np.empty((n_total_v, 3), dtype=np.int64)
-    start_out = np.zeros(n_total_f + 1, dtype=np.int64)
-    verts_out = np.empty(n_total_fv, dtype=np.int64)
-    labels = np.empty((n_total_f, 5), dtype=np.int64)
-    nv_out = 0
-    nf_out = 0
-    nfv_out = 0
-    site = sites[i]
-    for p in range(len(pieces)):
-        pos, vplanes, fplane, fstart, fverts = pieces[p]
-        f = piece_cone[p]
-        base = nv_out
-        for v in range(pos.shape[0]):
-            pos_out[nv_out] = pos[v]
-            planes_out[nv_out] = vplanes[v]
-            nv_out += 1
-        for face in range(fplane.shape[0]):
-            s, e = fstart[face], fstart[face + 1]
-            normal = face_normal(pos, fstart, fverts, face)
-            length = np.sqrt(np.sum(normal ** 2))
-            if length <= tol * tol:
-                continue
-            normal /= length
-            # an interior point with irregular weights, so that probes avoid symmetric features
-            point = np.zeros(3)
-            total = 0.0
-            for k in range(s, e):
-                w = 1.0 + 0.5 * (((k - s) * 0.6180339887498949) % 1.0)
-                point += w * pos[fverts[k]]
-                total += w
-            point /= total
-            probe_point = point + probe * normal
-            if not _inside_domain(probe_point, leaf_start, leaf_normal, leaf_offset, leaf_lo, leaf_hi):
-                kind = KIND_BOUNDARY
-                owner = i
-                owner_cone = f
-            else:
-                best, owner_cone = _cone_distance(probe_point, site, cone_inverse, cone_offset[i],
-                                                  cone_offset[i + 1], 1e-12)
-                owner = i
-                for kpos in range(neighbours.shape[0]):
-                    k = neighbours[kpos]
-                    gap = np.sqrt(np.sum((sites[k] - probe_point) ** 2))
-                    if gap > site_rmax[k] * best:
-                        continue
-                    dist, cone = _cone_distance(probe_point, sites[k], cone_inverse, cone_offset[k],
-                                                cone_offset[k + 1], 1e-12)
-                    if dist < best or (dist == best and k < owner):
-                        best = dist
-                        owner = k
-                        owner_cone = cone
-                if owner <= i:
-                    continue  # internal face, or carried by the lower-index neighbour
-                kind = KIND_INTERFACE
-            labels[nf_out, 0] = kind
-            labels[nf_out, 1] = owner
-            labels[nf_out, 2] = f
-            labels[nf_out, 3] = owner_cone
-            labels[nf_out, 4] = fplane[face]
-            for k in range(s, e):
-                verts_out[nfv_out] = base + fverts[k]
-                nfv_out += 1
-            nf_out += 1
-            start_out[nf_out] = nfv_out
-    return (pos_out[:nv_out], planes_out[:nv_out], start_out[:nf_out + 1].copy(), verts_out[:nfv_out].copy(),
-            labels[:nf_out].copy())

@@ -60,13 +60,17 @@ def weld(pos, tolerance):
 
 
 def _group_keys(labels, cell):
-    """One integer group per (cell, kind, other, cones) for interfaces and (cell, plane) for boundary."""
+    """Polygons of one group: same cell, kind, other cell, cones and supporting plane.
+
+    The plane is part of the key because with exactly tied distances (parallel cone functions) one cone
+    pair's interface can bend along cone separators; every group is then planar. Boundary polygons of a
+    cell are grouped per domain plane, whatever the cone.
+    """
     key = np.column_stack([cell, labels[:, 0], labels[:, 1], labels[:, 2], labels[:, 3], labels[:, 4]])
     boundary = labels[:, 0] == 1
     key[boundary, 2] = -1
     key[boundary, 3] = -1
     key[boundary, 4] = -1
-    key[~boundary, 5] = -1
     uniq, group = np.unique(key, axis=0, return_inverse=True)
     return uniq, group.ravel()
 

@@ -4,14 +4,15 @@ from dataclasses import dataclass, field
 
 import manifold3d
 import numpy as np
-from numba.typed import List
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from starvoronoi import config
 from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import Metric
 
-from . import _cells
+from . import _cells, _faces
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
 
@@ -43,6 +44,7 @@ class ConeTables:
     cone_site: np.ndarray
     cone_face: np.ndarray
     site_rmax: np.ndarray
+    grad_class: np.ndarray  # cones with equal gradients share a class (candidates for exact ties)
 
 
 def _cone_tables(metrics):
@@ -78,7 +80,15 @@ def _cone_tables(metrics):
         cone_site=np.repeat(np.arange(n_sites), counts).astype(np.int64),
         cone_face=np.concatenate([np.arange(c) for c in counts]).astype(np.int64),
         site_rmax=np.array([p[6] for p in parts], dtype=float),
+        grad_class=_gradient_classes(np.concatenate([p[2] for p in parts])),
     )
+
+
+def _gradient_classes(grad):
+    """Class ids of cone gradients that agree to 1e-12 (relative): only such cones can tie exactly."""
+    scale = np.abs(grad).max()
+    rounded = np.round(grad / (scale * 1e-12)).astype(np.int64)
+    return np.unique(rounded, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
 
 
 @dataclass
@@ -173,6 +183,7 @@ class PlaneTable:
     box_offset: np.ndarray
     domain_normal: np.ndarray
     domain_offset: np.ndarray
+    scale: float
 
     def coefficients(self, plane_ids):
         """``(normals (m, 3), offsets (m,))`` of the planes ``plane_ids`` (not normalised)."""
@@ -294,21 +305,21 @@ def voronoi(sites, metrics, domain):
         domain_offset = domain.plane_offsets
     box = box_leaves(bbox_lo, bbox_hi)
     ids = PlaneIds(n_boundary, len(cones.sep_site), int(cones.cone_offset[-1]))
-    planes = PlaneTable(ids, cones, sites, box.normal, box.offset, domain_normal, domain_offset)
+    planes = PlaneTable(ids, cones, sites, box.normal, box.offset, domain_normal, domain_offset, scale)
 
-    soup = _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain.is_box, tol, scale)
+    soup = _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol)
     protected_fn = _protect_boundary_cone_changes(soup, ids, cones)
     result = assemble(soup, weld_tol, protected_fn, _triangulate)
     return _diagram(result, soup, sites, metrics, domain, planes, ids, cones)
 
 
-def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, is_box, tol, scale):
+def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol):
+    """Pieces of every cell, their faces matched into labelled interface and boundary polygons."""
     n_sites = len(sites)
     tree = cKDTree(sites)
     rmax_all = float(cones.site_rmax.max())
     bbox_ids = np.arange(6, dtype=np.int64)
-    probe = 1e-7 * scale
-    parts = []
+    faces = []
     k_default = min(n_sites, config.NEIGHBOUR_BATCH)
     for i in range(n_sites):
         k = k_default
@@ -335,27 +346,93 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, is_box, tol, scale
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == 3:
             raise ValueError(f"cell {i} needs more than {config.MAX_PIECES_PER_CELL} convex pieces")
-        if not is_box:
+        if not domain.is_box:
             pieces, piece_cone = _cells.clip_to_leaves(pieces, piece_cone, leaves.start, leaves.normal,
                                                        leaves.offset, leaves.plane_id, leaves.lo, leaves.hi,
                                                        tol)
-        labelled = _cells.label_faces(i, pieces, piece_cone, sites, cones.cone_offset, cones.inverse,
-                                      cones.site_rmax, neighbours, leaves.start, leaves.normal, leaves.offset,
-                                      leaves.lo, leaves.hi, probe, tol)
-        parts.append(labelled)
-    offsets = np.cumsum([0] + [len(p[0]) for p in parts])
-    poly_offsets = np.cumsum([0] + [len(p[3]) for p in parts])
-    pos = np.concatenate([p[0] for p in parts])
-    vertex_planes = np.concatenate([p[1] for p in parts])
-    poly_start = np.concatenate([[0]] + [p[2][1:] + poly_offsets[k] for k, p in enumerate(parts)])
-    poly_vertices = np.concatenate([p[3] + offsets[k] for k, p in enumerate(parts)])
-    labels = np.concatenate([p[4] for p in parts])
-    cell = np.concatenate([np.full(len(p[4]), k, dtype=np.int64) for k, p in enumerate(parts)])
-    vertex_cell = np.concatenate([np.full(len(p[0]), k, dtype=np.int64) for k, p in enumerate(parts)])
-    soup = FaceSoup(pos, vertex_planes, poly_start.astype(np.int64), poly_vertices.astype(np.int64), labels,
-                    cell)
-    soup.vertex_cell = vertex_cell
+        faces.append(_faces.piece_faces(pieces, piece_cone, tol) + (i,))
+    faces.append(_domain_faces(domain, ids) + (-1,))
+    start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = _concatenate_faces(faces)
+    cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
+    poly_start, poly_pts, poly_vpl, labels = _faces.match_faces(
+        start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster, sign, tol)
+    # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
+    soup = FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
+                    labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
+    soup.vertex_cell = np.repeat(labels[:, 1], np.diff(poly_start))
     return soup
+
+
+def _concatenate_faces(faces):
+    starts, rows = [np.zeros(1, dtype=np.int64)], 0
+    for f in faces:
+        starts.append(f[0][1:] + rows)
+        rows += len(f[1])
+    cells = [np.full(len(f[4]), f[7], dtype=np.int64) for f in faces]
+    return (np.concatenate(starts), np.concatenate([f[1] for f in faces]),
+            np.concatenate([f[2] for f in faces]), np.concatenate([f[3] for f in faces]),
+            np.concatenate([f[4] for f in faces]), np.concatenate([f[5] for f in faces]),
+            np.concatenate([f[6] for f in faces]), np.concatenate(cells))
+
+
+def _domain_faces(domain, ids):
+    """The domain's triangles as face records (plane ids as the construction names them)."""
+    tri = domain.faces
+    corners = domain.vertices[tri]
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    if domain.is_box:
+        axis = np.argmax(np.abs(normal), axis=1)
+        plane = 2 * axis + (normal[np.arange(len(tri)), axis] > 0)
+    else:
+        plane = 6 + domain.face_plane
+    plane = plane.astype(np.int64)
+    # the plane across each triangle edge, and three planes through each domain vertex
+    edge_key = {}
+    for t, (a, b, c) in enumerate(tri):
+        for u, v in ((a, b), (b, c), (c, a)):
+            edge_key[(u, v)] = t
+    epl = np.array([[plane[edge_key[(v, u)]] for u, v in ((a, b), (b, c), (c, a))] for a, b, c in tri],
+                   dtype=np.int64).ravel()
+    vertex_planes = [[] for _ in range(len(domain.vertices))]
+    for t, corner in enumerate(tri):
+        for v in corner:
+            if plane[t] not in vertex_planes[v]:
+                vertex_planes[v].append(plane[t])
+    vp = np.array([(p + p + p)[:3] for p in vertex_planes], dtype=np.int64)
+    vpl = vp[tri.ravel()]
+    start = np.arange(0, 3 * len(tri) + 1, 3, dtype=np.int64)
+    return (start, corners.reshape(-1, 3).copy(), vpl, epl, plane, np.full(len(tri), -1, dtype=np.int64),
+            normal)
+
+
+def _plane_clusters(planes, face_plane, normal, tol):
+    """Geometric plane of each face (planes with different ids can coincide) and its orientation sign.
+
+    Plane ids are clustered by their closed-form coefficients, not by the faces' vertices, so that small
+    faces are put on the right plane.
+    """
+    uniq, inverse = np.unique(face_plane, return_inverse=True)
+    n, b = planes.coefficients(uniq)
+    length = np.linalg.norm(n, axis=1)
+    n = n / length[:, None]
+    b = b / length
+    coeff = np.column_stack([n, b / planes.scale])
+    tree = cKDTree(coeff)
+    pairs = [tree.query_pairs(config.PLANE_TOLERANCE, output_type="ndarray")]
+    # opposite orientations of one plane
+    opposite = tree.query_ball_point(-coeff, config.PLANE_TOLERANCE)
+    pairs.append(np.array([(p, q) for p, qs in enumerate(opposite) for q in qs if q != p],
+                          dtype=np.int64).reshape(-1, 2))
+    pairs = np.vstack(pairs)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(uniq), len(uniq)))
+    _, cluster = connected_components(graph, directed=False)
+    representative = np.zeros(cluster.max() + 1, dtype=np.int64)
+    representative[cluster[::-1]] = np.arange(len(uniq))[::-1]
+    reference = n[representative[cluster]]
+    face_reference = reference[inverse.ravel()]
+    sign = np.where(np.einsum("ij,ij->i", normal, face_reference) > 0, 1, -1).astype(np.int64)
+    return cluster[inverse.ravel()].astype(np.int64), sign
 
 
 def _protect_boundary_cone_changes(soup, ids, cones):
@@ -404,7 +481,7 @@ def _diagram(result, soup, sites, metrics, domain, planes, ids, cones):
     renumber = -np.ones(len(result.vertices), dtype=np.int64)
     renumber[used] = np.arange(len(used))
     tri = renumber[tri]
-    is_interface = labels[:, 0] == _cells.KIND_INTERFACE
+    is_interface = labels[:, 0] == _faces.KIND_INTERFACE
     interfaces = tri[is_interface]
     interface_sites = np.column_stack([cell[is_interface], labels[is_interface, 1]])
     interface_cones = np.column_stack([cones.cone_face[labels[is_interface, 2]],
