@@ -1,0 +1,1 @@
+"""Shell mechanics and periodic homogenization (paper §3.3–3.5, math.md §6)."""

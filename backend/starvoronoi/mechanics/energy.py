@@ -1,0 +1,205 @@
+"""Energy, gradient and sparse Hessian of a periodic shell (math.md §6).
+
+Degrees of freedom ``q = [y (nf, 3) raveled, t (6,)]``: the positions of the free
+vertices (m) and six strain parameters with ``vec(F) = pmat @ t`` (``pmat`` chooses how
+``F`` is parametrized, see :mod:`.homogenization`). The Hessian is a block sparse
+(3x3 blocks) matrix over ``nf + 2`` block nodes, the last two holding ``t``; its
+pattern is fixed once, and each assembly only fills the blocks.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from starvoronoi.mechanics import _shell_kernels as kernels
+from starvoronoi.mechanics.periodic import topology as periodic_topology
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The energy of one configuration and, on request, its derivatives.
+
+    Attributes
+    ----------
+    stretch, bend : float
+        Membrane and bending energies, J.
+    gradient : (n_dofs,) float array or None
+        ``dU/dq`` (N for positions, J for ``t``).
+    hessian : (n_dofs, n_dofs) scipy.sparse.bsr_matrix or None
+        ``d^2U/dq^2``.
+    """
+
+    stretch: float
+    bend: float
+    gradient: np.ndarray = None
+    hessian: sp.bsr_matrix = None
+
+    @property
+    def energy(self):
+        """Total elastic energy, J."""
+        return self.stretch + self.bend
+
+
+def _element_nodes(elements, n_free):
+    """Block nodes ``(ne, k + 2)`` of each element: its slots' free vertices, then the ``t`` blocks (-1 if unshifted)."""
+    ne, k = elements.source.shape
+    shifted = np.any(elements.shift != 0, axis=(1, 2))
+    nodes = np.full((ne, k + 2), -1, dtype=np.int64)
+    nodes[:, :k] = elements.source
+    nodes[shifted, k] = n_free
+    nodes[shifted, k + 1] = n_free + 1
+    return nodes
+
+
+class ShellEnergy:
+    """The discrete shell energy of a periodic cell.
+
+    Parameters
+    ----------
+    shell : PeriodicShell
+    material : Material
+    """
+
+    def __init__(self, shell, material):
+        self.shell = shell
+        self.material = material
+        self.topology = periodic_topology(shell)
+        top = self.topology
+        self.n_free = top.free.size
+        self.n_dofs = 3 * self.n_free + 6
+        self._params = {
+            kernels.MEMBRANE: np.array([material.stretch_stiffness, material.poisson_ratio]),
+            kernels.HINGE: np.array([material.bending_stiffness, 0.0]),
+        }
+        self._elements = {kernels.MEMBRANE: top.membranes, kernels.HINGE: top.hinges}
+        self._constants = {
+            kind: kernels.all_constants(np.ascontiguousarray(el.rest), kind, self._params[kind])
+            for kind, el in self._elements.items()
+        }
+        self._build_pattern()
+
+    def _build_pattern(self):
+        nb = self.n_free + 2
+        nodes = {kind: _element_nodes(el, self.n_free) for kind, el in self._elements.items()}
+        codes = [np.arange(nb) * (nb + 1)]  # diagonal blocks, always present
+        t_nodes = np.array([nb - 2, nb - 1])
+        codes.append((t_nodes[:, None] * nb + t_nodes[None, :]).ravel())
+        pair_codes = {}
+        for kind, nd in nodes.items():
+            r = nd[:, :, None]
+            c = nd[:, None, :]
+            valid = (r >= 0) & (c >= 0)
+            pc = np.where(valid, r * nb + c, -1)
+            pair_codes[kind] = pc
+            codes.append(pc[valid])
+        unique = np.unique(np.concatenate(codes))
+        rows = unique // nb
+        self._indices = (unique % nb).astype(np.int64)
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=nb))]).astype(np.int64)
+        self._n_blocks = unique.size
+        self._block_map = {}
+        for kind, pc in pair_codes.items():
+            bm = np.searchsorted(unique, pc)
+            bm[pc < 0] = -1
+            self._block_map[kind] = np.ascontiguousarray(bm, dtype=np.int64)
+        self._diagonal_blocks = np.searchsorted(unique, np.arange(nb) * (nb + 1))
+
+    # -------------------------------------------------------------------------------- evaluation
+
+    def positions(self, y, F):
+        """Deformed positions of all mesh vertices ``(nv, 3)`` from free positions ``y (nf, 3)`` and ``F``."""
+        top = self.topology
+        return y[top.vertex_free] + self.shell.size * self.shell.periodic_shift @ np.asarray(F).T
+
+    def evaluate(self, y, F, pmat, order=2, project=False):
+        """Energy and, for ``order`` 1 and 2, gradient and Hessian at ``(y, F)``.
+
+        Parameters
+        ----------
+        y : (nf, 3) float array
+            Free vertex positions, m.
+        F : (3, 3) float array
+            Deformation gradient; must equal ``reshape(pmat @ t, (3, 3))`` for the ``t``
+            the derivatives are taken with respect to.
+        pmat : (9, 6) float array
+        order : int
+        project : bool
+            Project every element Hessian onto the positive semidefinite cone.
+
+        Returns
+        -------
+        Evaluation
+        """
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        F = np.ascontiguousarray(F, dtype=np.float64)
+        pmat = np.ascontiguousarray(pmat, dtype=np.float64)
+        gradient = np.zeros(self.n_dofs) if order >= 1 else np.zeros(0)
+        data = np.zeros((self._n_blocks if order >= 2 else 0, 3, 3))
+        energies = {}
+        for kind, el in self._elements.items():
+            energies[kind] = kernels.assemble(
+                kind, el.source, el.shift, self._constants[kind], y, F, self.shell.size, pmat,
+                order, project, self._block_map[kind], data, gradient,
+            )
+        hessian = None
+        if order >= 2:
+            nb = self.n_free + 2
+            hessian = sp.bsr_matrix((data, self._indices, self._indptr), shape=(3 * nb, 3 * nb))
+        return Evaluation(
+            stretch=energies[kernels.MEMBRANE],
+            bend=energies[kernels.HINGE],
+            gradient=gradient if order >= 1 else None,
+            hessian=hessian,
+        )
+
+    def rest_derivatives(self, y, F, pmat, gauge=()):
+        """Derivatives with respect to the rest positions ``X (nv, 3)`` of all mesh vertices.
+
+        Parameters
+        ----------
+        y, F, pmat
+            As for :meth:`evaluate`.
+        gauge : sequence of int
+            Free vertices (indices into ``topology.free``) held at their rest positions:
+            their slots move with ``X`` too.
+
+        Returns
+        -------
+        rest_gradient : (nv, 3) float array
+            Partial ``dU/dX`` at fixed free degrees of freedom, N.
+        mixed : (n_dofs, 3 nv) scipy.sparse.csr_matrix
+            ``d^2U / dq dX`` (columns ``3 v + c``), N/m or N.
+        """
+        top = self.topology
+        nv = self.shell.rest_vertices.shape[0]
+        gauge_vertex = np.full(self.n_free, -1, dtype=np.int64)
+        gauge = np.asarray(gauge, dtype=np.int64)
+        gauge_vertex[gauge] = top.free[gauge]
+        rest_gradient = np.zeros(3 * nv)
+        parts = []
+        for kind, el in self._elements.items():
+            ne, k = el.source.shape
+            shifted = np.any(el.shift != 0, axis=(1, 2))
+            n_gauge = np.sum(gauge_vertex[el.source] >= 0, axis=1)
+            size = int(np.sum((3 * k + 6 * shifted) * 3 * (k + n_gauge)))
+            rows = np.empty(size, dtype=np.int64)
+            cols = np.empty(size, dtype=np.int64)
+            vals = np.empty(size)
+            count = kernels.assemble_rest(
+                kind, el.source, el.shift, np.ascontiguousarray(el.rest), el.rest_vertex, self._constants[kind],
+                self._params[kind], np.ascontiguousarray(y, dtype=np.float64), np.ascontiguousarray(F, dtype=np.float64),
+                self.shell.size, np.ascontiguousarray(pmat, dtype=np.float64), gauge_vertex, rows, cols, vals,
+                rest_gradient,
+            )
+            parts.append((rows[:count], cols[:count], vals[:count]))
+        rows, cols, vals = (np.concatenate(p) for p in zip(*parts))
+        mixed = sp.coo_matrix((vals, (rows, cols)), shape=(self.n_dofs, 3 * nv)).tocsr()
+        return rest_gradient.reshape(nv, 3), mixed
+
+    # -------------------------------------------------------------------------------- masking
+
+    def diagonal_positions(self, dofs):
+        """``(block, i)`` of the diagonal entries of the given dofs in the Hessian's block data."""
+        dofs = np.asarray(dofs, dtype=np.int64)
+        return self._diagonal_blocks[dofs // 3], dofs % 3

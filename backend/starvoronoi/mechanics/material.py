@@ -1,0 +1,53 @@
+"""Shell material: Young's modulus, Poisson's ratio and thickness (paper §3.3, math.md §6)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Material:
+    """An isotropic, linearly elastic (StVK) shell material.
+
+    Parameters
+    ----------
+    youngs_modulus : float
+        Young's modulus ``E`` in Pa; the paper uses 1 GPa.
+    poisson_ratio : float
+        Poisson's ratio ``nu``, in ``(-1, 0.5)``; the paper uses 0.45.
+    thickness : float
+        Shell thickness ``h`` in m; the paper uses 0.3 mm.
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite, ``E <= 0``, ``h <= 0`` or ``nu`` is outside ``(-1, 0.5)``.
+    """
+
+    youngs_modulus: float = 1e9
+    poisson_ratio: float = 0.45
+    thickness: float = 3e-4
+
+    def __post_init__(self):
+        for name in ("youngs_modulus", "poisson_ratio", "thickness"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not np.isscalar(value) or not np.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.youngs_modulus <= 0:
+            raise ValueError(f"youngs_modulus must be positive, got {self.youngs_modulus}")
+        if self.thickness <= 0:
+            raise ValueError(f"thickness must be positive, got {self.thickness}")
+        # Outside (-1, 1/2) the isotropic material has no positive-definite energy.
+        if not -1.0 < self.poisson_ratio < 0.5:
+            raise ValueError(f"poisson_ratio must lie in (-1, 0.5), got {self.poisson_ratio}")
+
+    @property
+    def stretch_stiffness(self):
+        """``k_s = E h / (2 (1 - nu^2))`` in N/m (paper Eq. 5)."""
+        return self.youngs_modulus * self.thickness / (2.0 * (1.0 - self.poisson_ratio**2))
+
+    @property
+    def bending_stiffness(self):
+        """``k_b = E h^3 / (24 (1 - nu^2))`` in J (paper Eq. 7)."""
+        return self.youngs_modulus * self.thickness**3 / (24.0 * (1.0 - self.poisson_ratio**2))

@@ -1,0 +1,281 @@
+"""Sparse factorization with an inertia check, and Newton's method with line search.
+
+The linear solver is SciPy's SuperLU in symmetric mode (a symmetric fill-reducing
+ordering, diagonal pivots only). For a symmetric matrix factored that way the signs of
+``U``'s diagonal are the signs of its eigenvalues (Sylvester's law of inertia), so each
+factorization also certifies whether the Hessian is positive definite.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import LinearOperator, eigsh, splu
+
+
+def lowest_mode(matrix, metric, shift=1e-8):
+    """Eigenvector of the most negative eigenvalue of ``matrix v = lambda diag(metric) v``, or None if none is negative.
+
+    Shift-invert Lanczos around ``-sigma diag(metric)``, with the smallest
+    ``sigma = shift * 100^k`` that makes the shifted matrix positive definite: every
+    eigenvalue then lies above ``-sigma``, and the nearest one is the lowest.
+
+    Parameters
+    ----------
+    matrix : (n, n) scipy.sparse matrix
+        Symmetric.
+    metric : (n,) float array
+        Positive weights of the eigenproblem.
+    shift : float
+        First relative shift tried.
+
+    Returns
+    -------
+    (n,) float array or None
+    """
+    metric_matrix = sp.diags(metric)
+    sigma = shift
+    while sigma < 1e8:
+        fac = Factorization(matrix + sigma * metric_matrix)
+        if fac.positive_definite:
+            break
+        sigma *= 100.0
+    else:
+        return None
+    if sigma == shift:
+        return None  # positive definite up to the first shift: nothing to escape along
+    n = matrix.shape[0]
+    inverse = LinearOperator((n, n), matvec=fac.solve, dtype=np.float64)
+    values, vectors = eigsh(matrix, k=1, M=metric_matrix, sigma=-sigma, OPinv=inverse, which="LM")
+    return vectors[:, 0] if values[0] < 0 else None
+
+
+class Factorization:
+    """A sparse LU factorization of a symmetric matrix that knows whether the matrix is positive definite.
+
+    Parameters
+    ----------
+    matrix : (n, n) scipy.sparse matrix
+        Symmetric.
+
+    Attributes
+    ----------
+    positive_definite : bool
+        True when every pivot is positive (certified by the inertia of the symmetric
+        factorization); False for singular, indefinite or pivoted factorizations.
+    """
+
+    def __init__(self, matrix):
+        matrix = sp.csc_matrix(matrix)
+        try:
+            self._lu = splu(
+                matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True, Equil=False)
+            )
+        except RuntimeError:  # exactly singular
+            self._lu = None
+            self.positive_definite = False
+            return
+        symmetric_pivots = np.array_equal(self._lu.perm_r, self._lu.perm_c)
+        self.positive_definite = bool(symmetric_pivots and np.all(self._lu.U.diagonal() > 0))
+
+    def solve(self, rhs):
+        """``matrix^-1 rhs`` for ``rhs (n,)`` or ``(n, r)``."""
+        if self._lu is None:
+            raise np.linalg.LinAlgError("the matrix is singular")
+        return self._lu.solve(np.asarray(rhs, dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Settings of :func:`minimize`.
+
+    Attributes
+    ----------
+    tolerance : float
+        Converged when the scaled gradient's largest entry is at most this (see
+        :func:`minimize`) and the last step used a positive definite exact Hessian.
+    max_iterations : int
+        Newton steps before giving up.
+    armijo : float
+        Sufficient-decrease constant of the backtracking line search.
+    max_backtracks : int
+        Step halvings before the line search gives up.
+    initial_shift : float
+        First diagonal shift (relative to the dof scales) tried when even the projected
+        Hessian is not positive definite; multiplied by 100 until it is.
+    max_saddle_escapes : int
+        Times a stationary point whose Hessian is indefinite (e.g. a flat wall past its
+        buckling load) may be left along a direction of negative curvature.
+    saddle_step : float
+        Largest dof move of the first escape trial, in dof scales (m: cell sizes).
+    """
+
+    tolerance: float = 1e-9
+    max_iterations: int = 100
+    armijo: float = 1e-4
+    max_backtracks: int = 40
+    initial_shift: float = 1e-8
+    max_saddle_escapes: int = 5
+    saddle_step: float = 0.05
+
+
+@dataclass
+class NewtonResult:
+    """Outcome of :func:`minimize`.
+
+    Attributes
+    ----------
+    q : (n,) float array
+        Final iterate.
+    energy : float
+        Objective there.
+    iterations : int
+        Newton steps taken.
+    residual : float
+        Largest scaled gradient entry at ``q``.
+    converged : bool
+    message : str
+        Why the iteration stopped.
+    timings : dict
+        Seconds spent in ``"assembly"``, ``"factorization"``, ``"solve"`` and
+        ``"line_search"``, and the count of ``"factorizations"``.
+    """
+
+    q: np.ndarray
+    energy: float
+    iterations: int
+    residual: float
+    converged: bool
+    message: str
+    timings: dict = field(default_factory=dict)
+
+
+def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
+    """Minimize a smooth function by Newton's method with a backtracking line search.
+
+    Each step uses the exact Hessian if its factorization is positive definite; otherwise
+    the Hessian with every element contribution projected to be positive semidefinite,
+    with a growing diagonal shift if that is still not positive definite.
+
+    Parameters
+    ----------
+    objective : callable
+        ``objective(q, order, project) -> (energy, gradient, hessian)``; ``order`` 0 needs
+        only the energy, 2 all three (gradient zero and Hessian identity on fixed dofs).
+    q0 : (n,) float array
+        Start.
+    dof_scale : (n,) float array
+        Typical magnitude of each dof (m for positions, 1 for strains): the residual is
+        ``max |gradient * dof_scale| / energy_scale``.
+    energy_scale : float
+        Typical energy, J.
+    options : NewtonOptions
+
+    Returns
+    -------
+    NewtonResult
+    """
+    timings = dict(assembly=0.0, factorization=0.0, solve=0.0, line_search=0.0, factorizations=0)
+    # Diagonal shift in the units of the Hessian: energy_scale / dof_scale^2.
+    shift_diagonal = energy_scale / dof_scale**2
+
+    def evaluate(q, project=False):
+        start = time.perf_counter()
+        out = objective(q, 2, project)
+        timings["assembly"] += time.perf_counter() - start
+        return out
+
+    def factorize(matrix):
+        start = time.perf_counter()
+        fac = Factorization(matrix)
+        timings["factorization"] += time.perf_counter() - start
+        timings["factorizations"] += 1
+        return fac
+
+    def escape(q, energy, hessian):
+        """A lower point along the Hessian's lowest (negative-curvature) mode, or None."""
+        start = time.perf_counter()
+        direction = lowest_mode(hessian, shift_diagonal)
+        timings["saddle_escape"] = timings.get("saddle_escape", 0.0) + time.perf_counter() - start
+        if direction is None:
+            return None
+        direction = direction / np.max(np.abs(direction) / dof_scale)
+        alpha = options.saddle_step
+        for _ in range(options.max_backtracks):
+            trials = [q + alpha * direction, q - alpha * direction]
+            values = [objective(trial, 0, False)[0] for trial in trials]
+            best = int(np.nanargmin(values)) if np.any(np.isfinite(values)) else 0
+            if np.isfinite(values[best]) and values[best] < energy - 1e-12 * (abs(energy) + energy_scale):
+                return trials[best]
+            alpha *= 0.5
+        return None
+
+    q = np.array(q0, dtype=np.float64)
+    energy, gradient, hessian = evaluate(q)
+    certified = False  # whether the last step used a positive definite exact Hessian
+    message = "maximum number of iterations reached"
+    converged = False
+    iterations = 0
+    escapes = 0
+    while True:
+        residual = float(np.max(np.abs(gradient * dof_scale)) / energy_scale) if np.isfinite(energy) else np.inf
+        if not np.isfinite(residual):
+            message = "energy or gradient not finite"
+            break
+        fac = None
+        if residual <= options.tolerance and not certified:
+            fac = factorize(hessian)
+            certified = fac.positive_definite
+            if not certified:
+                lower = escape(q, energy, hessian) if escapes < options.max_saddle_escapes else None
+                if lower is None:
+                    message = "stationary point whose Hessian is not positive definite (not a strict minimum)"
+                    break
+                escapes += 1
+                q = lower
+                energy, gradient, hessian = evaluate(q)
+                continue
+        if residual <= options.tolerance and certified:
+            converged, message = True, "converged"
+            break
+        if iterations >= options.max_iterations:
+            break
+        fac = fac or factorize(hessian)
+        exact = fac.positive_definite
+        if not exact:
+            _, _, projected = evaluate(q, project=True)
+            fac = factorize(projected)
+            mu = options.initial_shift
+            while not fac.positive_definite and mu < 1e4:
+                fac = factorize(projected + sp.diags(mu * shift_diagonal))
+                mu *= 100.0
+            if not fac.positive_definite:
+                message = "could not make the Hessian positive definite"
+                break
+        start = time.perf_counter()
+        step = -fac.solve(gradient)
+        timings["solve"] += time.perf_counter() - start
+        slope = float(gradient @ step)
+        start = time.perf_counter()
+        alpha, accepted = 1.0, False
+        # Below this the energy difference drowns in rounding: a positive definite Newton step is trusted.
+        negligible = -slope < 1e-13 * (abs(energy) + energy_scale)
+        for _ in range(options.max_backtracks):
+            trial, _, _ = objective(q + alpha * step, 0, False)
+            if np.isfinite(trial) and (trial <= energy + options.armijo * alpha * slope or (negligible and alpha == 1.0)):
+                accepted = True
+                break
+            alpha *= 0.5
+        timings["line_search"] += time.perf_counter() - start
+        if not accepted:
+            message = "line search failed"
+            break
+        q = q + alpha * step
+        iterations += 1
+        certified = exact and alpha == 1.0
+        energy, gradient, hessian = evaluate(q)
+    return NewtonResult(
+        q=q, energy=float(energy), iterations=iterations, residual=residual, converged=converged,
+        message=message, timings=timings,
+    )
