@@ -46,7 +46,8 @@ def fcc(k=3):
 
 def assert_well_posed(sites, metric, domain):
     """Precondition of a test case: no full-dimensional ties (else no diagram exists)."""
-    assert naive.tie_fraction(sites, metric, domain, n_points=500) == 0.0
+    frac = naive.tie_fraction(sites, metric, domain, n_points=2000)
+    assert frac == 0.0, f"ill-posed test case: {frac:.1%} of the domain is tied between two sites"
 
 
 def cells_touching(d, vertex):
@@ -71,6 +72,7 @@ def vertex_at(d, p, tol=1e-9):
 def test_sc_lattice_cells_are_unit_cubes(shape):
     sites, box = sc(3)
     m = METRICS[shape]()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     np.testing.assert_allclose(stats["volumes"], 1.0, rtol=1e-9)
@@ -96,6 +98,7 @@ def test_sc_lattice_small_spacing_unrepresentable(shape):
     a = 0.01
     sites, box = sc(3, a=a, offset=0.003)
     m = METRICS[shape]()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     np.testing.assert_allclose(stats["volumes"], a**3, rtol=1e-9)
@@ -105,6 +108,7 @@ def test_sc_lattice_cube_rotated_by_right_angle():
     # a cube metric rotated by pi/2: the same cube up to 1e-16 noise in its vertices
     sites, box = sc(3)
     m = sv.Metric.cube().rotated([np.pi / 2, 0.0, np.pi / 2])
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     np.testing.assert_allclose(stats["volumes"], 1.0, rtol=1e-9)
@@ -146,6 +150,7 @@ def test_bcc_inner_cells_have_equal_volume_icosahedra():
     # the box are equivalent, so their cells are congruent
     sites, box = bcc(4)
     m = sv.Metric.icosahedron()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     # the central body-centred site (1.5,1.5,1.5) and a lattice corner's cell:
@@ -176,6 +181,7 @@ def test_two_sites_bisector_is_the_mid_plane(shape):
     sites = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]])
     box = sv.Box([0, 0, 0], [2, 1, 1])
     m = METRICS[shape]()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     np.testing.assert_allclose(stats["volumes"], [1.0, 1.0], rtol=1e-9)
@@ -188,6 +194,7 @@ def test_bisector_on_a_cone_separator_of_a_third_site():
     sites = np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5], [1.0, 0.5, 0.9]])
     box = sv.Box([0, 0, 0], [2, 1, 1])
     m = sv.Metric.octahedron()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     naive.check_diagram(d, sites, m, box)
 
@@ -198,6 +205,7 @@ def test_coplanar_sites():
     sites = np.c_[rng.uniform(0.05, 0.95, (12, 2)), np.full(12, 0.5)]
     box = sv.Box([0, 0, 0], [1, 1, 1])
     for m in (sv.Metric.octahedron(), sv.Metric.icosahedron()):
+        assert_well_posed(sites, m, box)
         d = sv.voronoi(sites, m, box)
         naive.check_diagram(d, sites, m, box)
 
@@ -206,6 +214,7 @@ def test_collinear_sites_octahedra():
     sites = np.c_[np.linspace(0.1, 0.9, 6), np.full(6, 0.5), np.full(6, 0.5)]
     box = sv.Box([0, 0, 0], [1, 1, 1])
     m = sv.Metric.octahedron()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     np.testing.assert_allclose(stats["volumes"][1:-1], 0.16, rtol=1e-9)
@@ -235,15 +244,17 @@ def test_domain_face_on_a_bisector_three_sites():
     sites = np.array([[0.0, 0.0, 0.0], [2.0, 1.0, 0.0], [-0.5, 2.5, 0.5]])
     dom = notched_domain()
     m = sv.Metric.octahedron()
+    assert_well_posed(sites, m, dom)
     d = sv.voronoi(sites, m, dom)
     naive.check_diagram(d, sites, m, dom)
 
 
 def test_domain_face_on_a_cone_separator():
     # site (0.5, 1, 0) with the octahedron has the cone separator x = 0.5: the notch face
-    sites = np.array([[0.5, 1.0, 0.0], [-0.5, -0.5, 0.2], [2.0, 0.0, -0.3], [-0.5, 2.5, 0.5]])
+    sites = np.array([[0.5, 1.0, 0.0], [-0.5, -0.5, 0.2], [2.0, 0.0, -0.3], [-0.5, 2.6, 0.45]])
     dom = notched_domain()
     m = sv.Metric.octahedron()
+    assert_well_posed(sites, m, dom)
     d = sv.voronoi(sites, m, dom)
     naive.check_diagram(d, sites, m, dom)
 
@@ -258,23 +269,36 @@ def test_sites_symmetric_about_the_domain_centre(shape):
     sites = np.vstack([half, 1.0 - half])  # mirrored through (0.5, 0.5, 0.5)
     box = sv.Box([0, 0, 0], [1, 1, 1])
     m = METRICS[shape]()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     v = stats["volumes"]
     np.testing.assert_allclose(v[:8], v[8:], rtol=1e-9)
 
 
-def test_sites_mirror_symmetric_in_the_domain():
-    # mirror x -> 1 - x: mirror-symmetric metrics (library icosahedron has the
-    # coordinate planes as mirrors) give mirrored cells of equal volume
+@pytest.mark.parametrize("shape", ["octahedron", "subdivided_octahedron"])
+def test_sites_mirror_symmetric_in_the_domain(shape):
+    # mirror x -> 1 - x with x-mirror-symmetric metrics: mirrored cells have equal
+    # volume. (Not the library icosahedron or cube: they have faces whose normal
+    # is perpendicular to x, so a site and its mirror image tie on whole regions
+    # and no diagram is defined there; assert_well_posed guards that.)
     rng = np.random.default_rng(5)
     half = rng.uniform(0.05, 0.45, (8, 3)) * [1, 2, 2]
     sites = np.vstack([half, half * [-1, 1, 1] + [1, 0, 0]])
     box = sv.Box([0, 0, 0], [1, 1, 1])
-    m = sv.Metric.icosahedron()
+    m = METRICS[shape]()
+    assert_well_posed(sites, m, box)
     d = sv.voronoi(sites, m, box)
     stats = naive.check_diagram(d, sites, m, box)
     np.testing.assert_allclose(stats["volumes"][:8], stats["volumes"][8:], rtol=1e-9)
+
+
+def test_mirror_pairs_with_icosahedra_are_ill_posed():
+    # documents why the case above avoids the icosahedron: the oracle sees the ties
+    rng = np.random.default_rng(5)
+    half = rng.uniform(0.05, 0.45, (8, 3)) * [1, 2, 2]
+    sites = np.vstack([half, half * [-1, 1, 1] + [1, 0, 0]])
+    assert naive.tie_fraction(sites, sv.Metric.icosahedron(), sv.Box([0, 0, 0], [1, 1, 1])) > 0
 
 
 # ---------------------------------------------------------------- vertex types (math.md §3, Table 1)
