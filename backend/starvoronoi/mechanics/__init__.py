@@ -1,1 +1,32 @@
-"""Shell mechanics and periodic homogenization (paper §3.3–3.5, math.md §6)."""
+"""Shell mechanics and periodic homogenization (paper §3.3–3.5, math.md §6).
+
+A :class:`PeriodicShell` (or any object with its five attributes) and a
+:class:`Material` make a :class:`Homogenization`, whose stretch tests, stiffness
+profiles, stress–strain curves, elasticity tensor and sensitivities are its methods.
+"""
+
+from starvoronoi.mechanics.homogenization import (
+    Homogenization,
+    StiffnessProfile,
+    StressStrainCurve,
+    StretchResult,
+    StretchSensitivities,
+    sphere_directions,
+    spherical_direction,
+)
+from starvoronoi.mechanics.material import Material
+from starvoronoi.mechanics.periodic import PeriodicShell
+from starvoronoi.mechanics.solvers import NewtonOptions
+
+__all__ = [
+    "Homogenization",
+    "Material",
+    "NewtonOptions",
+    "PeriodicShell",
+    "StiffnessProfile",
+    "StressStrainCurve",
+    "StretchResult",
+    "StretchSensitivities",
+    "sphere_directions",
+    "spherical_direction",
+]

@@ -9,6 +9,9 @@ so that linear operations (sums, scaling) act on the whole array at once. Every
 shell element energy is written once as a function of such jets; its gradient and
 Hessian are read off the result (``jet[0, 1:]`` and ``jet[1:, 1:]``). ``n = 0``
 gives plain values at the cost of a few tiny allocations.
+
+Numba's on-disk cache does not track calls across modules: after editing this file,
+delete the cached ``*.nbi``/``*.nbc`` files of :mod:`._shell_kernels` (``__pycache__``).
 """
 
 import numpy as np
@@ -121,11 +124,11 @@ def sqrt(a):
 
 @njit(cache=True)
 def atan2(y, x):
-    """The angle of ``(x, y)``, in ``(-pi, pi]``; singular only at ``x = y = 0``."""
+    """The angle of ``(x, y)``, in ``(-pi, pi]``; ``nan`` at ``x = y = 0``, where it is undefined."""
     yv = y[0, 0]
     xv = x[0, 0]
     r2 = xv * xv + yv * yv
     r4 = r2 * r2
     return _binary(
-        y, x, np.arctan2(yv, xv), xv / r2, -yv / r2, -2.0 * xv * yv / r4, (yv * yv - xv * xv) / r4, 2.0 * xv * yv / r4
+        y, x, np.arctan2(yv, xv) if r2 > 0 else np.nan, xv / r2, -yv / r2, -2.0 * xv * yv / r4, (yv * yv - xv * xv) / r4, 2.0 * xv * yv / r4
     )
