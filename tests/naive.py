@@ -736,7 +736,12 @@ def check_orientation(c, max_triangles=5000):
     Dm = c.distances(cen - eps * nrm)
     rr = np.arange(len(idx))
     i_, j_ = IS[idx, 0], IS[idx, 1]
-    wrong = (Dp[rr, j_] >= Dp[rr, i_]) | (Dm[rr, i_] >= Dm[rr, j_])
+    # exact ties (identical cone functions, as in lattices) belong to the lower site index (the
+    # construction's documented rule), so a tie on one side is right when that side's cell has the lower index
+    tie = 1e-12 * np.maximum(Dp.max(axis=1), Dm.max(axis=1))
+    beats_plus = (Dp[rr, j_] < Dp[rr, i_] - tie) | ((np.abs(Dp[rr, j_] - Dp[rr, i_]) <= tie) & (j_ < i_))
+    beats_minus = (Dm[rr, i_] < Dm[rr, j_] - tie) | ((np.abs(Dm[rr, i_] - Dm[rr, j_]) <= tie) & (i_ < j_))
+    wrong = ~beats_plus | ~beats_minus
     if wrong.any():
         k = int(np.argmax(wrong))
         _fail(

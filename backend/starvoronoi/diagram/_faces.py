@@ -95,7 +95,9 @@ def _clip_polygon(pts, vpl, epl, normal, offset, plane_id, face_plane, tol):
         if a <= tol:
             out_p[n] = pts[k]
             out_v[n] = vpl[k]
-            out_e[n] = epl[k] if b <= tol else plane_id
+            # the edge leaving a kept vertex runs along edge k, unless the vertex is on the cut and edge k
+            # leaves the kept side: then it runs along the cut
+            out_e[n] = plane_id if (a >= -tol and b > tol) else epl[k]
             n += 1
         if (a < -tol and b > tol) or (a > tol and b < -tol):
             t = a / (a - b)

@@ -132,7 +132,8 @@ class Diagram:
     boundary_sites : (nb,) int64
         The cell each boundary triangle belongs to.
     vertex_planes : (nv, 3) int64
-        Ids of three independent closed-form planes through each vertex (its definition; see ``planes``).
+        Ids of three independent closed-form planes through each vertex (its definition; see ``planes``);
+        -1 where no recorded triple holds the vertex (not expected; tests check it never happens).
     vertex_types : (nv,) int64
         Index into ``VERTEX_TYPES`` (the paper's Table 1), or -1 for a vertex of no listed type.
     """
@@ -248,14 +249,14 @@ def _validate(sites, metrics, domain):
     lo, hi = domain.bounds
     scale = float(np.linalg.norm(hi - lo))
     tol = config.WELD_TOLERANCE * scale
-    inside = domain.contains(sites)
-    if not np.all(inside):
-        k = int(np.flatnonzero(~inside)[0])
-        raise ValueError(f"site {k} at {sites[k].tolist()} lies outside the domain")
     gap = domain.distance_to_boundary(sites)
     if np.any(gap <= tol * 10):
         k = int(np.flatnonzero(gap <= tol * 10)[0])
         raise ValueError(f"site {k} at {sites[k].tolist()} lies on the domain boundary")
+    inside = domain.contains(sites)
+    if not np.all(inside):
+        k = int(np.flatnonzero(~inside)[0])
+        raise ValueError(f"site {k} at {sites[k].tolist()} lies outside the domain")
     pairs = cKDTree(sites).query_pairs(tol * 10, output_type="ndarray")
     if len(pairs):
         a, b = pairs[0]
@@ -310,7 +311,7 @@ def voronoi(sites, metrics, domain):
     soup = _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol)
     protected_fn = _protect_boundary_cone_changes(soup, ids, cones)
     result = assemble(soup, weld_tol, protected_fn, _triangulate)
-    return _diagram(result, soup, sites, metrics, domain, planes, ids, cones)
+    return _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol)
 
 
 def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol):
@@ -468,11 +469,40 @@ def _triangulate(loops2d):
     """
     if len(loops2d) == 1 and len(loops2d[0]) == 3:
         return np.array([[0, 1, 2]], dtype=np.int64)
-    return np.asarray(manifold3d.triangulate([np.ascontiguousarray(lp) for lp in loops2d]),
-                      dtype=np.int64).reshape(-1, 3)
+    tri = np.asarray(manifold3d.triangulate([np.ascontiguousarray(lp) for lp in loops2d]),
+                     dtype=np.int64).reshape(-1, 3)
+    return _flip_flat_triangles(np.vstack(loops2d), tri)
 
 
-def _diagram(result, soup, sites, metrics, domain, planes, ids, cones):
+def _flip_flat_triangles(pts, tri, max_rounds=100):
+    """Remove zero-area triangles (a vertex on the opposite edge, from collinear loop vertices) by flipping
+    that edge with the neighbouring triangle."""
+    for _ in range(max_rounds):
+        a, b, c = pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]]
+        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        edge2 = np.max([np.sum((b - a) ** 2, axis=1), np.sum((c - b) ** 2, axis=1),
+                        np.sum((a - c) ** 2, axis=1)], axis=0)
+        flat = np.flatnonzero(np.abs(area2) <= 1e-12 * edge2)
+        if len(flat) == 0:
+            return tri
+        t = flat[0]
+        corners = tri[t]
+        lengths = [np.sum((pts[corners[(k + 1) % 3]] - pts[corners[k]]) ** 2) for k in range(3)]
+        k = int(np.argmax(lengths))
+        u, v, w = corners[k], corners[(k + 1) % 3], corners[(k + 2) % 3]  # w lies on edge u-v
+        across = np.flatnonzero(((tri[:, 0] == v) & (tri[:, 1] == u)) | ((tri[:, 1] == v) & (tri[:, 2] == u))
+                                | ((tri[:, 2] == v) & (tri[:, 0] == u)))
+        if len(across) == 0:
+            return tri  # nothing to flip with; leave the triangle for the caller's checks
+        n = across[0]
+        x = [q for q in tri[n] if q != u and q != v][0]
+        tri = tri.copy()
+        tri[t] = (w, u, x)
+        tri[n] = (v, w, x)
+    return tri
+
+
+def _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol):
     tri = result.group_triangles
     groups = result.triangle_group
     labels = result.group_labels[groups]  # (kind, other, cone_i, cone_other, plane)
@@ -492,7 +522,8 @@ def _diagram(result, soup, sites, metrics, domain, planes, ids, cones):
 
     incidence = _vertex_incidence(len(used), interfaces, interface_sites, interface_cones, boundary,
                                   boundary_sites, boundary_planes, cones)
-    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, ids, cones, incidence)
+    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, ids, cones, incidence,
+                                                  weld_tol)
     vertex_types = _vertex_types(len(used), incidence)
     return Diagram(vertices=vertices, interfaces=interfaces, interface_sites=interface_sites,
                    interface_cones=interface_cones, boundary=boundary, boundary_sites=boundary_sites,
@@ -560,7 +591,7 @@ def _vertex_types(nv, inc):
     return types
 
 
-def _vertex_definitions(result, used, soup, planes, ids, cones, inc):
+def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
     """Three independent planes per vertex, and the vertex recomputed from them.
 
     Among the plane triples of the welded piece vertices, prefer triples whose planes all belong to what
@@ -576,15 +607,20 @@ def _vertex_definitions(result, used, soup, planes, ids, cones, inc):
     unit = normal / np.maximum(np.linalg.norm(normal, axis=2, keepdims=True), 1e-300)
     det = np.abs(np.linalg.det(unit))
     relevant = _planes_relevant(triples, member_vertex, ids, cones, inc)
-    score = relevant.sum(axis=1) * 10.0 + np.minimum(det, 1.0)
+    # a triple qualifies only if the welded vertex lies on all three planes
+    welded = result.vertices[used][member_vertex]
+    residual = np.abs(np.einsum("mkj,mj->mk", unit, welded)
+                      + offset / np.maximum(np.linalg.norm(normal, axis=2), 1e-300)).max(axis=1)
+    on_planes = residual <= weld_tol
+    score = np.where(on_planes, relevant.sum(axis=1) * 10.0 + np.minimum(det, 1.0), -1.0)
     order = np.lexsort((-score, member_vertex))
     first = np.searchsorted(member_vertex[order], np.arange(len(used)))
     best = order[first]
     vertex_planes = triples[best]
     vertices = result.vertices[used].copy()
-    good = det[best] > 1e-6
-    solved = np.linalg.solve(normal[best][good], -offset[best][good][..., None])[..., 0]
-    vertices[good] = solved
+    good = (det[best] > 1e-6) & on_planes[best]
+    vertices[good] = np.linalg.solve(normal[best][good], -offset[best][good][..., None])[..., 0]
+    vertex_planes[~on_planes[best]] = -1
     return vertex_planes, vertices
 
 
