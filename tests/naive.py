@@ -1080,3 +1080,47 @@ def tie_fraction(sites, metrics, domain, n_points=2000, seed=0, rtol=1e-12):
     p = random_points_in_mesh(dv, dt, n_points, rng)
     _, d1, d2 = nearest_sites(p, sites, metrics)
     return float(np.mean(d2 - d1 <= rtol * d2))
+
+
+def may_tie_on_regions(sites, metrics, rtol=1e-9):
+    """True if two sites could be tied on a full-dimensional region.
+
+    Inside cone ``f`` of site ``i`` the distance is the affine function
+    ``g_f . (p - c_i)`` with ``g_f = 1^T [a b c]^-1``. Two sites tie on an open
+    set only where both are affine with the same function: ``g_f = g_g`` and
+    ``g_f . (c_i - c_j) = 0``. This checks that sufficient condition for
+    well-posedness exactly (conservatively: it does not ask whether the tie
+    region is shadowed by a third site). Generic inputs never trigger it;
+    shrunk hypothesis examples (unrotated metrics, aligned sites) do.
+    """
+    sites = np.asarray(sites, float)
+    ms = metric_list(metrics, len(sites))
+    grads, owner = [], []
+    for i, (mv, mf) in enumerate(ms):
+        inv = np.linalg.inv(np.transpose(mv[mf], (0, 2, 1)))
+        grads.append(inv.sum(axis=1))
+        owner.append(np.full(len(mf), i))
+    G = np.vstack(grads)
+    own = np.concatenate(owner)
+    scale = np.linalg.norm(G, axis=1)
+    # bucket gradients by rounded direction to avoid an all-pairs comparison
+    key = np.round(G / (rtol ** 0.5 * scale.max()))
+    _, inverse = np.unique(key, axis=0, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.flatnonzero(np.diff(np.r_[-1, inverse[order], -2]))
+    for s, e in zip(bounds[:-1], bounds[1:]):
+        grp = order[s:e]
+        if len(grp) < 2:
+            continue
+        for a in range(len(grp)):
+            for b in range(a + 1, len(grp)):
+                fa, fb = grp[a], grp[b]
+                i, j = own[fa], own[fb]
+                if i == j:
+                    continue
+                if np.linalg.norm(G[fa] - G[fb]) > rtol * scale[fa]:
+                    continue
+                dc = sites[i] - sites[j]
+                if abs(G[fa] @ dc) <= rtol * scale[fa] * np.linalg.norm(dc):
+                    return True
+    return False

@@ -86,6 +86,9 @@ def radii_for(m):
 
 
 def run(sites, metrics, domain):
+    # no full-dimensional ties (a diagram exists): generic inputs always pass,
+    # shrunk examples with unrotated metrics and aligned sites may not
+    assume(not naive.may_tie_on_regions(sites, metrics))
     d = sv.voronoi(sites, metrics, domain)
     naive.check_diagram(d, sites, metrics, domain, **CHECK)
 
@@ -160,6 +163,7 @@ def test_similarity_invariance(sites, e, t, shift):
     # translating and scaling the whole scene moves and scales it (volumes x s^3)
     box = sv.Box([0, 0, 0], [1, 1, 1])
     m = sv.Metric.icosahedron().rotated(e)
+    assume(not naive.may_tie_on_regions(sites, m))
     d1 = sv.voronoi(sites, m, box)
     v1 = naive.cell_volumes(d1, len(sites))
     d2 = sv.voronoi(sites, m.with_radii(t * np.linalg.norm(m.vertices, axis=1)), box)
