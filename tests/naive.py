@@ -370,11 +370,16 @@ def signed_volume(vertices, triangles):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def closed_oriented_problems(triangles):
+def closed_oriented_problems(triangles, allow_pinch=False):
     """Why a triangle soup is not a closed, consistently oriented surface ('' if it is).
 
-    Requirement: no triangle repeats a vertex, and every directed edge ``(a, b)``
-    occurs exactly once and its reverse ``(b, a)`` exactly once.
+    Strict (default): no triangle repeats a vertex, and every directed edge
+    ``(a, b)`` occurs exactly once and its reverse ``(b, a)`` exactly once.
+
+    ``allow_pinch=True``: a directed edge may occur ``k > 1`` times if its
+    reverse occurs exactly ``k`` times too: the surface is still closed and
+    consistently oriented, but pinched along that edge (a cell touching itself
+    along an edge, which happens in degenerate inputs with different metrics).
     """
     t = np.asarray(triangles, np.int64).reshape(-1, 3)
     if len(t) == 0:
@@ -384,16 +389,23 @@ def closed_oriented_problems(triangles):
         return f"{int(bad.sum())} triangle(s) repeat a vertex, e.g. {t[bad][0].tolist()}"
     e = np.vstack([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
     uniq, counts = np.unique(e, axis=0, return_counts=True)
-    if (counts > 1).any():
+    if (counts > 1).any() and not allow_pinch:
         k = np.argmax(counts > 1)
         return (
             f"{int((counts > 1).sum())} directed edge(s) used more than once "
             f"(inconsistent orientation or non-manifold), e.g. {uniq[k].tolist()} x{counts[k]}"
         )
-    fwd = {(int(a), int(b)) for a, b in uniq}
+    fwd = {(int(a), int(b)): int(c) for (a, b), c in zip(uniq, counts)}
     missing = [(a, b) for (a, b) in fwd if (b, a) not in fwd]
     if missing:
         return f"{len(missing)} edge(s) without their reverse (open surface), e.g. {list(missing[0])}"
+    unbalanced = [(a, b) for (a, b), c in fwd.items() if fwd[(b, a)] != c]
+    if unbalanced:
+        a, b = unbalanced[0]
+        return (
+            f"{len(unbalanced)} edge(s) used a different number of times in each direction "
+            f"(inconsistent orientation), e.g. {[a, b]} x{fwd[(a, b)]} vs x{fwd[(b, a)]}"
+        )
     return ""
 
 
@@ -648,6 +660,13 @@ def check_structure(c, check_degenerate=True):
     rep = (T[:, 0] == T[:, 1]) | (T[:, 1] == T[:, 2]) | (T[:, 2] == T[:, 0])
     if rep.any():
         _fail("structure", f"{int(rep.sum())} triangle(s) repeat a vertex, e.g. {T[rep][0].tolist()}")
+    key, cnt = np.unique(np.sort(T, axis=1), axis=0, return_counts=True)
+    if (cnt > 1).any():
+        _fail(
+            "structure",
+            f"{int((cnt > 1).sum())} triangle(s) stored more than once (interfaces + boundary), "
+            f"e.g. vertices {key[np.argmax(cnt > 1)].tolist()}",
+        )
     if check_degenerate and len(T):
         P = V[T]
         e0, e1, e2 = P[:, 1] - P[:, 0], P[:, 2] - P[:, 1], P[:, 0] - P[:, 2]
@@ -766,12 +785,16 @@ def check_orientation(c, max_triangles=5000):
             )
 
 
-def check_closed_cells(c):
-    """(c) Each cell surface closed, consistently oriented, with positive volume."""
+def check_closed_cells(c, allow_pinch=True):
+    """(c) Each cell surface closed, consistently oriented, with positive volume.
+
+    ``allow_pinch``: accept a cell touching itself along an edge (each directed
+    edge used as often as its reverse); ``False`` demands a manifold surface.
+    """
     vols = np.zeros(c.n)
     for i in range(c.n):
         surf = cell_surface(c.d, i)
-        prob = closed_oriented_problems(surf)
+        prob = closed_oriented_problems(surf, allow_pinch=allow_pinch)
         if prob:
             _fail("c-closed", f"cell {i}: {prob}")
         vols[i] = signed_volume(c.V, surf)
@@ -914,19 +937,22 @@ def check_diagram(
     n_winding_points=300,
     seed=0,
     check_degenerate=True,
+    allow_pinch=True,
 ):
     """Run every oracle on ``d = sv.voronoi(sites, metrics, domain)``.
 
     Raises ``AssertionError("[oracle X] ...")`` at the first failure:
 
     * ``structure``  shapes, dtypes, index ranges, finite vertices, no triangle
-      repeating a vertex or collinear, interface sites distinct, some boundary;
+      repeating a vertex, collinear or stored twice, interface sites distinct,
+      some boundary;
     * ``h-unique``   no two vertices closer than ``WELD_RTOL`` x size;
     * ``f-tjunction`` no vertex inside an edge of the combined mesh;
     * ``a-equidistant`` sampled interface points (centroid + random) equidistant
       from their two sites, no third site nearer;
     * ``b-orientation`` interface normals point from the first site into the second;
-    * ``c-closed``   each cell surface closed, consistently oriented, positive volume;
+    * ``c-closed``   each cell surface closed, consistently oriented, positive volume
+      (pinched along an edge allowed unless ``allow_pinch=False``);
     * ``d-volume``   cell volumes sum to the domain volume;
     * ``g-boundary`` boundary triangles on the domain surface, outward, covering
       its area, labelled by the nearest site;
@@ -944,7 +970,7 @@ def check_diagram(
     check_no_tjunctions(c)
     check_equidistant(c, samples_per_triangle, max_sample_points)
     check_orientation(c)
-    vols = check_closed_cells(c)
+    vols = check_closed_cells(c, allow_pinch=allow_pinch)
     dom = check_volume_sum(c)
     check_boundary(c)
     check_winding_labels(c, n_winding_points)

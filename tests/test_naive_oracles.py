@@ -70,6 +70,22 @@ def test_is_closed_oriented_detects_defects():
     assert not naive.is_closed_oriented(np.vstack([t, t[:1]]))
     assert "repeat a vertex" in naive.closed_oriented_problems(np.vstack([t, [[0, 0, 1]]]))
     assert not naive.is_closed_oriented(np.zeros((0, 3), int))
+    # pinched: two boxes sharing an edge are closed only with allow_pinch
+    v2, t2 = naive.box_mesh([1, 1, 0], [2, 2, 1])  # shares the edge x = y = 1 with the unit box
+    vv = np.vstack([v, v2])
+    tt = np.vstack([t, t2 + 8])
+    # weld the shared edge's two vertex pairs
+    remap = np.arange(16)
+    for k in range(8, 16):
+        same = np.nonzero(np.all(v == vv[k], axis=1))[0]
+        if len(same):
+            remap[k] = same[0]
+    tt = remap[tt]
+    assert "more than once" in naive.closed_oriented_problems(tt)
+    assert naive.closed_oriented_problems(tt, allow_pinch=True) == ""
+    flipped_p = tt.copy()
+    flipped_p[0] = flipped_p[0, ::-1]
+    assert naive.closed_oriented_problems(flipped_p, allow_pinch=True) != ""
     # two closed boxes in one soup are still closed (a disconnected cell is fine)
     v2 = np.vstack([v, v + 5])
     assert naive.is_closed_oriented(np.vstack([t, t + 8]))
@@ -435,6 +451,16 @@ def test_fails_missing_cell_component():
     broken = naive.HandDiagram(d.vertices, np.zeros((0, 3)), np.zeros((0, 2)), d.boundary[keep], d.boundary_sites[keep])
     with pytest.raises(AssertionError, match="oracle"):
         naive.check_diagram(broken, sites, m, dom)
+
+
+def test_fails_duplicated_triangle_pair():
+    # an interface stored twice, once each way: every surface still "closes"
+    # (the copies cancel) but the mesh is broken
+    def f(d):
+        d.interfaces = np.vstack([d.interfaces, d.interfaces[:1, ::-1]])
+        d.interface_sites = np.vstack([d.interface_sites, d.interface_sites[:1, ::-1]])
+
+    _expect("structure", _broken(f))
 
 
 def test_fails_bad_shapes():

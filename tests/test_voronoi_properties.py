@@ -9,7 +9,7 @@ import os
 import sys
 
 import numpy as np
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 import starvoronoi as sv
@@ -20,9 +20,14 @@ import naive  # noqa: E402
 MARGIN = 1e-3
 SEPARATION = 1e-3
 
+# Shrinking a failure of a whole-diagram property can take many minutes: CI
+# reports the failing example unshrunk (it runs derandomized, so it reproduces).
+_PHASES = [Phase.explicit, Phase.reuse, Phase.generate] + ([] if os.environ.get("CI") else [Phase.shrink])
+
 SETTINGS = settings(
     max_examples=20,
     deadline=None,
+    phases=_PHASES,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large],
 )
 
