@@ -419,10 +419,13 @@ def _plane_clusters(planes, face_plane, normal, tol):
     n = n / length[:, None]
     b = b / length
     coeff = np.column_stack([n, b / planes.scale])
+    # Distinct ids name the same plane only through exact geometric coincidence (lattices), so a tolerance
+    # well below the clipping tolerance suffices; a looser one would merge a sliver piece's two faces.
+    same = 0.1 * config.GEOMETRIC_TOLERANCE
     tree = cKDTree(coeff)
-    pairs = [tree.query_pairs(config.PLANE_TOLERANCE, output_type="ndarray")]
+    pairs = [tree.query_pairs(same, output_type="ndarray")]
     # opposite orientations of one plane
-    opposite = tree.query_ball_point(-coeff, config.PLANE_TOLERANCE)
+    opposite = tree.query_ball_point(-coeff, same)
     pairs.append(np.array([(p, q) for p, qs in enumerate(opposite) for q in qs if q != p],
                           dtype=np.int64).reshape(-1, 2))
     pairs = np.vstack(pairs)
