@@ -234,6 +234,20 @@ def domain_mesh(domain):
 # --------------------------------------------------------------------------
 
 
+def cone_inverses(metric_vertices, metric_faces):
+    """``(F, 3, 3)`` inverses of the column matrices ``[a b c]`` of the faces.
+
+    By the cofactor formula: the rows of ``[a b c]^-1`` are ``b x c``, ``c x a``,
+    ``a x b`` over ``det = a . (b x c)``.
+    """
+    mv = np.asarray(metric_vertices, float)
+    mf = np.asarray(metric_faces, np.int64)
+    a, b, c = mv[mf[:, 0]], mv[mf[:, 1]], mv[mf[:, 2]]
+    rows = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=1)
+    det = np.einsum("ij,ij->i", a, rows[:, 0])
+    return rows / det[:, None, None]
+
+
 def star_distance(points, site, metric_vertices, metric_faces):
     """Star-shaped distance ``d(p)`` from ``site`` with the given metric polyhedron.
 
@@ -255,15 +269,12 @@ def star_distance(points, site, metric_vertices, metric_faces):
     """
     points = np.atleast_2d(np.asarray(points, float))
     x = points - np.asarray(site, float)[None, :]
-    mv = np.asarray(metric_vertices, float)
-    mf = np.asarray(metric_faces, np.int64)
-    mats = np.transpose(mv[mf], (0, 2, 1))  # (F,3,3), columns a, b, c
-    inv = np.linalg.inv(mats)
+    inv = cone_inverses(metric_vertices, metric_faces)
     out = np.empty(len(x))
-    chunk = max(1, 200_000 // max(1, len(mf)))
+    chunk = max(1, 200_000 // max(1, len(inv)))
     for s in range(0, len(x), chunk):
         xs = x[s : s + chunk]
-        w = np.einsum("fij,nj->nfi", inv, xs)  # (n,F,3)
+        w = (xs @ inv.reshape(-1, 3).T).reshape(len(xs), -1, 3)  # (n,F,3): w[n,f] = inv[f] @ x[n]
         l1 = np.abs(w).sum(axis=2)
         score = w.min(axis=2) / np.where(l1 > 0, l1, 1.0)  # scale-free "how interior"
         best = np.argmax(score, axis=1)
@@ -938,6 +949,7 @@ def check_diagram(
     seed=0,
     check_degenerate=True,
     allow_pinch=True,
+    max_orientation_triangles=5000,
 ):
     """Run every oracle on ``d = sv.voronoi(sites, metrics, domain)``.
 
@@ -969,7 +981,7 @@ def check_diagram(
     check_unique_vertices(c)
     check_no_tjunctions(c)
     check_equidistant(c, samples_per_triangle, max_sample_points)
-    check_orientation(c)
+    check_orientation(c, max_orientation_triangles)
     vols = check_closed_cells(c, allow_pinch=allow_pinch)
     dom = check_volume_sum(c)
     check_boundary(c)

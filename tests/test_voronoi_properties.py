@@ -34,7 +34,7 @@ SETTINGS = settings(
 SHAPES = ["tetrahedron", "octahedron", "cube", "icosahedron", "subdivided_octahedron"]
 
 # fewer samples than the fixed-case tests: many examples, each must stay quick
-CHECK = dict(samples_per_triangle=1, max_sample_points=6000, n_winding_points=150)
+CHECK = dict(samples_per_triangle=1, max_sample_points=6000, n_winding_points=150, max_orientation_triangles=1500)
 
 
 def l_shape():
