@@ -23,6 +23,8 @@ CONE_TOL = 1e-12  # cone coordinates >= -CONE_TOL * |w|_1 (scale-free)
 EQUIDISTANT_RTOL = 1e-9  # |d_i - d_j| relative to the distance itself
 NEARER_RTOL = 1e-9  # "no other site nearer" relative to the distance
 TIE_RTOL = 1e-9  # best and second-best distances this close: a tie, skipped
+DIST_FLOOR_RTOL = 1e-12  # plus an absolute floor on distances: this x size / r_min
+# (coordinates carry ~1e-16 x size rounding, so tiny distances cannot be relatively exact)
 VOLUME_RTOL = 1e-9  # sum of cell volumes vs domain volume
 WELD_RTOL = 1e-9  # two vertices closer than this x size: stored twice
 ONSURFACE_RTOL = 1e-9  # boundary points off the domain surface, x size
@@ -621,6 +623,8 @@ class Case:
         self.metrics = metric_list(metrics, self.n)
         self.dv, self.dt = domain_mesh(domain)
         self.size = float(np.linalg.norm(self.dv.max(axis=0) - self.dv.min(axis=0)))
+        r_min = min(1.0 / np.linalg.norm(cone_inverses(mv, mf).sum(axis=1), axis=1).max() for mv, mf in self.metrics)
+        self.dfloor = DIST_FLOOR_RTOL * self.size / r_min
         self.V = np.asarray(d.vertices)
         self.IT = np.asarray(d.interfaces)
         self.IS = np.asarray(d.interface_sites)
@@ -722,24 +726,25 @@ def check_equidistant(c, samples_per_triangle=2, max_sample_points=30_000):
     di = D[r, IS[own, 0]]
     dj = D[r, IS[own, 1]]
     dref = np.maximum(np.maximum(di, dj), 1e-300)
+    excess = np.abs(di - dj) - (EQUIDISTANT_RTOL * dref + c.dfloor)
     gap = np.abs(di - dj) / dref
-    k = int(np.argmax(gap))
-    if gap[k] > EQUIDISTANT_RTOL:
+    k = int(np.argmax(excess))
+    if excess[k] > 0:
         _fail(
             "a-equidistant",
             f"interface triangle {own[k]} (sites {IS[own[k]].tolist()}) point {pts[k].tolist()}: "
             f"d_i={di[k]!r}, d_j={dj[k]!r}, relative gap {gap[k]:.3g} > {EQUIDISTANT_RTOL:g} "
-            f"({int((gap > EQUIDISTANT_RTOL).sum())} of {len(pts)} sample points fail)",
+            f"({int((excess > 0).sum())} of {len(pts)} sample points fail)",
         )
     dmin = D.min(axis=1)
-    nearer = (np.minimum(di, dj) - dmin) / dref
+    nearer = (np.minimum(di, dj) - dmin) - (NEARER_RTOL * dref + c.dfloor)
     k = int(np.argmax(nearer))
-    if nearer[k] > NEARER_RTOL:
+    if nearer[k] > 0:
         _fail(
             "a-equidistant",
             f"interface triangle {own[k]} (sites {IS[own[k]].tolist()}) point {pts[k].tolist()}: "
             f"site {int(np.argmin(D[k]))} is nearer ({dmin[k]!r} < {min(di[k], dj[k])!r}); "
-            f"{int((nearer > NEARER_RTOL).sum())} of {len(pts)} sample points fail",
+            f"{int((nearer > 0).sum())} of {len(pts)} sample points fail",
         )
 
 
@@ -784,7 +789,7 @@ def check_orientation(c, max_triangles=5000):
     if fat.any():
         def bad(Dx, want):
             dw = Dx[rr, want]
-            return fat & ((dw - Dx.min(axis=1)) > NEARER_RTOL * dw)
+            return fat & ((dw - Dx.min(axis=1)) > NEARER_RTOL * dw + c.dfloor)
 
         bp, bm = bad(Dp, j_), bad(Dm, i_)
         if (bp | bm).any():
@@ -857,7 +862,7 @@ def check_boundary(c):
     if abs(barea - darea) > 1e-9 * darea:
         _fail("g-boundary", f"boundary triangles cover area {barea!r}, domain surface area {darea!r}")
     lab, d1, d2 = nearest_sites(cen, c.sites, c.metrics)
-    clear = (d2 - d1) > TIE_RTOL * np.maximum(d2, 1e-300)
+    clear = (d2 - d1) > TIE_RTOL * d2 + c.dfloor
     wrong = clear & (lab != BS)
     if wrong.any():
         k = int(np.argmax(wrong))
@@ -910,7 +915,7 @@ def check_winding_labels(c, n_points=300):
     Wr = np.rint(W)
     off = np.abs(W - Wr).max(axis=1)
     lab, d1, d2 = nearest_sites(pts, c.sites, c.metrics)
-    clear = (d2 - d1) > TIE_RTOL * np.maximum(d2, 1e-300)
+    clear = (d2 - d1) > TIE_RTOL * d2 + c.dfloor
     clear[:n] = True  # a site is never tied: it is at distance 0 from itself only
     k = int(np.argmax(np.where(clear, off, 0)))
     if clear[k] and off[k] > WINDING_ATOL:

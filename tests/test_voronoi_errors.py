@@ -180,3 +180,34 @@ def test_box_empty():
 def test_not_a_domain():
     with pytest.raises((ValueError, TypeError), match=r"(?i)domain|box"):
         sv.voronoi(GOOD, ICO, ([0, 0, 0], [1, 1, 1]))
+
+
+# ---------------------------------------------------------------- near the limits: a clear error or a valid diagram
+
+
+def _error_or_valid(sites, metrics, domain, pattern):
+    try:
+        d = sv.voronoi(sites, metrics, domain)
+    except ValueError as e:
+        assert __import__("re").search(pattern, str(e), flags=2), f"unclear message: {e}"
+        return None
+    naive.check_diagram(d, sites, metrics, domain)
+    return d
+
+
+@pytest.mark.parametrize("gap", [1e-13, 1e-11, 1e-9, 1e-7])
+def test_nearly_coincident_sites(gap):
+    sites = np.vstack([GOOD, GOOD[1] + [gap, 0.0, 0.0]])
+    _error_or_valid(sites, ICO, BOX, r"coincid|duplicate|close")
+
+
+@pytest.mark.parametrize("gap", [1e-13, 1e-11, 1e-9, 1e-7])
+def test_site_nearly_on_the_boundary(gap):
+    sites = np.vstack([GOOD, [[gap, 0.5, 0.5]]])
+    _error_or_valid(sites, ICO, BOX, r"boundary|outside|close")
+
+
+def test_sites_given_as_lists_and_ints():
+    # array-likes are accepted (converted to float64)
+    d = sv.voronoi([[0, 0, 0], [1, 1, 1]], ICO, sv.Box([-1, -1, -1], [2, 2, 2]))
+    naive.check_diagram(d, np.array([[0, 0, 0], [1, 1, 1]], float), ICO, sv.Box([-1, -1, -1], [2, 2, 2]))
