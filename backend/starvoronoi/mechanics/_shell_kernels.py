@@ -157,7 +157,7 @@ def _membrane_energy(p, P, nu):
     """
     a, b, c = P[0], P[1], P[2]
     det = jet.sub(jet.mul(a, c), jet.square(b))
-    half_inverse_det = jet.scale(jet.reciprocal(det), 0.5)
+    half_inverse_det = jet.div(0.5, det)
     d11 = jet.sub(p[0], a)
     d12 = jet.sub(p[1], b)
     d22 = jet.sub(p[2], c)
@@ -166,9 +166,9 @@ def _membrane_energy(p, P, nu):
     m21 = jet.mul(jet.sub(jet.mul(a, d12), jet.mul(b, d11)), half_inverse_det)
     m22 = jet.mul(jet.sub(jet.mul(a, d22), jet.mul(b, d12)), half_inverse_det)
     trace = jet.add(m11, m22)
-    trace_sq = jet.add(jet.add(jet.square(m11), jet.square(m22)), jet.scale(jet.mul(m12, m21), 2.0))
-    density = jet.add(jet.scale(trace_sq, 1.0 - nu), jet.scale(jet.square(trace), nu))
-    return jet.mul(jet.scale(jet.sqrt(det), 0.5), density)
+    trace_sq = jet.add(jet.add(jet.square(m11), jet.square(m22)), jet.mul(jet.mul(m12, m21), 2.0))
+    density = jet.add(jet.mul(trace_sq, 1.0 - nu), jet.mul(jet.square(trace), nu))
+    return jet.mul(jet.mul(jet.sqrt(det), 0.5), density)
 
 
 @njit(**_KERNEL)
@@ -180,7 +180,7 @@ def _dihedral(ee, eu, ev, uv, tau):
     hinge; swapping the two wings flips its sign, which leaves ``(theta - theta_rest)^2``
     unchanged, so triangle orientations do not matter.
     """
-    sin_part = jet.scale(jet.mul(jet.sqrt(ee), tau), -1.0)
+    sin_part = jet.mul(jet.mul(jet.sqrt(ee), tau), -1.0)
     cos_part = jet.sub(jet.mul(eu, ev), jet.mul(ee, uv))
     return jet.atan2(sin_part, cos_part)
 
@@ -190,7 +190,7 @@ def _hinge_weight(P):
     """``3 L^2 / A`` from the rest invariants: ``L^2 = e.e``, ``A`` the sum of the two rest triangle areas."""
     area_a = jet.sqrt(jet.sub(jet.mul(P[0], P[3]), jet.square(P[1])))
     area_b = jet.sqrt(jet.sub(jet.mul(P[0], P[5]), jet.square(P[2])))
-    return jet.div(jet.scale(P[0], 6.0), jet.add(area_a, area_b))
+    return jet.div(jet.mul(P[0], 6.0), jet.add(area_a, area_b))
 
 
 @njit(**_KERNEL)
@@ -198,7 +198,7 @@ def _hinge_energy(theta, theta_rest, weight):
     """Hinge energy over ``k_b``: ``weight (theta - theta_rest)^2``."""
     delta = jet.sub(theta, theta_rest)
     # The angle difference wraps into (-pi, pi]; a constant shift leaves its derivatives alone.
-    delta = jet.shift(delta, -2.0 * np.pi * np.round(delta[0, 0] / (2.0 * np.pi)))
+    delta = jet.add(delta, -2.0 * np.pi * np.round(jet.value(delta) / (2.0 * np.pi)))
     return jet.mul(weight, jet.square(delta))
 
 
@@ -217,7 +217,7 @@ def membrane_constants(X, ks, nu):
     so ``K`` (from the jets of :func:`_membrane_energy` at rest, times ``k_s``) carries it all.
     """
     P, _ = invariants(_edge_vectors(X), MEMBRANE)
-    u = _membrane_energy(_seeded(P, 0, 3), _seeded(P, -1, 3), nu)
+    u = _membrane_energy(_seeded(P, 0, 3), P, nu)
     return P, ks * u[1:, 1:]
 
 
@@ -225,8 +225,7 @@ def membrane_constants(X, ks, nu):
 def hinge_constants(X, kb):
     """Rest angle ``theta_rest`` (rad) and ``k_b * weight`` (J) of a hinge."""
     P, _ = invariants(_edge_vectors(X), HINGE)
-    c = _seeded(P, -1, 0)
-    return _dihedral(c[0], c[1], c[2], c[4], c[6])[0, 0], kb * _hinge_weight(c)[0, 0]
+    return _dihedral(P[0], P[1], P[2], P[4], P[6]), kb * _hinge_weight(P)
 
 
 # ----------------------------------------------------------------------------- element derivatives
@@ -234,11 +233,11 @@ def hinge_constants(X, kb):
 
 @njit(**_KERNEL)
 def _seeded(values, first, n):
-    """Jets ``(ni, n+1, n+1)`` of invariant values, as variables ``first, first+1, ...`` (constants if ``first < 0``)."""
+    """Jets ``(ni, n+1, n+1)`` of invariant values, as variables ``first, first+1, ...`` of ``n``."""
     ni = values.shape[0]
     out = np.empty((ni, n + 1, n + 1))
     for a in range(ni):
-        out[a] = jet.variable(values[a], first + a, n) if first >= 0 else jet.constant(values[a], n)
+        out[a] = jet.variable(values[a], first + a, n)
     return out
 
 
@@ -291,15 +290,17 @@ def _invariant_derivatives(x, kind, constants, order):
                 fp[a] += fpp[a, b] * (p[b] - constants[b])
             energy += 0.5 * fp[a] * (p[a] - constants[a])
         return energy, fp, fpp
-    n = 5 if order >= 1 else 0
-    theta_vars = np.empty((5, n + 1, n + 1))
+    if order == 0:
+        theta = _dihedral(p[0], p[1], p[2], p[4], p[6])
+        return _hinge_energy(theta, constants[0], constants[1]), fp, fpp
+    inputs = np.empty(5)
     for a in range(5):
-        theta_vars[a] = jet.variable(p[_THETA_INPUTS[a]], a, n) if n > 0 else jet.constant(p[_THETA_INPUTS[a]], 0)
-    theta = _dihedral(theta_vars[0], theta_vars[1], theta_vars[2], theta_vars[3], theta_vars[4])
-    u = _hinge_energy(theta, jet.constant(constants[0], n), jet.constant(constants[1], n))
-    for a in range(n):
+        inputs[a] = p[_THETA_INPUTS[a]]
+    v = _seeded(inputs, 0, 5)
+    u = _hinge_energy(_dihedral(v[0], v[1], v[2], v[3], v[4]), constants[0], constants[1])
+    for a in range(5):
         fp[_THETA_INPUTS[a]] = u[0, 1 + a]
-        for b in range(n):
+        for b in range(5):
             fpp[_THETA_INPUTS[a], _THETA_INPUTS[b]] = u[1 + a, 1 + b]
     return u[0, 0], fp, fpp
 
@@ -347,10 +348,10 @@ def element_energy(x, kind, constants, order):
 def _full_energy(p, P, kind, params):
     """The element energy as a jet of deformed invariants ``p`` and rest invariants ``P`` together."""
     if kind == MEMBRANE:
-        return jet.scale(_membrane_energy(p, P, params[1]), params[0])
+        return jet.mul(_membrane_energy(p, P, params[1]), params[0])
     theta = _dihedral(p[0], p[1], p[2], p[4], p[6])
     theta_rest = _dihedral(P[0], P[1], P[2], P[4], P[6])
-    return jet.scale(_hinge_energy(theta, theta_rest, _hinge_weight(P)), params[0])
+    return jet.mul(_hinge_energy(theta, theta_rest, _hinge_weight(P)), params[0])
 
 
 @njit(**_KERNEL)

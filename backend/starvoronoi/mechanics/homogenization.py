@@ -567,12 +567,21 @@ class Homogenization:
         """Hessian ``d^2U/dq^2 (n_dofs, n_dofs)`` (CSR) of the result's stretch test at its solution.
 
         Includes the penalty term for ``constraint="penalty"``; rows and columns of fixed
-        dofs (gauge vertices, and ``T11`` for ``"exact"``) are identity-like.
+        dofs (gauge vertices, and ``T11`` for ``"exact"``) are zero but for a positive diagonal.
         """
         pmat, fixed = self._state(result)
         target = (1.0 + result.strain) ** 2
         _, _, hessian = self._objective(pmat, fixed, result.penalty, target)(result.dofs, 2, False)
         return hessian
+
+    def _rest_terms(self, result):
+        """``(rest_gradient (nv, 3), mixed (n_dofs, 3 nv))`` at the result, mixed rows of fixed dofs zeroed."""
+        pmat, fixed = self._state(result)
+        y, F = self._split(result.dofs, pmat)
+        rest_gradient, mixed = self.shell_energy.rest_derivatives(y, F, pmat, self.shell_energy.topology.gauge)
+        keep = np.ones(mixed.shape[0])
+        keep[fixed] = 0.0
+        return rest_gradient, (sp.diags(keep) @ mixed).tocsr()
 
     def mixed_hessian(self, result):
         """``d^2U / dq dX (n_dofs, 3 nv)`` (CSR) at the result: rows ``q`` (fixed dofs zero), columns ``3 v + c``.
@@ -580,17 +589,12 @@ class Homogenization:
         The gauge vertices, held at their rest positions, move with ``X``; their effect
         is included.
         """
-        pmat, fixed = self._state(result)
-        y, F = self._split(result.dofs, pmat)
-        _, mixed = self.shell_energy.rest_derivatives(y, F, pmat, self.shell_energy.topology.gauge)
-        keep = np.ones(mixed.shape[0])
-        keep[fixed] = 0.0
-        return sp.diags(keep) @ mixed
+        return self._rest_terms(result)[1]
 
     def rest_gradient(self, result, dL_dx=None, dL_dF=None):
         """Total derivative ``dL/dX (nv, 3)`` of an objective ``L(x, F)`` of a stretch result, through equilibrium.
 
-        Uses the implicit function theorem: ``dq/dX = -H^-1 d^2U/dq dX`` (paper Eq. 13),
+        Uses the implicit function theorem, ``dq/dX = -H^-1 d^2U/dq dX`` (paper Eq. 13),
         applied by one adjoint solve.
 
         Parameters
@@ -606,7 +610,8 @@ class Homogenization:
         -------
         (nv, 3) float array
         """
-        return self._adjoint(result, [self._objective_gradient(result, dL_dx, dL_dF)])[0]
+        _, mixed = self._rest_terms(result)
+        return self._adjoint(result, mixed, [self._objective_gradient(result, dL_dx, dL_dF)])[0]
 
     def _objective_gradient(self, result, dL_dx, dL_dF):
         """``(dL/dq, explicit dL/dX)`` of ``L(x, F)``; gauge vertices follow their rest positions."""
@@ -627,14 +632,13 @@ class Homogenization:
             g[3 * self._nf :] += pmat.T @ np.asarray(dL_dF, dtype=np.float64).ravel()
         return g, explicit
 
-    def _adjoint(self, result, terms):
+    def _adjoint(self, result, mixed, terms):
         """``explicit - (H^-1 dL/dq)^T d^2U/dq dX`` for each ``(dL/dq, explicit)`` in ``terms``."""
         if not result.converged:
             raise ValueError("sensitivities need a converged stretch result")
         fac = Factorization(self.hessian(result))
         if not fac.positive_definite:
             raise np.linalg.LinAlgError("the Hessian at the result is not positive definite")
-        mixed = self.mixed_hessian(result)
         _, fixed = self._state(result)
         rhs = np.column_stack([g for g, _ in terms])
         rhs[fixed] = 0.0
@@ -644,6 +648,9 @@ class Homogenization:
 
     def sensitivities(self, result):
         """Derivatives of a converged stretch result's energy and ``F`` with respect to the rest positions.
+
+        One factorization of the Hessian at the result and one adjoint solve per output
+        (the energy and the free strain parameters of ``F``).
 
         Parameters
         ----------
@@ -655,16 +662,16 @@ class Homogenization:
         """
         pmat, fixed = self._state(result)
         y, F = self._split(result.dofs, pmat)
-        ev = self.shell_energy.evaluate(y, F, pmat, order=1)
-        rest_gradient, _ = self.shell_energy.rest_derivatives(y, F, pmat, self.shell_energy.topology.gauge)
-        n = self.shell_energy.n_dofs
-        free_t = [m for m in range(6) if 3 * self._nf + m not in set(fixed.tolist())]
-        terms = [(ev.gradient, rest_gradient)]
+        elastic_gradient = self.shell_energy.evaluate(y, F, pmat, order=1).gradient
+        rest_gradient, mixed = self._rest_terms(result)
+        fixed = set(fixed.tolist())
+        free_t = [m for m in range(6) if 3 * self._nf + m not in fixed]
+        terms = [(elastic_gradient, rest_gradient)]
         for m in free_t:
-            unit = np.zeros(n)
+            unit = np.zeros(self.shell_energy.n_dofs)
             unit[3 * self._nf + m] = 1.0
             terms.append((unit, np.zeros_like(rest_gradient)))
-        derivatives = self._adjoint(result, terms)
+        derivatives = self._adjoint(result, mixed, terms)
         nv = rest_gradient.shape[0]
         dF = np.zeros((9, nv, 3))
         for m, dt in zip(free_t, derivatives[1:]):

@@ -109,6 +109,10 @@ class NewtonOptions:
         buckling load) may be left along a direction of negative curvature.
     saddle_step : float
         Largest dof move of the first escape trial, in dof scales (m: cell sizes).
+    reuse_contraction : float
+        A positive definite factorization is kept for the next step while each full step
+        taken with it shrinks the residual by at least this factor (0 refactorizes every
+        step). Near the solution this trades factorizations for cheap solves.
     """
 
     tolerance: float = 1e-9
@@ -118,6 +122,7 @@ class NewtonOptions:
     initial_shift: float = 1e-8
     max_saddle_escapes: int = 5
     saddle_step: float = 0.05
+    reuse_contraction: float = 0.1
 
 
 @dataclass
@@ -156,7 +161,10 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
 
     Each step uses the exact Hessian if its factorization is positive definite; otherwise
     the Hessian with every element contribution projected to be positive semidefinite,
-    with a growing diagonal shift if that is still not positive definite.
+    with a growing diagonal shift if that is still not positive definite. A positive
+    definite exact factorization is reused while it keeps contracting the residual (see
+    ``NewtonOptions.reuse_contraction``). A stationary point whose Hessian is indefinite
+    is left along the lowest mode (:func:`lowest_mode`).
 
     Parameters
     ----------
@@ -213,16 +221,21 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
 
     q = np.array(q0, dtype=np.float64)
     energy, gradient, hessian = evaluate(q)
-    certified = False  # whether the last step used a positive definite exact Hessian
+    certified = False  # whether the last step was a full one with a positive definite exact Hessian
+    kept = None  # a positive definite exact factorization still worth reusing
     message = "maximum number of iterations reached"
     converged = False
     iterations = 0
     escapes = 0
+    residual = np.inf
     while True:
+        previous = residual
         residual = float(np.max(np.abs(gradient * dof_scale)) / energy_scale) if np.isfinite(energy) else np.inf
         if not np.isfinite(residual):
             message = "energy or gradient not finite"
             break
+        if kept is not None and not (certified and residual <= options.reuse_contraction * previous):
+            kept = None
         fac = None
         if residual <= options.tolerance and not certified:
             fac = factorize(hessian)
@@ -241,8 +254,9 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
             break
         if iterations >= options.max_iterations:
             break
-        fac = fac or factorize(hessian)
+        fac = fac or kept or factorize(hessian)
         exact = fac.positive_definite
+        kept = fac if exact and options.reuse_contraction > 0 else None
         if not exact:
             _, _, projected = evaluate(q, project=True)
             fac = factorize(projected)
