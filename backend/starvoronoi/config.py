@@ -25,8 +25,8 @@ MAX_METRIC_VERTICES = 10_000
 MAX_DOMAIN_TRIANGLES = 1_000_000
 """Largest accepted number of domain triangles."""
 
-NEIGHBOUR_BATCH = 32
-"""Nearest sites first handed to a cell's construction; more are fetched (x4) when they cannot be ruled out."""
+SITES_PER_GRID_CELL = 2.0
+"""Average sites per cell of the grid that finds each piece's neighbours (shell by shell)."""
 
 MAX_PIECES_PER_CELL = 200_000
 """Bound on the convex pieces one cell may be cut into: a safeguard against runaway input, never a hang."""

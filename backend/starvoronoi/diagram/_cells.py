@@ -30,45 +30,252 @@ def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol):
 
 @njit(cache=True)
 def _piece_extent(pos, site, grad):
-    """Largest distance value (cone function ``grad``) and largest Euclidean radius of a piece's vertices."""
+    """Bounds of a piece: the largest distance value (cone function ``grad``) and its bounding sphere
+    (centre, radius)."""
     dmax = 0.0
-    rmax = 0.0
+    centre = np.zeros(3)
     for v in range(pos.shape[0]):
-        r0 = pos[v, 0] - site[0]
-        r1 = pos[v, 1] - site[1]
-        r2 = pos[v, 2] - site[2]
-        dmax = max(dmax, grad[0] * r0 + grad[1] * r1 + grad[2] * r2)
-        rmax = max(rmax, np.sqrt(r0 * r0 + r1 * r1 + r2 * r2))
-    return dmax, rmax
+        dmax = max(dmax, grad[0] * (pos[v, 0] - site[0]) + grad[1] * (pos[v, 1] - site[1])
+                   + grad[2] * (pos[v, 2] - site[2]))
+        centre += pos[v]
+    centre /= pos.shape[0]
+    radius = 0.0
+    for v in range(pos.shape[0]):
+        radius = max(radius, np.sqrt(np.sum((pos[v] - centre) ** 2)))
+    return dmax, centre, radius
 
 
 @njit(cache=True)
-def _bisector_plane(site_i, grad_i, site_k, grad_k):
-    """Half-space ``d_i^f(x) - d_k^h(x) <= 0`` as (unit normal, offset, norm before normalising)."""
-    normal = grad_i - grad_k
-    offset = -(grad_i[0] * site_i[0] + grad_i[1] * site_i[1] + grad_i[2] * site_i[2]) \
-        + (grad_k[0] * site_k[0] + grad_k[1] * site_k[1] + grad_k[2] * site_k[2])
-    length = np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
-    return normal, offset, length
+def _outside_cone(pos, site, sep_normal, tol):
+    """Whether all vertices lie outside (or on) one separator of a cone: then the piece misses the cone."""
+    for e in range(3):
+        n = sep_normal[e]
+        outside = True
+        for v in range(pos.shape[0]):
+            if n[0] * (pos[v, 0] - site[0]) + n[1] * (pos[v, 1] - site[1]) + n[2] * (pos[v, 2] - site[2]) > tol:
+                outside = False
+                break
+        if outside:
+            return True
+    return False
 
 
 @njit(cache=True)
-def cell_pieces(i, sites, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, site_rmax, rmax_all,
-                neighbours, next_distance, bbox_lo, bbox_hi, bbox_ids, n_boundary, n_separators, n_cones,
-                tol, max_pieces):
+def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
+                        cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
+                        out_q, out_h):
+    """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins, trying
+    ``k``'s cones from ``h_start`` on.
+
+    Returns 0 if ``k`` wins nowhere in the piece, 1 if it cut, -1 on a numerically inconsistent clip.
+    On a cut the convex parts that remain are appended to ``out`` with where they resume: the part inside
+    ``k``'s cone, clipped by the bisector, is done with ``k``; the rest of the piece, outside that cone,
+    still has ``k``'s later cones to meet.
+    """
+    if site_convex[k]:
+        return _split_by_convex_neighbour(poly, i, f, k, q, sites, cone_offset, cone_grad, bisector_base,
+                                          n_cones, tol, out, out_cone, out_q, out_h)
+    site = sites[i]
+    grad_i = cone_grad[f]
+    pos = poly[0]
+    for h in range(cone_offset[k] + h_start, cone_offset[k + 1]):
+        normal = grad_i - cone_grad[h]
+        offset = -(grad_i[0] * site[0] + grad_i[1] * site[1] + grad_i[2] * site[2]) \
+            + (cone_grad[h, 0] * sites[k, 0] + cone_grad[h, 1] * sites[k, 1] + cone_grad[h, 2] * sites[k, 2])
+        length = np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+        # cheap tests on the piece's own vertices: does k (in cone h, extended) win anywhere?
+        wins = False
+        if length > 1e-12:
+            for v in range(pos.shape[0]):
+                s = (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2] + offset) / length
+                if s > tol:
+                    wins = True
+                    break
+        else:
+            # parallel cone functions differ by a constant; exact ties go to the lower index
+            wins = offset > tol or (abs(offset) <= tol and k < i)
+        if not wins or _outside_cone(pos, sites[k], cone_sep_normal[h], tol):
+            continue
+        # the piece's part inside cone h of k
+        st1, inner1 = _cone_clip(poly, sites[k], cone_sep_normal[h, 0], n_boundary + cone_sep_id[h, 0],
+                                 True, tol)
+        if st1 == 2:
+            continue
+        st2, inner2 = _cone_clip(inner1, sites[k], cone_sep_normal[h, 1], n_boundary + cone_sep_id[h, 1],
+                                 True, tol)
+        if st2 == 2:
+            continue
+        st3, inner3 = _cone_clip(inner2, sites[k], cone_sep_normal[h, 2], n_boundary + cone_sep_id[h, 2],
+                                 True, tol)
+        if st3 == 2:
+            continue
+        if st1 < 0 or st2 < 0 or st3 < 0:
+            return -1
+        if length > 1e-12:
+            bisector_id = bisector_base + min(f, h) * n_cones + max(f, h)
+            kept_status, kept = clip(inner3, normal / length, offset / length, bisector_id, tol)
+        else:
+            kept_status, kept = 2, inner3
+        if kept_status == 0:
+            continue  # k wins only outside this cone
+        if kept_status < 0:
+            return -1
+        if kept_status == 1:
+            out.append(kept)
+            out_cone.append(f)
+            out_q.append(q + 1)
+            out_h.append(0)
+        # the rest of the piece, outside cone h, in up to three convex parts
+        for e, part_of in ((0, poly), (1, inner1), (2, inner2)):
+            st, part = _cone_clip(part_of, sites[k], cone_sep_normal[h, e], n_boundary + cone_sep_id[h, e],
+                                  False, tol)
+            if st < 0:
+                return -1
+            if st != 2:
+                out.append(part)
+                out_cone.append(f)
+                out_q.append(q)
+                out_h.append(h - cone_offset[k] + 1)
+        return 1
+    return 0
+
+
+@njit(cache=True)
+def _split_by_convex_neighbour(poly, i, f, k, q, sites, cone_offset, cone_grad, bisector_base, n_cones, tol,
+                               out, out_cone, out_q, out_h):
+    """As ``_split_by_neighbour`` for a neighbour with a convex metric, whose distance is the largest of
+    its cone functions: where ``k`` wins is then the convex set ``C = {d_i^f > d_k^h for every h}``, and
+    the piece minus ``C`` is cut into at most one part per face of ``C`` that crosses it, with no cuts along
+    ``k``'s cone separators."""
+    site = sites[i]
+    grad_i = cone_grad[f]
+    pos = poly[0]
+    h0 = cone_offset[k]
+    m = cone_offset[k + 1] - h0
+    normals = np.empty((m, 3))
+    offsets = np.empty(m)
+    crossing = np.zeros(m, dtype=np.bool_)
+    for c in range(m):
+        h = h0 + c
+        normal = grad_i - cone_grad[h]
+        offset = -(grad_i[0] * site[0] + grad_i[1] * site[1] + grad_i[2] * site[2]) \
+            + (cone_grad[h, 0] * sites[k, 0] + cone_grad[h, 1] * sites[k, 1] + cone_grad[h, 2] * sites[k, 2])
+        length = np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+        if length <= 1e-12:
+            # parallel cone functions differ by a constant; exact ties go to the lower index
+            if offset > tol or (abs(offset) <= tol and k < i):
+                normals[c] = 0.0
+                offsets[c] = -1.0  # k beats this cone function everywhere: no constraint on C
+                continue
+            return 0  # C is empty
+        normals[c] = normal / length
+        offsets[c] = offset / length
+        any_k = False
+        any_i = False
+        for v in range(pos.shape[0]):
+            s = normals[c, 0] * pos[v, 0] + normals[c, 1] * pos[v, 1] + normals[c, 2] * pos[v, 2] + offsets[c]
+            any_k = any_k or s > tol
+            any_i = any_i or s < -tol
+        if not any_k:
+            return 0  # the piece is where d_i^f <= d_k^h, so C misses it
+        crossing[c] = any_i
+    # C may miss the piece without one of its face planes separating them: test exactly
+    inside = poly
+    for c in range(m):
+        if crossing[c]:
+            st, inside = clip(inside, -normals[c], -offsets[c], -1, tol)
+            if st == 2:
+                return 0
+            if st < 0:
+                return -1
+    # peel off, face by face of C, the parts where i beats that cone function (hence k); what is left
+    # at the end lies in C and is dropped
+    rest = poly
+    emitted = False
+    for c in range(m):
+        if not crossing[c]:
+            continue
+        bisector_id = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
+        st, part = clip(rest, normals[c], offsets[c], bisector_id, tol)
+        if st < 0:
+            return -1
+        if st == 0:
+            # what is left lies on i's side of this face of C, so C misses it
+            if not emitted:
+                return 0
+            part = rest
+        if st != 2:
+            out.append(part)
+            out_cone.append(f)
+            out_q.append(q + 1)
+            out_h.append(0)
+            emitted = True
+        if st == 0:
+            return 1
+        st, rest = clip(rest, -normals[c], -offsets[c], bisector_id, tol)
+        if st < 0:
+            return -1
+        if st == 2:
+            return 1 if emitted else 0
+    return 1
+
+
+@njit(cache=True)
+def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid_sites, nb, nb_dist, n_nb,
+                       n_done):
+    """Append the sites of grid shell ``shell`` around cell ``i``'s grid cell to the neighbour list and sort
+    the list's unconsumed tail (from ``n_done``) by distance from the site."""
+    for dx in range(-shell, shell + 1):
+        x = centre_cell[0] + dx
+        if x < 0 or x >= grid_dims[0]:
+            continue
+        for dy in range(-shell, shell + 1):
+            y = centre_cell[1] + dy
+            if y < 0 or y >= grid_dims[1]:
+                continue
+            on_ring = abs(dx) == shell or abs(dy) == shell
+            step = 1 if on_ring or shell == 0 else 2 * shell
+            for dz in range(-shell, shell + 1, step):
+                z = centre_cell[2] + dz
+                if z < 0 or z >= grid_dims[2]:
+                    continue
+                c = (x * grid_dims[1] + y) * grid_dims[2] + z
+                for r in range(grid_start[c], grid_start[c + 1]):
+                    k = grid_sites[r]
+                    if k == i:
+                        continue
+                    if n_nb == nb.shape[0]:
+                        nb = np.concatenate((nb, np.empty(n_nb, dtype=np.int64)))
+                        nb_dist = np.concatenate((nb_dist, np.empty(n_nb)))
+                    nb[n_nb] = k
+                    nb_dist[n_nb] = np.sqrt(np.sum((sites[k] - sites[i]) ** 2))
+                    n_nb += 1
+    order = np.argsort(nb_dist[n_done:n_nb]) + n_done
+    nb[n_done:n_nb] = nb[order]
+    nb_dist[n_done:n_nb] = nb_dist[order]
+    return nb, nb_dist, n_nb
+
+
+@njit(cache=True)
+def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, site_rmax,
+                rmax_all, grid_origin, grid_spacing, grid_dims, grid_start, grid_sites, bbox_lo, bbox_hi, bbox_ids,
+                n_boundary, n_separators, n_cones, tol, max_pieces):
     """Convex pieces of cell ``i`` inside the bounding box.
 
+    Neighbours are met nearest to the site first (the ones that shape the cell cut big pieces early), from
+    a list grown shell by shell of the site grid. A piece is done once the next neighbour is too far to win
+    anywhere in it: ``d_k(p) >= |p - c_k| / R_k``, and ``i``'s distance in the piece is at most ``dmax``.
+
     Returns ``(pieces, cones, status)``: the pieces, the cone of ``i`` each lies in, and status 0 = done,
-    1 = the neighbour list was too short to be sure, 2 = a clip was numerically inconsistent,
-    3 = more than ``max_pieces`` pieces.
+    2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces.
     """
     site = sites[i]
     pieces = List()
     piece_cone = List()
     work = List()
     work_cone = List()
-    work_next = List()
-    work_cone_start = List()
+    work_q = List()
+    work_h = List()
     for f in range(cone_offset[i], cone_offset[i + 1]):
         poly = box_polytope(bbox_lo, bbox_hi, bbox_ids)
         empty = False
@@ -83,118 +290,65 @@ def cell_pieces(i, sites, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, 
         if not empty:
             work.append(poly)
             work_cone.append(f)
-            work_next.append(0)
-            work_cone_start.append(0)
+            work_q.append(0)
+            work_h.append(0)
 
-    n_bisector_base = n_boundary + n_separators
-    n_neighbours = neighbours.shape[0]
+    bisector_base = n_boundary + n_separators
+    centre_cell = np.empty(3, dtype=np.int64)
+    for d in range(3):
+        centre_cell[d] = min(grid_dims[d] - 1, max(0, int((site[d] - grid_origin[d]) / grid_spacing)))
+    max_shell = max(grid_dims[0], max(grid_dims[1], grid_dims[2]))
+    # neighbour list: entries [0, n_sorted) hold, in order, every site nearer than complete_radius
+    nb = np.empty(64, dtype=np.int64)
+    nb_dist = np.empty(64)
+    n_nb = 0
+    shell = -1
+    complete_radius = 0.0
+    n_sorted = 0
     while len(work) > 0:
         if len(work) + len(pieces) > max_pieces:
             return pieces, piece_cone, 3
         poly = work.pop()
         f = work_cone.pop()
-        kpos = work_next.pop()
-        h_start = work_cone_start.pop()
-        grad_i = cone_grad[f]
+        q = work_q.pop()
+        h_start = work_h.pop()
+        dmax, centre, radius = _piece_extent(poly[0], site, cone_grad[f])
+        offset = np.sqrt(np.sum((centre - site) ** 2))
+        # no site farther than this from the site can win in the piece
+        horizon = offset + radius + rmax_all * dmax * (1.0 + 1e-9) + tol
         consumed = False
-        while kpos < n_neighbours and not consumed:
-            dmax, radius = _piece_extent(poly[0], site, grad_i)
-            k = neighbours[kpos]
-            gap = np.sqrt(np.sum((sites[k] - site) ** 2))
-            if gap > radius + rmax_all * dmax * (1.0 + 1e-9) + tol:
-                break  # neighbours are sorted by distance: no later one can come nearer
-            if gap - radius > site_rmax[k] * dmax * (1.0 + 1e-9) + tol:
-                kpos += 1
-                h_start = 0
+        while True:
+            if q >= n_sorted:
+                if complete_radius > horizon or shell >= max_shell:
+                    break
+                shell += 1
+                nb, nb_dist, n_nb = _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start,
+                                                       grid_sites, nb, nb_dist, n_nb, n_sorted)
+                complete_radius = shell * grid_spacing
+                n_sorted = np.searchsorted(nb_dist[:n_nb], complete_radius)
+                if shell >= max_shell:
+                    n_sorted = n_nb
+                    complete_radius = np.inf
                 continue
-            for h in range(cone_offset[k] + h_start, cone_offset[k + 1]):
-                normal, offset, length = _bisector_plane(site, grad_i, sites[k], cone_grad[h])
-                pos = poly[0]
-                # cheap test on the piece's own vertices: does k (in cone h, extended) win anywhere?
-                wins = False
-                if length > 1e-12:
-                    inv = 1.0 / length
-                    for v in range(pos.shape[0]):
-                        s = (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2]
-                             + offset) * inv
-                        if s > tol:
-                            wins = True
-                            break
-                else:
-                    # parallel cone functions: the difference is a constant; exact ties go to the lower index
-                    wins = offset > tol or (abs(offset) <= tol and k < i)
-                if not wins:
-                    continue
-                # the piece's part inside cone h of k
-                inner1_status, inner1 = _cone_clip(poly, sites[k], cone_sep_normal[h, 0],
-                                                   n_boundary + cone_sep_id[h, 0], True, tol)
-                if inner1_status == 2:
-                    continue
-                inner2_status, inner2 = _cone_clip(inner1, sites[k], cone_sep_normal[h, 1],
-                                                   n_boundary + cone_sep_id[h, 1], True, tol)
-                if inner2_status == 2:
-                    continue
-                inner3_status, inner3 = _cone_clip(inner2, sites[k], cone_sep_normal[h, 2],
-                                                   n_boundary + cone_sep_id[h, 2], True, tol)
-                if inner3_status == 2:
-                    continue
-                if inner1_status < 0 or inner2_status < 0 or inner3_status < 0:
-                    return pieces, piece_cone, 2
-                lo_cone = min(f, h)
-                hi_cone = max(f, h)
-                bis_id = n_bisector_base + lo_cone * n_cones + hi_cone
-                if length > 1e-12:
-                    kept_status, kept = clip(inner3, normal / length, offset / length, bis_id, tol)
-                else:
-                    kept_status, kept = 2, inner3
-                if kept_status == 0:
-                    continue  # k wins only outside this cone: nothing to cut
-                if kept_status < 0:
-                    return pieces, piece_cone, 2
-                consumed = True
-                if kept_status == 1:
-                    work.append(kept)
-                    work_cone.append(f)
-                    work_next.append(kpos + 1)
-                    work_cone_start.append(0)
-                # the rest of the piece, outside cone h, in up to three convex parts
-                outer = List()
-                st, part = _cone_clip(poly, sites[k], cone_sep_normal[h, 0], n_boundary + cone_sep_id[h, 0],
-                                      False, tol)
-                if st >= 0 and st != 2:
-                    outer.append(part)
-                elif st < 0:
-                    return pieces, piece_cone, 2
-                st, part = _cone_clip(inner1, sites[k], cone_sep_normal[h, 1],
-                                      n_boundary + cone_sep_id[h, 1], False, tol)
-                if st >= 0 and st != 2:
-                    outer.append(part)
-                elif st < 0:
-                    return pieces, piece_cone, 2
-                st, part = _cone_clip(inner2, sites[k], cone_sep_normal[h, 2],
-                                      n_boundary + cone_sep_id[h, 2], False, tol)
-                if st >= 0 and st != 2:
-                    outer.append(part)
-                elif st < 0:
-                    return pieces, piece_cone, 2
-                next_cone = h - cone_offset[k] + 1
-                for part in outer:
-                    work.append(part)
-                    work_cone.append(f)
-                    work_next.append(kpos)
-                    work_cone_start.append(next_cone)
+            if nb_dist[q] > horizon:
                 break
-            if not consumed:
-                kpos += 1
-                h_start = 0
-        if consumed:
-            continue
-        if kpos >= n_neighbours:
-            dmax, radius = _piece_extent(poly[0], site, grad_i)
-            if next_distance <= radius + rmax_all * dmax * (1.0 + 1e-9) + tol:
-                return pieces, piece_cone, 1
-        pieces.append(poly)
-        piece_cone.append(f)
+            k = nb[q]
+            reach = np.sqrt(np.sum((sites[k] - centre) ** 2)) - radius
+            if reach <= site_rmax[k] * dmax * (1.0 + 1e-9) + tol:
+                status = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset,
+                                             cone_grad,
+                                             cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones,
+                                             tol, work, work_cone, work_q, work_h)
+                if status < 0:
+                    return pieces, piece_cone, 2
+                if status == 1:
+                    consumed = True
+                    break
+            q += 1
+            h_start = 0
+        if not consumed:
+            pieces.append(poly)
+            piece_cone.append(f)
     return pieces, piece_cone, 0
 
 

@@ -44,7 +44,7 @@ class ConeTables:
     cone_site: np.ndarray
     cone_face: np.ndarray
     site_rmax: np.ndarray
-    grad_class: np.ndarray  # cones with equal gradients share a class (candidates for exact ties)
+    site_convex: np.ndarray  # (n,) bool: the site's metric is convex (its distance is a max of cone functions)
 
 
 def _cone_tables(metrics):
@@ -60,7 +60,9 @@ def _cone_tables(metrics):
         b = np.roll(corners, -1, axis=1)
         sep = np.cross(a, b)
         sep /= np.linalg.norm(sep, axis=2, keepdims=True)
-        per_metric[id(m)] = (corners, inverse, grad, sep, m.face_edges, m.edges, m.r_max)
+        # convex iff every vertex lies on or behind every face plane (distance <= 1 by every cone function)
+        convex = bool(np.all(m.vertices @ grad.T <= 1.0 + 1e-12))
+        per_metric[id(m)] = (corners, inverse, grad, sep, m.face_edges, m.edges, m.r_max, convex)
     counts = np.array([len(m.faces) for m in metrics])
     edge_counts = np.array([len(m.edges) for m in metrics])
     cone_offset = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
@@ -80,15 +82,8 @@ def _cone_tables(metrics):
         cone_site=np.repeat(np.arange(n_sites), counts).astype(np.int64),
         cone_face=np.concatenate([np.arange(c) for c in counts]).astype(np.int64),
         site_rmax=np.array([p[6] for p in parts], dtype=float),
-        grad_class=_gradient_classes(np.concatenate([p[2] for p in parts])),
+        site_convex=np.array([p[7] for p in parts], dtype=np.bool_),
     )
-
-
-def _gradient_classes(grad):
-    """Class ids of cone gradients that agree to 1e-12 (relative): only such cones can tie exactly."""
-    scale = np.abs(grad).max()
-    rounded = np.round(grad / (scale * 1e-12)).astype(np.int64)
-    return np.unique(rounded, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
 
 
 @dataclass
@@ -316,33 +311,15 @@ def voronoi(sites, metrics, domain):
 
 def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol):
     """Pieces of every cell, their faces matched into labelled interface and boundary polygons."""
-    n_sites = len(sites)
-    tree = cKDTree(sites)
     rmax_all = float(cones.site_rmax.max())
     bbox_ids = np.arange(6, dtype=np.int64)
+    grid = _site_grid(sites, bbox_lo, bbox_hi)
     faces = []
-    k_default = min(n_sites, config.NEIGHBOUR_BATCH)
-    for i in range(n_sites):
-        k = k_default
-        while True:
-            # the k nearest other sites, and the distance of the next one (inf when all are included)
-            count = min(n_sites, k + 2)
-            dist, idx = tree.query(sites[i], k=count)
-            dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
-            others = idx != i
-            dist, idx = dist[others], idx[others].astype(np.int64)
-            if count < n_sites:
-                neighbours, next_distance = idx[:-1], float(dist[-1])
-            else:
-                neighbours, next_distance = idx, np.inf
-            pieces, piece_cone, status = _cells.cell_pieces(
-                i, sites, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id, cones.site_rmax,
-                rmax_all, neighbours, next_distance, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary,
-                ids.n_separators, ids.n_cones, tol, config.MAX_PIECES_PER_CELL)
-            if status == 1 and count < n_sites:
-                k *= 4
-                continue
-            break
+    for i in range(len(sites)):
+        pieces, piece_cone, status = _cells.cell_pieces(
+            i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id, cones.site_rmax,
+            rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary, ids.n_separators, ids.n_cones, tol,
+            config.MAX_PIECES_PER_CELL)
         if status == 2:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == 3:
@@ -362,6 +339,19 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
                     labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
     soup.vertex_cell = np.repeat(labels[:, 1], np.diff(poly_start))
     return soup
+
+
+def _site_grid(sites, lo, hi):
+    """Sites bucketed in a uniform grid of about ``config.SITES_PER_GRID_CELL`` sites per cell:
+    ``(origin, spacing, dims, cell_start, cell_sites)``."""
+    extent = np.maximum(hi - lo, 1e-300)
+    spacing = float(np.cbrt(np.prod(extent) * config.SITES_PER_GRID_CELL / len(sites)))
+    dims = np.maximum(1, np.ceil(extent / spacing).astype(np.int64))
+    cell = np.clip(((sites - lo) / spacing).astype(np.int64), 0, dims - 1)
+    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+    order = np.argsort(key, kind="stable").astype(np.int64)
+    start = np.searchsorted(key[order], np.arange(np.prod(dims) + 1)).astype(np.int64)
+    return lo.astype(float), spacing, dims, start, order
 
 
 def _concatenate_faces(faces):

@@ -5,10 +5,15 @@ has ``k`` vertices, deformed ``x (k, 3)`` and rest ``X (k, 3)``, and ``m = k - 1
 edge vectors from its vertex 0, ``w_j = x_{j+1} - x_0``. Its energy depends on them
 only through a few *invariants*: all dot products ``w_i . w_j`` (``i <= j``) and, for
 hinges, the triple product ``w_0 . (w_1 x w_2)``; these are rigid-motion invariant
-by construction. The energy of the invariants is written once, with jets
-(:mod:`._jets`), which give its gradient, its Hessian and the mixed derivatives with
-respect to the rest invariants; the polynomial invariants are differentiated by hand
+by construction. The energy of the invariants is written once, with the float-or-jet
+arithmetic of :mod:`._jets`; the polynomial invariants are differentiated by hand
 (trivially) and the chain rule brings everything back to vertex coordinates.
+
+From that one definition: per-element rest constants (the membrane energy is exactly a
+quadratic form in the deformed metric, whose matrix the jets give once; the hinge's
+rest angle and weight), the Newton-time energy, gradient and Hessian (hinges: jets over
+the five invariants the angle depends on), and the rest-position derivatives (jets over
+deformed and rest invariants together).
 
 Element kinds: ``MEMBRANE = 0`` (``k = 3``, parameters ``(k_s, nu)``) and
 ``HINGE = 1`` (``k = 4``: shared edge ``x0 x1``, opposite vertices ``x2`` and ``x3``;
@@ -24,11 +29,6 @@ MEMBRANE = 0
 HINGE = 1
 
 _KERNEL = dict(cache=True, error_model="numpy")
-
-
-@njit(**_KERNEL)
-def n_vertices(kind):
-    return 3 if kind == MEMBRANE else 4
 
 
 @njit(**_KERNEL)
