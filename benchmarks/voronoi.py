@@ -320,7 +320,7 @@ def main(argv=None):
         figures["voropp_time"] = t_vo
         figures["ratio_sv_over_voropp"] = t_sv / t_vo
         print(f"      voro++ (pyvoro2) {t_vo:8.3f} s   (Euclidean; volume sum - 1 = {vol - 1:.1e})")
-        print(f"      ratio sv / voro++ = {t_sv / t_vo:.2f}x")
+        print(f"      ratio sv / voro++ = {t_sv / t_vo:.3g}x")
 
     if "raster" not in args.skip:
         print(f"\n(ii) voxel rasterization of the same diagram at {res}^3", flush=True)
@@ -331,7 +331,7 @@ def main(argv=None):
         figures["ratio_raster_over_sv"] = t_r / t_sv
         figures["raster_volume_error_rel_median"] = float(np.median(err / vols))
         print(f"      raster           {t_r:8.3f} s   ({res**3:,} voxels, serial Numba, exact ring pruning)")
-        print(f"      ratio raster / sv = {t_r / t_sv:.2f}x")
+        print(f"      ratio raster / sv = {t_r / t_sv:.3g}x   (sv / raster = {t_sv / t_r:.3g}x)")
         print(f"      raster cell-volume error vs exact: median {np.median(err / vols):.1%}, "
               f"max {np.max(err / vols):.1%}")
 

@@ -184,3 +184,11 @@ def test_input_order_does_not_matter():
     v1 = naive.cell_volumes(d, len(sites))
     v2 = naive.cell_volumes(d2, len(sites))
     np.testing.assert_allclose(v2, v1[perm], rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["icosahedra", "lshape"])
+def test_every_vertex_is_used(name):
+    # d.vertices are the mesh's vertices: none left over (they would be dead rows of d.jacobian())
+    d = built(name)[0]
+    used = np.unique(np.vstack([d.interfaces, d.boundary]))
+    assert len(used) == len(d.vertices), f"{len(d.vertices) - len(used)} unreferenced vertices"
