@@ -61,163 +61,129 @@ def _outside_cone(pos, site, sep_normal, tol):
 
 
 @njit(cache=True)
-def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
-                        cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
-                        out_q, out_h):
-    """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins, trying
-    ``k``'s cones from ``h_start`` on.
+def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h):
+    """Remove from a piece the convex region ``R = {normals[s] . x + offsets[s] >= 0 for s < n}``.
 
-    Returns 0 if ``k`` wins nowhere in the piece, 1 if it cut, -1 on a numerically inconsistent clip.
-    On a cut the convex parts that remain are appended to ``out`` with where they resume: the part inside
-    ``k``'s cone, clipped by the bisector, is done with ``k``; the rest of the piece, outside that cone,
-    still has ``k``'s later cones to meet.
+    What remains is cut into convex parts, one per face of ``R`` that lies inside the piece (faces of
+    ``R`` that do not bound it inside the piece would only add cuts). The parts are appended to ``out``
+    with the given resume point. Returns 0 if ``R`` misses the piece, 1 if something was removed, -1 on
+    a numerically inconsistent clip.
     """
-    if site_convex[k]:
-        return _split_by_convex_neighbour(poly, i, f, k, q, sites, cone_offset, cone_grad, bisector_base,
-                                          n_cones, tol, out, out_cone, out_q, out_h)
-    site = sites[i]
-    grad_i = cone_grad[f]
-    pos = poly[0]
-    for h in range(cone_offset[k] + h_start, cone_offset[k + 1]):
-        normal = grad_i - cone_grad[h]
-        offset = -(grad_i[0] * site[0] + grad_i[1] * site[1] + grad_i[2] * site[2]) \
-            + (cone_grad[h, 0] * sites[k, 0] + cone_grad[h, 1] * sites[k, 1] + cone_grad[h, 2] * sites[k, 2])
-        length = np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
-        # cheap tests on the piece's own vertices: does k (in cone h, extended) win anywhere?
-        wins = False
-        if length > 1e-12:
-            for v in range(pos.shape[0]):
-                s = (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2] + offset) / length
-                if s > tol:
-                    wins = True
-                    break
-        else:
-            # parallel cone functions differ by a constant; exact ties go to the lower index
-            wins = offset > tol or (abs(offset) <= tol and k < i)
-        if not wins or _outside_cone(pos, sites[k], cone_sep_normal[h], tol):
-            continue
-        # the piece's part inside cone h of k
-        st1, inner1 = _cone_clip(poly, sites[k], cone_sep_normal[h, 0], n_boundary + cone_sep_id[h, 0],
-                                 True, tol)
-        if st1 == 2:
-            continue
-        st2, inner2 = _cone_clip(inner1, sites[k], cone_sep_normal[h, 1], n_boundary + cone_sep_id[h, 1],
-                                 True, tol)
-        if st2 == 2:
-            continue
-        st3, inner3 = _cone_clip(inner2, sites[k], cone_sep_normal[h, 2], n_boundary + cone_sep_id[h, 2],
-                                 True, tol)
-        if st3 == 2:
-            continue
-        if st1 < 0 or st2 < 0 or st3 < 0:
+    region = poly
+    for c in range(n):
+        # tag R's planes with negative ids to recognise them among the region's faces
+        st, region = clip(region, -normals[c], -offsets[c], -(c + 2), tol)
+        if st == 2:
+            return 0
+        if st < 0:
             return -1
-        if length > 1e-12:
-            bisector_id = bisector_base + min(f, h) * n_cones + max(f, h)
-            kept_status, kept = clip(inner3, normal / length, offset / length, bisector_id, tol)
-        else:
-            kept_status, kept = 2, inner3
-        if kept_status == 0:
-            continue  # k wins only outside this cone
-        if kept_status < 0:
+    bounding = np.zeros(n, dtype=np.bool_)
+    for face_plane in region[2]:
+        if face_plane <= -2:
+            bounding[-face_plane - 2] = True
+    rest = poly
+    for c in range(n):
+        if not bounding[c]:
+            continue
+        st, part = clip(rest, normals[c], offsets[c], plane_ids[c], tol)
+        if st < 0:
             return -1
-        if kept_status == 1:
-            out.append(kept)
+        if st != 2:
+            out.append(part)
             out_cone.append(f)
-            out_q.append(q + 1)
-            out_h.append(0)
-        # the rest of the piece, outside cone h, in up to three convex parts
-        for e, part_of in ((0, poly), (1, inner1), (2, inner2)):
-            st, part = _cone_clip(part_of, sites[k], cone_sep_normal[h, e], n_boundary + cone_sep_id[h, e],
-                                  False, tol)
-            if st < 0:
-                return -1
-            if st != 2:
-                out.append(part)
-                out_cone.append(f)
-                out_q.append(q)
-                out_h.append(h - cone_offset[k] + 1)
-        return 1
-    return 0
+            out_q.append(resume_q)
+            out_h.append(resume_h)
+        st, rest = clip(rest, -normals[c], -offsets[c], plane_ids[c], tol)
+        if st < 0:
+            return -1
+        if st == 2:
+            break
+    return 1
 
 
 @njit(cache=True)
-def _split_by_convex_neighbour(poly, i, f, k, q, sites, cone_offset, cone_grad, bisector_base, n_cones, tol,
-                               out, out_cone, out_q, out_h):
-    """As ``_split_by_neighbour`` for a neighbour with a convex metric, whose distance is the largest of
-    its cone functions: where ``k`` wins is then the convex set ``C = {d_i^f > d_k^h for every h}``, and
-    the piece minus ``C`` is cut into at most one part per face of ``C`` that crosses it, with no cuts along
-    ``k``'s cone separators."""
+def _bisector(site_i, grad_i, site_k, grad_k):
+    """``d_i^f(x) - d_k^h(x) = normal . x + offset`` (not normalised) and the normal's length."""
+    normal = grad_i - grad_k
+    offset = -(grad_i[0] * site_i[0] + grad_i[1] * site_i[1] + grad_i[2] * site_i[2]) \
+        + (grad_k[0] * site_k[0] + grad_k[1] * site_k[1] + grad_k[2] * site_k[2])
+    return normal, offset, np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+
+
+@njit(cache=True)
+def _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
+    """Whether ``d_i^f > d_k^h`` (k wins, cone function ``h`` extended) at some vertex of a piece."""
+    if length <= 1e-12:
+        # parallel cone functions differ by a constant; exact ties go to the lower index
+        return offset > tol or (abs(offset) <= tol and k < i)
+    for v in range(pos.shape[0]):
+        if (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2] + offset) / length > tol:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
+                        cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
+                        out_q, out_h):
+    """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins.
+
+    For a convex metric, ``k`` wins exactly on the convex set ``{d_i^f > d_k^h for every h}`` (its distance
+    is the largest cone function), removed in one go. Otherwise each cone ``h`` of ``k`` (from ``h_start``)
+    is tried: ``k`` wins on the convex part of the cone beyond the bisector; the parts left after removing
+    it still have ``k``'s later cones to meet.
+
+    Returns 0 if ``k`` wins nowhere in the piece, 1 if it cut (remaining parts appended to ``out``),
+    -1 on a numerically inconsistent clip.
+    """
     site = sites[i]
     grad_i = cone_grad[f]
     pos = poly[0]
     h0 = cone_offset[k]
     m = cone_offset[k + 1] - h0
-    normals = np.empty((m, 3))
-    offsets = np.empty(m)
-    crossing = np.zeros(m, dtype=np.bool_)
-    for c in range(m):
-        h = h0 + c
-        normal = grad_i - cone_grad[h]
-        offset = -(grad_i[0] * site[0] + grad_i[1] * site[1] + grad_i[2] * site[2]) \
-            + (cone_grad[h, 0] * sites[k, 0] + cone_grad[h, 1] * sites[k, 1] + cone_grad[h, 2] * sites[k, 2])
-        length = np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
-        if length <= 1e-12:
-            # parallel cone functions differ by a constant; exact ties go to the lower index
-            if offset > tol or (abs(offset) <= tol and k < i):
-                normals[c] = 0.0
-                offsets[c] = -1.0  # k beats this cone function everywhere: no constraint on C
-                continue
-            return 0  # C is empty
-        normals[c] = normal / length
-        offsets[c] = offset / length
-        any_k = False
-        any_i = False
-        for v in range(pos.shape[0]):
-            s = normals[c, 0] * pos[v, 0] + normals[c, 1] * pos[v, 1] + normals[c, 2] * pos[v, 2] + offsets[c]
-            any_k = any_k or s > tol
-            any_i = any_i or s < -tol
-        if not any_k:
-            return 0  # the piece is where d_i^f <= d_k^h, so C misses it
-        crossing[c] = any_i
-    # C may miss the piece without one of its face planes separating them: test exactly
-    inside = poly
-    for c in range(m):
-        if crossing[c]:
-            st, inside = clip(inside, -normals[c], -offsets[c], -1, tol)
-            if st == 2:
-                return 0
-            if st < 0:
-                return -1
-    # peel off, face by face of C, the parts where i beats that cone function (hence k); what is left
-    # at the end lies in C and is dropped
-    rest = poly
-    emitted = False
-    for c in range(m):
-        if not crossing[c]:
+    if site_convex[k]:
+        normals = np.empty((m, 3))
+        offsets = np.empty(m)
+        ids = np.empty(m, dtype=np.int64)
+        n = 0
+        for c in range(m):
+            normal, offset, length = _bisector(site, grad_i, sites[k], cone_grad[h0 + c])
+            if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
+                return 0  # the piece lies where i beats this cone function, hence k
+            if length <= 1e-12:
+                continue  # k beats this cone function everywhere: no constraint
+            normals[n] = normal / length
+            offsets[n] = offset / length
+            ids[n] = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
+            n += 1
+        if n == 0:
+            return 1  # k wins in the whole piece
+        return _subtract(poly, f, normals, offsets, ids, n, tol, q + 1, 0, out, out_cone, out_q, out_h)
+    normals = np.empty((4, 3))
+    offsets = np.empty(4)
+    ids = np.empty(4, dtype=np.int64)
+    for h in range(h0 + h_start, h0 + m):
+        normal, offset, length = _bisector(site, grad_i, sites[k], cone_grad[h])
+        if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol) \
+                or _outside_cone(pos, sites[k], cone_sep_normal[h], tol):
             continue
-        bisector_id = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
-        st, part = clip(rest, normals[c], offsets[c], bisector_id, tol)
-        if st < 0:
-            return -1
-        if st == 0:
-            # what is left lies on i's side of this face of C, so C misses it
-            if not emitted:
-                return 0
-            part = rest
-        if st != 2:
-            out.append(part)
-            out_cone.append(f)
-            out_q.append(q + 1)
-            out_h.append(0)
-            emitted = True
-        if st == 0:
-            return 1
-        st, rest = clip(rest, -normals[c], -offsets[c], bisector_id, tol)
-        if st < 0:
-            return -1
-        if st == 2:
-            return 1 if emitted else 0
-    return 1
+        # R = cone h of k, beyond the bisector
+        for e in range(3):
+            sep = cone_sep_normal[h, e]
+            normals[e] = sep
+            offsets[e] = -(sep[0] * sites[k, 0] + sep[1] * sites[k, 1] + sep[2] * sites[k, 2])
+            ids[e] = n_boundary + cone_sep_id[h, e]
+        n = 3
+        if length > 1e-12:
+            normals[3] = normal / length
+            offsets[3] = offset / length
+            ids[3] = bisector_base + min(f, h) * n_cones + max(f, h)
+            n = 4
+        status = _subtract(poly, f, normals, offsets, ids, n, tol, q, h - h0 + 1, out, out_cone, out_q,
+                           out_h)
+        if status != 0:
+            return status
+    return 0
 
 
 @njit(cache=True)
