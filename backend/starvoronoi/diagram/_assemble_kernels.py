@@ -205,3 +205,98 @@ def simplify_loops(pos, loops_start, loops_vertex, protected, tol):
                     out_vertex.append(v)
         out_start.append(len(out_vertex))
     return np.array(out_start, dtype=np.int64), np.array(out_vertex, dtype=np.int64)
+
+
+@njit(cache=True)
+def triangulate_convex_loops(pos, loops_start, loops_vertex, loops_group, group_normal, n_groups, tol):
+    """Triangulate every group that is one convex loop (collinear vertices allowed) by clipping strictly
+    convex corners, which never makes a zero-area triangle; among them the fattest corner goes first.
+
+    Returns ``(triangles, triangle_group, handled)``; groups not ``handled`` (several loops, or a reflex
+    corner) are left to a general triangulator.
+    """
+    loops_per_group = np.zeros(n_groups, dtype=np.int64)
+    for loop in range(loops_start.shape[0] - 1):
+        if loops_start[loop + 1] - loops_start[loop] >= 3:
+            loops_per_group[loops_group[loop]] += 1
+    handled = np.zeros(n_groups, dtype=np.bool_)
+    tris = []
+    tri_group = []
+    for loop in range(loops_start.shape[0] - 1):
+        s, e = loops_start[loop], loops_start[loop + 1]
+        m = e - s
+        g = loops_group[loop]
+        if m < 3 or loops_per_group[g] != 1:
+            continue
+        ring = loops_vertex[s:e]
+        n = group_normal[g]
+        convex = True
+        for k in range(m):
+            a = pos[ring[(k - 1) % m]]
+            b = pos[ring[k]]
+            c = pos[ring[(k + 1) % m]]
+            turn = np.sum(np.cross(b - a, c - b) * n)
+            # reflex beyond rounding: not convex (flat corners are fine)
+            if turn < -1e-12 * np.sqrt(np.sum((b - a) ** 2) * np.sum((c - b) ** 2)):
+                convex = False
+                break
+        if not convex:
+            continue
+        prev = np.empty(m, dtype=np.int64)
+        nxt = np.empty(m, dtype=np.int64)
+        for k in range(m):
+            prev[k] = (k - 1) % m
+            nxt[k] = (k + 1) % m
+        alive = m
+        start = len(tris)
+        ok = True
+        while alive > 3:
+            best = -1
+            best_quality = 0.0
+            for k in range(m):
+                if prev[k] < 0:
+                    continue
+                a = pos[ring[prev[k]]]
+                b = pos[ring[k]]
+                c = pos[ring[nxt[k]]]
+                area2 = np.sum(np.cross(b - a, c - b) * n)
+                longest = max(np.sum((b - a) ** 2), max(np.sum((c - b) ** 2), np.sum((a - c) ** 2)))
+                if area2 <= 1e-12 * longest:
+                    continue  # flat corner: clipping it would make a zero-area triangle
+                quality = area2 / longest
+                if quality > best_quality:
+                    best_quality = quality
+                    best = k
+            if best < 0:
+                ok = False
+                break
+            tris.append((ring[prev[best]], ring[best], ring[nxt[best]]))
+            tri_group.append(g)
+            p, q = prev[best], nxt[best]
+            nxt[p] = q
+            prev[q] = p
+            prev[best] = -1
+            alive -= 1
+        if ok:
+            for k in range(m):
+                if prev[k] >= 0:
+                    a, b, c = pos[ring[prev[k]]], pos[ring[k]], pos[ring[nxt[k]]]
+                    longest = max(np.sum((b - a) ** 2), max(np.sum((c - b) ** 2), np.sum((a - c) ** 2)))
+                    if np.sum(np.cross(b - a, c - b) * n) <= 1e-12 * longest:
+                        ok = False
+                    else:
+                        tris.append((ring[prev[k]], ring[k], ring[nxt[k]]))
+                        tri_group.append(g)
+                    break
+        if ok:
+            handled[g] = True
+        else:
+            while len(tris) > start:
+                tris.pop()
+                tri_group.pop()
+    out = np.empty((len(tris), 3), dtype=np.int64)
+    out_group = np.empty(len(tris), dtype=np.int64)
+    for t in range(len(tris)):
+        out[t, 0], out[t, 1], out[t, 2] = tris[t]
+        out_group[t] = tri_group[t]
+    return out, out_group, handled

@@ -19,7 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ._assemble_kernels import chain_loops, simplify_loops, split_edges_at_vertices
+from ._assemble_kernels import chain_loops, simplify_loops, split_edges_at_vertices, triangulate_convex_loops
 
 
 @dataclass
@@ -41,12 +41,11 @@ class FaceSoup:
 @dataclass
 class Assembled:
     vertices: np.ndarray
-    vertex_members: list  # per output vertex: indices into FaceSoup.pos that were welded into it
+    representative: np.ndarray  # (len(FaceSoup.pos),) the welded vertex each soup point became
     group_triangles: np.ndarray  # (nt, 3) output vertex ids
     triangle_group: np.ndarray  # (nt,) group index
     group_labels: np.ndarray  # (ng, 5) label of each group
     group_cell: np.ndarray  # (ng,)
-    loop_vertices_of_group: list  # per group: array of output vertex ids on its loops
 
 
 def weld(pos, tolerance):
@@ -84,7 +83,6 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     """
     n_welded, rep = weld(soup.pos, tolerance)
     # welded position: the first member's (positions are recomputed from planes by the caller)
-    first = np.full(n_welded, -1, dtype=np.int64)
     order = np.argsort(rep, kind="stable")
     first_idx = np.searchsorted(rep[order], np.arange(n_welded))
     first = order[first_idx]
@@ -122,45 +120,32 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     used[loops_vertex] = True
     he_from, he_to, he_group, he_loop = _loop_half_edges(loops_start, loops_vertex, loops_group)
     lf, lt, lg = split_edges_at_vertices(welded_pos, he_from, he_to, he_loop, used, tolerance)
-    # lg is now the loop index; rebuild loops in order (split edges keep their order within a loop)
-    loops = _rebuild_loops(lf, lt, lg, len(loops_start) - 1)
+    # lg is now the loop index; split edges keep their order within a loop
+    order = np.argsort(lg, kind="stable")
+    final_vertex = lf[order]
+    final_start = np.searchsorted(lg[order], np.arange(len(loops_start))).astype(np.int64)
 
-    triangles = []
-    triangle_group = []
-    loops_by_group = [[] for _ in range(n_groups)]
-    for loop_index, loop in enumerate(loops):
-        if len(loop) >= 3:
-            loops_by_group[loops_group[loop_index]].append(loop)
-    group_loop_vertices = []
-    for g in range(n_groups):
-        group_loops = loops_by_group[g]
-        if not group_loops:
-            group_loop_vertices.append(np.zeros(0, dtype=np.int64))
-            continue
+    triangles, triangle_group, handled = triangulate_convex_loops(
+        welded_pos, final_start, final_vertex, loops_group, group_normal, n_groups, tolerance)
+    # the rest (holes, several components, reflex corners) by the general triangulator
+    rest_tris, rest_groups = [triangles], [triangle_group]
+    loop_ids = np.flatnonzero(~handled[loops_group] & (np.diff(final_start) >= 3))
+    by_group = {}
+    for loop in loop_ids:
+        by_group.setdefault(int(loops_group[loop]), []).append(final_vertex[final_start[loop]:final_start[loop + 1]])
+    for g, group_loops in by_group.items():
         ids = np.concatenate(group_loops)
-        group_loop_vertices.append(ids)
         u, v = _plane_basis(group_normal[g])
-        pts = welded_pos[ids]
-        loops2d = [np.column_stack([welded_pos[lp] @ u, welded_pos[lp] @ v]) for lp in group_loops]
-        tri = triangulate(loops2d)
-        if len(tri) == 0:
-            continue
-        triangles.append(ids[tri])
-        triangle_group.append(np.full(len(tri), g, dtype=np.int64))
-        del pts
-    if triangles:
-        triangles = np.concatenate(triangles)
-        triangle_group = np.concatenate(triangle_group)
-    else:
-        triangles = np.zeros((0, 3), dtype=np.int64)
-        triangle_group = np.zeros(0, dtype=np.int64)
+        tri = triangulate([np.column_stack([welded_pos[lp] @ u, welded_pos[lp] @ v]) for lp in group_loops])
+        if len(tri):
+            rest_tris.append(ids[tri])
+            rest_groups.append(np.full(len(tri), g, dtype=np.int64))
+    triangles = np.concatenate(rest_tris)
+    triangle_group = np.concatenate(rest_groups)
 
     group_cell = group_key[:, 0]
-    group_labels = np.column_stack([group_key[:, 1], group_key[:, 2], group_key[:, 3], group_key[:, 4],
-                                    group_key[:, 5]])
-    members = _members(rep, n_welded)
-    return Assembled(welded_pos, members, triangles, triangle_group, group_labels, group_cell,
-                     group_loop_vertices)
+    group_labels = group_key[:, 1:].copy()
+    return Assembled(welded_pos, rep, triangles, triangle_group, group_labels, group_cell)
 
 
 def _vertex_mask(n, a, b):
@@ -168,12 +153,6 @@ def _vertex_mask(n, a, b):
     mask[a] = True
     mask[b] = True
     return mask
-
-
-def _members(rep, n):
-    order = np.argsort(rep, kind="stable")
-    bounds = np.searchsorted(rep[order], np.arange(n + 1))
-    return [order[bounds[k]:bounds[k + 1]] for k in range(n)]
 
 
 def _cancel_twins(he_from, he_to, he_group):
@@ -234,8 +213,3 @@ def _loop_half_edges(loops_start, loops_vertex, loops_group):
     return loops_vertex, loops_vertex[nxt], loops_group[loop_of], loop_of
 
 
-def _rebuild_loops(he_from, he_to, he_loop, n_loops):
-    """Loops from their (split, still ordered) half-edges."""
-    order = np.argsort(he_loop, kind="stable")
-    bounds = np.searchsorted(he_loop[order], np.arange(n_loops + 1))
-    return [he_from[order[bounds[k]:bounds[k + 1]]] for k in range(n_loops)]

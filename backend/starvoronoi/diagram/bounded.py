@@ -591,8 +591,12 @@ def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
     meets at the vertex (not another site's cone separator that merely split a piece), then the best
     conditioned one.
     """
-    members = np.concatenate([result.vertex_members[u] for u in used])
-    member_vertex = np.repeat(np.arange(len(used)), [len(result.vertex_members[u]) for u in used])
+    # every soup point welded into a used vertex is a member of that vertex
+    position = -np.ones(len(result.vertices), dtype=np.int64)
+    position[used] = np.arange(len(used))
+    member_vertex = position[result.representative]
+    members = np.flatnonzero(member_vertex >= 0)
+    member_vertex = member_vertex[members]
     triples = soup.vertex_planes[members]
     normal, offset = planes.coefficients(triples.ravel())
     normal = normal.reshape(-1, 3, 3)
