@@ -1,7 +1,10 @@
 """Numba kernels of the face assembly: edge splitting, loop chaining, loop simplification."""
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import List
+
+_TRIANGLE = types.UniTuple(types.int64, 3)
 
 
 @njit(cache=True)
@@ -208,95 +211,104 @@ def simplify_loops(pos, loops_start, loops_vertex, protected, tol):
 
 
 @njit(cache=True)
-def triangulate_convex_loops(pos, loops_start, loops_vertex, loops_group, group_normal, n_groups, tol):
-    """Triangulate every group that is one convex loop (collinear vertices allowed) by clipping strictly
-    convex corners, which never makes a zero-area triangle; among them the fattest corner goes first.
+def _in_triangle(p, a, b, c, n):
+    """Whether ``p`` lies inside or on triangle ``abc`` (counter-clockwise around ``n``)."""
+    return (np.sum(np.cross(b - a, p - a) * n) >= 0.0 and np.sum(np.cross(c - b, p - b) * n) >= 0.0
+            and np.sum(np.cross(a - c, p - c) * n) >= 0.0)
 
-    Returns ``(triangles, triangle_group, handled)``; groups not ``handled`` (several loops, or a reflex
-    corner) are left to a general triangulator.
+
+@njit(cache=True)
+def _clip_ears(pos, ring, n, tris, tri_group, g):
+    """Ear-clip one simple counter-clockwise loop (collinear vertices allowed); fattest ear first.
+
+    An ear is a strictly convex corner whose triangle holds no other loop vertex, not even on its edges,
+    so no triangle has zero area and the diagonals never pass through a vertex. Returns False (nothing
+    appended) if the loop cannot be finished that way.
     """
-    loops_per_group = np.zeros(n_groups, dtype=np.int64)
-    for loop in range(loops_start.shape[0] - 1):
-        if loops_start[loop + 1] - loops_start[loop] >= 3:
-            loops_per_group[loops_group[loop]] += 1
-    handled = np.zeros(n_groups, dtype=np.bool_)
-    tris = []
-    tri_group = []
-    for loop in range(loops_start.shape[0] - 1):
-        s, e = loops_start[loop], loops_start[loop + 1]
-        m = e - s
-        g = loops_group[loop]
-        if m < 3 or loops_per_group[g] != 1:
-            continue
-        ring = loops_vertex[s:e]
-        n = group_normal[g]
-        convex = True
+    m = ring.shape[0]
+    prev = np.empty(m, dtype=np.int64)
+    nxt = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        prev[k] = (k - 1) % m
+        nxt[k] = (k + 1) % m
+    alive = np.ones(m, dtype=np.bool_)
+    start = len(tris)
+    for _ in range(m - 2):
+        best = -1
+        best_quality = 0.0
         for k in range(m):
-            a = pos[ring[(k - 1) % m]]
+            if not alive[k]:
+                continue
+            a = pos[ring[prev[k]]]
             b = pos[ring[k]]
-            c = pos[ring[(k + 1) % m]]
-            turn = np.sum(np.cross(b - a, c - b) * n)
-            # reflex beyond rounding: not convex (flat corners are fine)
-            if turn < -1e-12 * np.sqrt(np.sum((b - a) ** 2) * np.sum((c - b) ** 2)):
-                convex = False
-                break
-        if not convex:
-            continue
-        prev = np.empty(m, dtype=np.int64)
-        nxt = np.empty(m, dtype=np.int64)
-        for k in range(m):
-            prev[k] = (k - 1) % m
-            nxt[k] = (k + 1) % m
-        alive = m
-        start = len(tris)
-        ok = True
-        while alive > 3:
-            best = -1
-            best_quality = 0.0
-            for k in range(m):
-                if prev[k] < 0:
-                    continue
-                a = pos[ring[prev[k]]]
-                b = pos[ring[k]]
-                c = pos[ring[nxt[k]]]
-                area2 = np.sum(np.cross(b - a, c - b) * n)
-                longest = max(np.sum((b - a) ** 2), max(np.sum((c - b) ** 2), np.sum((a - c) ** 2)))
-                if area2 <= 1e-12 * longest:
-                    continue  # flat corner: clipping it would make a zero-area triangle
-                quality = area2 / longest
-                if quality > best_quality:
-                    best_quality = quality
-                    best = k
-            if best < 0:
-                ok = False
-                break
-            tris.append((ring[prev[best]], ring[best], ring[nxt[best]]))
-            tri_group.append(g)
-            p, q = prev[best], nxt[best]
-            nxt[p] = q
-            prev[q] = p
-            prev[best] = -1
-            alive -= 1
-        if ok:
-            for k in range(m):
-                if prev[k] >= 0:
-                    a, b, c = pos[ring[prev[k]]], pos[ring[k]], pos[ring[nxt[k]]]
-                    longest = max(np.sum((b - a) ** 2), max(np.sum((c - b) ** 2), np.sum((a - c) ** 2)))
-                    if np.sum(np.cross(b - a, c - b) * n) <= 1e-12 * longest:
-                        ok = False
-                    else:
-                        tris.append((ring[prev[k]], ring[k], ring[nxt[k]]))
-                        tri_group.append(g)
-                    break
-        if ok:
-            handled[g] = True
-        else:
+            c = pos[ring[nxt[k]]]
+            area2 = np.sum(np.cross(b - a, c - b) * n)
+            longest = max(np.sum((b - a) ** 2), max(np.sum((c - b) ** 2), np.sum((a - c) ** 2)))
+            if area2 <= 1e-12 * longest:
+                continue  # flat or reflex corner
+            quality = area2 / longest
+            if quality <= best_quality:
+                continue
+            empty = True
+            for j in range(m):
+                if alive[j] and j != k and j != prev[k] and j != nxt[k] \
+                        and ring[j] != ring[prev[k]] and ring[j] != ring[nxt[k]] and ring[j] != ring[k]:
+                    if _in_triangle(pos[ring[j]], a, b, c, n):
+                        empty = False
+                        break
+            if empty:
+                best_quality = quality
+                best = k
+        if best < 0:
             while len(tris) > start:
                 tris.pop()
                 tri_group.pop()
+            return False
+        tris.append((ring[prev[best]], ring[best], ring[nxt[best]]))
+        tri_group.append(g)
+        p, q = prev[best], nxt[best]
+        nxt[p] = q
+        prev[q] = p
+        alive[best] = False
+    return True
+
+
+@njit(cache=True)
+def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal, n_groups):
+    """Triangulate every group whose loops are all counter-clockwise (no holes) by ear clipping.
+
+    Returns ``(triangles, triangle_group, handled)``; groups not ``handled`` (holes, or a loop ear clipping
+    cannot finish) are left to a general triangulator.
+    """
+    handled = np.ones(n_groups, dtype=np.bool_)
+    present = np.zeros(n_groups, dtype=np.bool_)
+    for loop in range(loops_start.shape[0] - 1):
+        s, e = loops_start[loop], loops_start[loop + 1]
+        if e - s < 3:
+            continue
+        g = loops_group[loop]
+        present[g] = True
+        n = group_normal[g]
+        twice_area = np.zeros(3)
+        for k in range(s, e):
+            twice_area += np.cross(pos[loops_vertex[k]], pos[loops_vertex[s + (k - s + 1) % (e - s)]])
+        if np.sum(twice_area * n) <= 0.0:
+            handled[g] = False  # a hole
+    tris = List.empty_list(_TRIANGLE)
+    tri_group = List.empty_list(types.int64)
+    for loop in range(loops_start.shape[0] - 1):
+        s, e = loops_start[loop], loops_start[loop + 1]
+        g = loops_group[loop]
+        if e - s < 3 or not handled[g]:
+            continue
+        if not _clip_ears(pos, loops_vertex[s:e], group_normal[g], tris, tri_group, g):
+            handled[g] = False
     out = np.empty((len(tris), 3), dtype=np.int64)
     out_group = np.empty(len(tris), dtype=np.int64)
+    m = 0
     for t in range(len(tris)):
-        out[t, 0], out[t, 1], out[t, 2] = tris[t]
-        out_group[t] = tri_group[t]
-    return out, out_group, handled
+        if handled[tri_group[t]]:
+            out[m, 0], out[m, 1], out[m, 2] = tris[t]
+            out_group[m] = tri_group[t]
+            m += 1
+    return out[:m], out_group[:m], handled & present

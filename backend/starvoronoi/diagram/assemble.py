@@ -19,7 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ._assemble_kernels import chain_loops, simplify_loops, split_edges_at_vertices, triangulate_convex_loops
+from ._assemble_kernels import chain_loops, simplify_loops, split_edges_at_vertices, triangulate_loops
 
 
 @dataclass
@@ -125,8 +125,8 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     final_vertex = lf[order]
     final_start = np.searchsorted(lg[order], np.arange(len(loops_start))).astype(np.int64)
 
-    triangles, triangle_group, handled = triangulate_convex_loops(
-        welded_pos, final_start, final_vertex, loops_group, group_normal, n_groups, tolerance)
+    triangles, triangle_group, handled = triangulate_loops(
+        welded_pos, final_start, final_vertex, loops_group, group_normal, n_groups)
     # the rest (holes, several components, reflex corners) by the general triangulator
     rest_tris, rest_groups = [triangles], [triangle_group]
     loop_ids = np.flatnonzero(~handled[loops_group] & (np.diff(final_start) >= 3))
