@@ -350,16 +350,25 @@ def main(argv=None):
 
     if "first" not in args.skip:
         print("\n(iv) first call in a fresh process (50 sites)", flush=True)
-        cold, warm = first_call(args.delete_cache)
-        figures["first_call_cold"] = cold
-        figures["first_call_warm"] = warm
-        for name, r in (("cold cache", cold), ("warm cache", warm)):
-            print(f"      {name}: import {r['import']:.2f} s, first sv.voronoi {r['first_call']:.2f} s, "
-                  f"total {r['total']:.2f} s")
+        try:
+            cold, warm = first_call(args.delete_cache)
+        except (RuntimeError, subprocess.TimeoutExpired) as e:
+            print(f"      child process failed:\n{e}")
+            cold = warm = None
+        if cold is not None:
+            _report_first_call(figures, cold, warm)
 
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2, default=float))
     return figures
+
+
+def _report_first_call(figures, cold, warm):
+    figures["first_call_cold"] = cold
+    figures["first_call_warm"] = warm
+    for name, r in (("cold cache", cold), ("warm cache", warm)):
+        print(f"      {name}: import {r['import']:.2f} s, first sv.voronoi {r['first_call']:.2f} s, "
+              f"total {r['total']:.2f} s")
 
 
 if __name__ == "__main__":
