@@ -67,6 +67,9 @@ class Factorization:
     """
 
     def __init__(self, matrix):
+        if sp.issparse(matrix) and matrix.format == "csr":
+            # Symmetric: the CSR arrays of A are the CSC arrays of A^T = A, no conversion needed.
+            matrix = sp.csc_matrix((matrix.data, matrix.indices, matrix.indptr), shape=matrix.shape)
         matrix = sp.csc_matrix(matrix)
         try:
             self._lu = splu(
