@@ -20,6 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from starvoronoi.mechanics import Homogenization, sphere_directions
+from starvoronoi.mechanics.homogenization import strain_parametrization
 from starvoronoi.mechanics.meshes import cubic_foam
 from starvoronoi.mechanics.solvers import Factorization
 
@@ -87,10 +88,10 @@ def main():
     t = result.timings
     hessian = sim.hessian(result)
     seconds_factor, _ = best_of(3, lambda: Factorization(hessian))
-    pmat, _ = sim._state(result)
-    y, F = sim._split(result.dofs, pmat)
-    seconds_assembly, _ = best_of(3, lambda: energy.evaluate(y, F, pmat, order=2))
-    seconds_energy, _ = best_of(3, lambda: energy.evaluate(y, F, pmat, order=0))
+    pmat = strain_parametrization(result.basis)
+    y = result.x[energy.topology.free]
+    seconds_assembly, _ = best_of(3, lambda: energy.evaluate(y, result.F, pmat, order=2))
+    seconds_energy, _ = best_of(3, lambda: energy.evaluate(y, result.F, pmat, order=0))
     print(f"\none factorization of the Hessian: {seconds_factor * 1e3:.1f} ms")
     print(f"one assembly (energy, gradient, Hessian): {seconds_assembly * 1e3:.1f} ms; energy only: {seconds_energy * 1e3:.1f} ms")
     print(

@@ -107,3 +107,16 @@ def test_penalty_constraint_relaxes_towards_the_exact_one(thick_foam):
     # Error ~ 1/k: a thousand times stiffer, a thousand times closer.
     ratio = (exact.energy - stiff.energy) / (exact.energy - paper.energy)
     assert ratio == pytest.approx(1e-3, rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [8, 16])
+def test_refined_foam_keeps_the_closed_form(n):
+    """Refinement changes nothing for the flat foam: energies and tensor stay on the closed form."""
+    sim = Homogenization(cubic_foam(A, n), THICK)
+    for strain in (0.01, 0.1):
+        result = sim.stretch([0, 0, 1], strain)
+        assert result.converged
+        assert result.energy == pytest.approx(flat_foam_energy(THICK, strain)[0], rel=1e-4)
+    E, nu, h = THICK.youngs_modulus, THICK.poisson_ratio, THICK.thickness
+    assert sim.elasticity_tensor()[0, 0] == pytest.approx(2 * E * h / ((1 - nu**2) * A), rel=1e-4)

@@ -140,3 +140,17 @@ def test_bad_arguments(generic_cell):
         generic_cell.stretch([1, 0, 0], 0.01, initial=np.zeros(3))
     with pytest.raises(ValueError):
         Homogenization(cubic_foam(A, 2), material="steel")
+
+
+@pytest.mark.slow
+def test_refined_cubic_profile_over_the_sphere():
+    """A 40-direction nonlinear profile of a finer cubic foam is invariant under the cube group."""
+    sim = Homogenization(cubic_foam(A, 8))
+    directions = sphere_directions(40)
+    profile = sim.stiffness_profile(directions, 0.01)
+    assert profile.converged.all()
+    rng = np.random.default_rng(2)
+    group = list(_cube_group())
+    for k in range(0, 40, 8):
+        g = group[rng.integers(48)]
+        assert sim.stretch(g @ directions[k], 0.01).energy == pytest.approx(profile.energy[k], rel=1e-7)

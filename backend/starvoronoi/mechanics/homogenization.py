@@ -120,6 +120,9 @@ class StretchResult:
         Why Newton's method stopped.
     timings : dict
         Time (s) in assembly, factorization, solves and line search; factorization count.
+    dofs : (n_dofs,) float array
+        The solution ``q`` in this test's gauge (module docstring), e.g. to start a
+        nearby test from (``stretch(..., initial=result.dofs)``).
     """
 
     direction: np.ndarray
@@ -139,7 +142,6 @@ class StretchResult:
     message: str
     timings: dict = field(repr=False)
     dofs: np.ndarray = field(repr=False)
-    """The solution ``q`` in the degrees of freedom of this test's gauge."""
 
     @property
     def basis(self):

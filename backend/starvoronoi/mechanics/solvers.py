@@ -4,6 +4,12 @@ The linear solver is SciPy's SuperLU in symmetric mode (a symmetric fill-reducin
 ordering, diagonal pivots only). For a symmetric matrix factored that way the signs of
 ``U``'s diagonal are the signs of its eigenvalues (Sylvester's law of inertia), so each
 factorization also certifies whether the Hessian is positive definite.
+
+Chosen by measurement (``benchmarks/mechanics.py``, an 18k-dof shell Hessian, 2 cores):
+SuperLU symmetric mode 0.5-0.9 s; SuperLU's default (COLAMD, partial pivoting) 1.4x
+slower with twice the fill; CHOLMOD (scikit-sparse) ~0.6 s, no faster, and not
+installable by pip alone (0.5.0 needs SuiteSparse 7; 0.4.16 builds only against a system
+SuiteSparse); MKL PARDISO (pypardiso) 0.3 s, 2-3x faster, but brings ~1 GB of MKL.
 """
 
 import time
