@@ -1,7 +1,6 @@
 """Bending: the hinge energy converges under refinement, to the value the mesh predicts."""
 
 import numpy as np
-import pytest
 from scipy.integrate import quad
 
 from starvoronoi.mechanics import Homogenization, Material

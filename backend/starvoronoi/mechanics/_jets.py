@@ -38,13 +38,12 @@ def _unary(a, f0, f1, f2):
     """``f(a)`` from ``f``, ``f'`` and ``f''`` at ``a``'s value (chain rule)."""
     n = a.shape[0] - 1
     out = np.empty_like(a)
-    for i in range(n + 1):
-        for j in range(n + 1):
-            out[i, j] = f1 * a[i, j]
     out[0, 0] = f0
-    for i in range(n):
-        for j in range(n):
-            out[1 + i, 1 + j] += f2 * a[0, 1 + i] * a[0, 1 + j]
+    for i in range(1, n + 1):
+        out[0, i] = out[i, 0] = f1 * a[0, i]
+        ai = f2 * a[0, i]
+        for j in range(i, n + 1):
+            out[i, j] = out[j, i] = f1 * a[i, j] + ai * a[0, j]
     return out
 
 
@@ -53,17 +52,16 @@ def _binary(a, b, f0, fa, fb, faa, fab, fbb):
     """``f(a, b)`` from ``f`` and its first and second partial derivatives at the values."""
     n = a.shape[0] - 1
     out = np.empty_like(a)
-    for i in range(n + 1):
-        for j in range(n + 1):
-            out[i, j] = fa * a[i, j] + fb * b[i, j]
     out[0, 0] = f0
-    for i in range(n):
-        ai = a[0, 1 + i]
-        bi = b[0, 1 + i]
-        for j in range(n):
-            aj = a[0, 1 + j]
-            bj = b[0, 1 + j]
-            out[1 + i, 1 + j] += faa * ai * aj + fab * (ai * bj + bi * aj) + fbb * bi * bj
+    for i in range(1, n + 1):
+        ai = a[0, i]
+        bi = b[0, i]
+        out[0, i] = out[i, 0] = fa * ai + fb * bi
+        # Second-order coefficients of a_j and b_j in row i (the Hessian is symmetric).
+        ca = faa * ai + fab * bi
+        cb = fab * ai + fbb * bi
+        for j in range(i, n + 1):
+            out[i, j] = out[j, i] = fa * a[i, j] + fb * b[i, j] + ca * a[0, j] + cb * b[0, j]
     return out
 
 

@@ -108,8 +108,10 @@ class StretchResult:
         Largest gradient entry, scaled by ``a / (k_s a^2)`` for positions and
         ``1 / (k_s a^2)`` for strains.
     converged : bool
-        Residual below tolerance at a positive definite exact Hessian. Never trust the
-        other fields when False.
+        Residual below tolerance, reached by full Newton steps with a positive definite
+        exact Hessian (factorized at the last iterate or an earlier one of the final
+        contraction, see :class:`NewtonOptions`): a stable equilibrium. Never trust the
+        other fields when False; ``message`` says what happened.
     constraint : str
         ``"exact"`` or ``"penalty"``.
     penalty : float
