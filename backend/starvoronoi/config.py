@@ -33,3 +33,11 @@ MAX_PIECES_PER_CELL = 200_000
 
 MAX_TIE_SPLITS = 4
 """How often a face bordering exactly tied sites may be split along their cone separators while labelling."""
+
+CLIP_TOLERANCE = 1e-11
+"""Relative distance (x scene size) within which the construction counts a vertex as on a cutting plane;
+far above rounding (~1e-15), well below any feature a metamaterial needs."""
+
+VERTEX_WELD_TOLERANCE = 1e-10
+"""Relative distance below which the construction merges computed vertices into one: features of the
+diagram smaller than this (x scene size) are collapsed."""

@@ -218,7 +218,7 @@ def _in_triangle(p, a, b, c, n):
 
 
 @njit(cache=True)
-def _clip_ears(pos, ring, n, tris, tri_group, g):
+def _clip_ears(pos, ring, n, tris, tri_group, g, tol):
     """Ear-clip one simple counter-clockwise loop (collinear vertices allowed); fattest ear first.
 
     An ear is a strictly convex corner whose triangle holds no other loop vertex, not even on its edges,
@@ -253,7 +253,9 @@ def _clip_ears(pos, ring, n, tris, tri_group, g):
             for j in range(m):
                 if alive[j] and j != k and j != prev[k] and j != nxt[k] \
                         and ring[j] != ring[prev[k]] and ring[j] != ring[nxt[k]] and ring[j] != ring[k]:
-                    if _in_triangle(pos[ring[j]], a, b, c, n):
+                    # nor within tol of the new diagonal: that would be a T-junction within tolerance
+                    if _in_triangle(pos[ring[j]], a, b, c, n) or \
+                            _straight(pos, ring[prev[k]], ring[j], ring[nxt[k]], tol):
                         empty = False
                         break
             if empty:
@@ -274,7 +276,7 @@ def _clip_ears(pos, ring, n, tris, tri_group, g):
 
 
 @njit(cache=True)
-def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal, n_groups):
+def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal, n_groups, tol):
     """Triangulate every group whose loops are all counter-clockwise (no holes) by ear clipping.
 
     Returns ``(triangles, triangle_group, handled)``; groups not ``handled`` (holes, or a loop ear clipping
@@ -301,7 +303,7 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
         g = loops_group[loop]
         if e - s < 3 or not handled[g]:
             continue
-        if not _clip_ears(pos, loops_vertex[s:e], group_normal[g], tris, tri_group, g):
+        if not _clip_ears(pos, loops_vertex[s:e], group_normal[g], tris, tri_group, g, tol):
             handled[g] = False
     out = np.empty((len(tris), 3), dtype=np.int64)
     out_group = np.empty(len(tris), dtype=np.int64)

@@ -126,7 +126,7 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     final_start = np.searchsorted(lg[order], np.arange(len(loops_start))).astype(np.int64)
 
     triangles, triangle_group, handled = triangulate_loops(
-        welded_pos, final_start, final_vertex, loops_group, group_normal, n_groups)
+        welded_pos, final_start, final_vertex, loops_group, group_normal, n_groups, tolerance)
     # the rest (holes, several components, reflex corners) by the general triangulator
     rest_tris, rest_groups = [triangles], [triangle_group]
     loop_ids = np.flatnonzero(~handled[loops_group] & (np.diff(final_start) >= 3))
@@ -140,12 +140,48 @@ def assemble(soup, tolerance, protected_fn, triangulate):
         if len(tri):
             rest_tris.append(ids[tri])
             rest_groups.append(np.full(len(tri), g, dtype=np.int64))
-    triangles = np.concatenate(rest_tris)
-    triangle_group = np.concatenate(rest_groups)
+    triangles, triangle_group = _split_triangles_at_vertices(
+        welded_pos, np.concatenate(rest_tris), np.concatenate(rest_groups), tolerance)
 
     group_cell = group_key[:, 0]
     group_labels = group_key[:, 1:].copy()
     return Assembled(welded_pos, rep, triangles, triangle_group, group_labels, group_cell)
+
+
+def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8):
+    """Make the mesh conforming where a vertex of one face lies on a triangle edge of another (a
+    diagonal the triangulator drew past a feature at the weld resolution): split that triangle there.
+    A triangle whose own corner lies on its opposite edge is flat within tolerance and is dropped."""
+    for _ in range(max_rounds):
+        used = np.zeros(len(pos), dtype=np.bool_)
+        used[triangles.ravel()] = True
+        edge_of = np.arange(3 * len(triangles))
+        a = triangles.ravel()
+        b = triangles[:, [1, 2, 0]].ravel()
+        sf, st, tag = split_edges_at_vertices(pos, a, b, edge_of, used, tolerance)
+        counts = np.bincount(tag, minlength=len(edge_of))
+        if counts.max() <= 1:
+            return triangles, groups
+        # split each triangle along its first split edge this round (the others in later rounds)
+        split_edges = np.flatnonzero(counts > 1)
+        first_edge = {}
+        for e in split_edges:
+            first_edge.setdefault(e // 3, e)
+        keep = np.ones(len(triangles), dtype=bool)
+        new_tris, new_groups = [], []
+        for t, e in first_edge.items():
+            slot = e % 3
+            apex = triangles[t, (slot + 2) % 3]
+            chain = np.concatenate([sf[tag == e], [st[tag == e][-1]]])
+            keep[t] = False
+            if apex in chain:
+                continue  # flat within tolerance: dropped; the neighbour across its base is split instead
+            for u, v in zip(chain[:-1], chain[1:]):
+                new_tris.append((u, v, apex))
+                new_groups.append(groups[t])
+        triangles = np.vstack([triangles[keep], np.array(new_tris, dtype=np.int64).reshape(-1, 3)])
+        groups = np.concatenate([groups[keep], np.array(new_groups, dtype=np.int64)])
+    return triangles, groups
 
 
 def _vertex_mask(n, a, b):

@@ -281,8 +281,8 @@ def voronoi(sites, metrics, domain):
         For sites outside the domain or on its boundary, coincident sites, NaN/inf, wrong shapes or counts.
     """
     sites, metrics, scale = _validate(sites, metrics, domain)
-    tol = config.GEOMETRIC_TOLERANCE * scale
-    weld_tol = config.WELD_TOLERANCE * scale
+    tol = config.CLIP_TOLERANCE * scale
+    weld_tol = config.VERTEX_WELD_TOLERANCE * scale
     cones = _cone_tables(metrics)
     n_sites = len(sites)
     lo, hi = domain.bounds
@@ -411,7 +411,7 @@ def _plane_clusters(planes, face_plane, normal, tol):
     coeff = np.column_stack([n, b / planes.scale])
     # Distinct ids name the same plane only through exact geometric coincidence (lattices), so a tolerance
     # well below the clipping tolerance suffices; a looser one would merge a sliver piece's two faces.
-    same = 0.1 * config.GEOMETRIC_TOLERANCE
+    same = 0.1 * config.CLIP_TOLERANCE
     tree = cKDTree(coeff)
     pairs = [tree.query_pairs(same, output_type="ndarray")]
     # opposite orientations of one plane
@@ -615,8 +615,21 @@ def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
     best = order[first]
     vertex_planes = triples[best]
     vertices = result.vertices[used].copy()
-    good = (det[best] > 1e-6) & on_planes[best]
-    vertices[good] = np.linalg.solve(normal[best][good], -offset[best][good][..., None])[..., 0]
+    # the position: least squares over every plane of every qualifying triple, so that a vertex whose
+    # best triple is ill-conditioned (nearly parallel planes) is still pinned down by the others
+    length = np.maximum(np.linalg.norm(normal, axis=2), 1e-300)
+    b_unit = offset / length
+    gram = np.zeros((len(used), 3, 3))
+    rhs = np.zeros((len(used), 3))
+    ok = on_planes[:, None] & (length > 1e-300)
+    np.add.at(gram, member_vertex, np.einsum("mki,mkj->mij", unit * ok[..., None], unit))
+    np.add.at(rhs, member_vertex, -np.einsum("mki,mk->mi", unit * ok[..., None], b_unit))
+    eig_min = np.linalg.eigvalsh(gram)[:, 0]
+    good = eig_min > 1e-8
+    vertices[good] = np.linalg.solve(gram[good], rhs[good][..., None])[..., 0]
+    # a well-conditioned best triple alone is more exact (least squares squares the conditioning)
+    sharp = (det[best] > 0.1) & on_planes[best]
+    vertices[sharp] = np.linalg.solve(normal[best][sharp], -offset[best][sharp][..., None])[..., 0]
     vertex_planes[~on_planes[best]] = -1
     return vertex_planes, vertices
 

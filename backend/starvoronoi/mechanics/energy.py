@@ -4,7 +4,8 @@ Degrees of freedom ``q = [y (nf, 3) raveled, t (6,)]``: the positions of the fre
 vertices (m) and six strain parameters with ``vec(F) = pmat @ t`` (``pmat`` chooses how
 ``F`` is parametrized, see :mod:`.homogenization`). The Hessian is a block sparse
 (3x3 blocks) matrix over ``nf + 2`` block nodes, the last two holding ``t``; its
-pattern is fixed once, and each assembly only fills the blocks.
+pattern is fixed once (from the elements' block pairs, sorted and deduplicated: the
+COO-to-CSR step done a single time), and each assembly only adds into the blocks.
 """
 
 from dataclasses import dataclass
@@ -80,6 +81,7 @@ class ShellEnergy:
         self._build_pattern()
 
     def _build_pattern(self):
+        """Block pattern (CSR over ``nf + 2`` block nodes) and each element's block-pair data indices."""
         nb = self.n_free + 2
         nodes = {kind: _element_nodes(el, self.n_free) for kind, el in self._elements.items()}
         codes = [np.arange(nb) * (nb + 1)]  # diagonal blocks, always present
@@ -103,7 +105,6 @@ class ShellEnergy:
             bm = np.searchsorted(unique, pc)
             bm[pc < 0] = -1
             self._block_map[kind] = np.ascontiguousarray(bm, dtype=np.int64)
-        self._diagonal_blocks = np.searchsorted(unique, np.arange(nb) * (nb + 1))
 
     # -------------------------------------------------------------------------------- evaluation
 
@@ -196,10 +197,3 @@ class ShellEnergy:
         rows, cols, vals = (np.concatenate(p) for p in zip(*parts))
         mixed = sp.coo_matrix((vals, (rows, cols)), shape=(self.n_dofs, 3 * nv)).tocsr()
         return rest_gradient.reshape(nv, 3), mixed
-
-    # -------------------------------------------------------------------------------- masking
-
-    def diagonal_positions(self, dofs):
-        """``(block, i)`` of the diagonal entries of the given dofs in the Hessian's block data."""
-        dofs = np.asarray(dofs, dtype=np.int64)
-        return self._diagonal_blocks[dofs // 3], dofs % 3
