@@ -916,7 +916,10 @@ def check_winding_labels(c, n_points=300):
     off = np.abs(W - Wr).max(axis=1)
     lab, d1, d2 = nearest_sites(pts, c.sites, c.metrics)
     clear = (d2 - d1) > TIE_RTOL * d2 + c.dfloor
-    clear[:n] = True  # a site is never tied: it is at distance 0 from itself only
+    # a site is never tied (distance 0 from itself only), but the winding number loses accuracy as
+    # (size / distance to the surface)^2 * eps: sites hugging the domain boundary are not tested there
+    near_wall = point_mesh_distance(c.sites, c.dv, c.dt)[0] < 1e-4 * c.size
+    clear[:n] = ~near_wall
     k = int(np.argmax(np.where(clear, off, 0)))
     if clear[k] and off[k] > WINDING_ATOL:
         _fail(
