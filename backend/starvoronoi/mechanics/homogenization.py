@@ -236,6 +236,11 @@ class StretchSensitivities:
 class Homogenization:
     """Periodic homogenization of one shell cell.
 
+    Nonlinear: :meth:`stretch`, :meth:`stiffness_profile`, :meth:`stress_strain`.
+    Linear: :meth:`elasticity_tensor`, :meth:`youngs_modulus`. Derivatives with respect
+    to the rest positions: :meth:`sensitivities`, :meth:`rest_gradient`,
+    :meth:`hessian`, :meth:`mixed_hessian`.
+
     Parameters
     ----------
     shell : PeriodicShell or object with its attributes
@@ -270,6 +275,7 @@ class Homogenization:
     # -------------------------------------------------------------------------------- system
 
     def _fixed_dofs(self, constraint):
+        """Gauge vertex dofs, and ``T11`` when the constraint is eliminated exactly."""
         t0 = 3 * self._nf
         return np.concatenate([self._gauge_dofs, [t0]]) if constraint == "exact" else self._gauge_dofs
 
@@ -290,6 +296,7 @@ class Homogenization:
         return hessian, is_fixed
 
     def _split(self, q, pmat):
+        """Free positions ``(nf, 3)`` and ``F`` from the dofs."""
         y = q[: 3 * self._nf].reshape(self._nf, 3)
         F = (pmat @ q[3 * self._nf :]).reshape(3, 3)
         return y, F
@@ -562,6 +569,7 @@ class Homogenization:
     # -------------------------------------------------------------------------------- sensitivities
 
     def _state(self, result):
+        """``(pmat, fixed dofs)`` of the stretch test a result came from."""
         basis = gauge_basis(result.direction)
         pmat = strain_parametrization(basis)
         fixed = self._fixed_dofs(result.constraint)
