@@ -294,3 +294,23 @@ def test_a_mechanism_is_reported():
     result = sim.stretch([1, 0, 0], 0.01)
     assert not result.converged
     assert "not positive definite" in result.message
+
+
+def test_disconnected_components_each_get_a_gauge():
+    """Two interpenetrating, unconnected foams: each translates freely, so each is anchored; stiffness adds."""
+    one = cubic_foam(0.01, 2, 0.05)
+    nv = one.rest_vertices.shape[0]
+    two = PeriodicShell(
+        rest_vertices=np.vstack([one.rest_vertices, one.rest_vertices + 0.005]),
+        triangles=np.vstack([one.triangles, one.triangles + nv]),
+        size=one.size,
+        periodic_source=np.concatenate([one.periodic_source, one.periodic_source + nv]),
+        periodic_shift=np.vstack([one.periodic_shift, one.periodic_shift]),
+    )
+    assert len(topology(two).gauge) == 2
+    single, double = Homogenization(one), Homogenization(two)
+    np.testing.assert_allclose(double.elasticity_tensor(), 2 * single.elasticity_tensor(), rtol=1e-9, atol=1e-6)
+    r1 = single.stretch([1, 0.3, 0], 0.02)
+    r2 = double.stretch([1, 0.3, 0], 0.02)
+    assert r1.converged and r2.converged
+    assert r2.energy == pytest.approx(2 * r1.energy, rel=1e-9)
