@@ -69,8 +69,16 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
     with the given resume point. Returns 0 if ``R`` misses the piece, 1 if something was removed, -1 on
     a numerically inconsistent clip.
     """
-    region = poly
+    # clip first by the planes that leave most of the piece outside R: emptiness shows up soonest
+    pos = poly[0]
+    outside = np.zeros(n)
     for c in range(n):
+        for v in range(pos.shape[0]):
+            if normals[c, 0] * pos[v, 0] + normals[c, 1] * pos[v, 1] + normals[c, 2] * pos[v, 2] \
+                    + offsets[c] < -tol:
+                outside[c] += 1
+    region = poly
+    for c in np.argsort(-outside):
         # tag R's planes with negative ids to recognise them among the region's faces
         st, region = clip(region, -normals[c], -offsets[c], -(c + 2), tol)
         if st == 2:
@@ -123,6 +131,15 @@ def _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
 
 
 @njit(cache=True)
+def _i_wins_somewhere(pos, normal, offset, length, tol):
+    """Whether ``d_i^f < d_k^h`` at some vertex of a piece (non-parallel cone functions)."""
+    for v in range(pos.shape[0]):
+        if (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2] + offset) / length < -tol:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
                         cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
                         out_q, out_h):
@@ -150,8 +167,8 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
             normal, offset, length = _bisector(site, grad_i, sites[k], cone_grad[h0 + c])
             if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
                 return 0  # the piece lies where i beats this cone function, hence k
-            if length <= 1e-12:
-                continue  # k beats this cone function everywhere: no constraint
+            if length <= 1e-12 or not _i_wins_somewhere(pos, normal, offset, length, tol):
+                continue  # k beats this cone function on the whole piece: no constraint here
             normals[n] = normal / length
             offsets[n] = offset / length
             ids[n] = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
