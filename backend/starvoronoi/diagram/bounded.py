@@ -167,6 +167,25 @@ class Diagram:
             labels.append(np.full(len(surface), i, dtype=np.int64))
         write_mesh(path, self.vertices, np.vstack(tris), np.concatenate(labels))
 
+    def jacobian(self):
+        """Sparse ``(3 nv, 3 n + sum_i 3 V_i)`` d(vertices)/d(sites, metric vertices) (api.md; ``jacobian.py``)."""
+        from .jacobian import jacobian
+
+        return jacobian(self)
+
+    def domain_jacobian(self):
+        """Sparse ``(3 nv, 3 D)`` d(vertices)/d(domain vertices) (``jacobian.domain_jacobian``)."""
+        from .jacobian import domain_jacobian
+
+        return domain_jacobian(self)
+
+    def parameter_jacobian(self, base_metrics, euler, radii=None):
+        """Sparse ``(3 nv, 6 n + sum_i V_i)`` d(vertices)/d(sites, Euler angles, radii) for metrics
+        ``base_i.with_radii(radii_i).rotated(euler_i)`` (``jacobian.parameter_jacobian``)."""
+        from .jacobian import parameter_jacobian
+
+        return parameter_jacobian(self, base_metrics, euler, radii)
+
 
 @dataclass
 class PlaneTable:
