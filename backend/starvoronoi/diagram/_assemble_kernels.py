@@ -314,3 +314,68 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
             out_group[m] = tri_group[t]
             m += 1
     return out[:m], out_group[:m], handled & present
+
+
+@njit(cache=True)
+def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
+    """Split every half-edge at the vertices of its own group lying strictly inside it (within ``tol``).
+
+    Input half-edges must be sorted by group; sub-edges come out in input order, carrying the group.
+    Groups are small, so each edge is tested against its group's vertices directly.
+    """
+    n = he_from.shape[0]
+    out_from = np.empty(2 * n + 16, dtype=np.int64)
+    out_to = np.empty(2 * n + 16, dtype=np.int64)
+    out_group = np.empty(2 * n + 16, dtype=np.int64)
+    m = 0
+    g0 = 0
+    found_v = np.empty(64, dtype=np.int64)
+    found_t = np.empty(64)
+    while g0 < n:
+        g1 = g0
+        while g1 < n and he_group[g1] == he_group[g0]:
+            g1 += 1
+        for e in range(g0, g1):
+            a = pos[he_from[e]]
+            ab = pos[he_to[e]] - a
+            length2 = np.sum(ab * ab)
+            n_found = 0
+            for c in range(g0, g1):
+                v = he_from[c]
+                if v == he_from[e] or v == he_to[e] or length2 == 0.0:
+                    continue
+                av = pos[v] - a
+                t = np.sum(av * ab) / length2
+                if t <= 0.0 or t >= 1.0:
+                    continue
+                off = av - t * ab
+                if np.sum(off * off) > tol * tol:
+                    continue
+                duplicate = False
+                for j in range(n_found):
+                    if found_v[j] == v:
+                        duplicate = True
+                if duplicate:
+                    continue
+                if n_found == found_v.shape[0]:
+                    found_v = np.concatenate((found_v, np.empty(64, dtype=np.int64)))
+                    found_t = np.concatenate((found_t, np.empty(64)))
+                found_v[n_found] = v
+                found_t[n_found] = t
+                n_found += 1
+            if m + n_found + 1 > out_from.shape[0]:
+                grow = out_from.shape[0] + n_found + 1
+                out_from = np.concatenate((out_from, np.empty(grow, dtype=np.int64)))
+                out_to = np.concatenate((out_to, np.empty(grow, dtype=np.int64)))
+                out_group = np.concatenate((out_group, np.empty(grow, dtype=np.int64)))
+            prev = he_from[e]
+            order = np.argsort(found_t[:n_found])
+            for j in range(n_found):
+                v = found_v[order[j]]
+                out_from[m], out_to[m], out_group[m] = prev, v, he_group[e]
+                m += 1
+                prev = v
+            out_from[m], out_to[m], out_group[m] = prev, he_to[e], he_group[e]
+            m += 1
+        g0 = g1
+    return out_from[:m].copy(), out_to[:m].copy(), out_group[:m].copy()

@@ -19,7 +19,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ._assemble_kernels import chain_loops, simplify_loops, split_edges_at_vertices, triangulate_loops
+from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
+                                triangulate_loops)
 
 
 @dataclass
@@ -107,8 +108,10 @@ def assemble(soup, tolerance, protected_fn, triangulate):
 
     protected = protected_fn(rep, n_welded)
 
-    he_from, he_to, he_group = split_edges_at_vertices(welded_pos, he_from, he_to, he_group,
-                                                       _vertex_mask(n_welded, he_from, he_to), tolerance)
+    # within a group, polygons meet edge to edge only once split at each other's vertices
+    by_group = np.argsort(he_group, kind="stable")
+    he_from, he_to, he_group = split_edges_within_groups(welded_pos, he_from[by_group], he_to[by_group],
+                                                         he_group[by_group], tolerance)
     he_from, he_to, he_group = _cancel_twins(he_from, he_to, he_group)
 
     group_normal = _group_normals(welded_pos, he_from, he_to, he_group, n_groups)
@@ -155,11 +158,16 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
     for _ in range(max_rounds):
         used = np.zeros(len(pos), dtype=np.bool_)
         used[triangles.ravel()] = True
-        edge_of = np.arange(3 * len(triangles))
         a = triangles.ravel()
         b = triangles[:, [1, 2, 0]].ravel()
-        sf, st, tag = split_edges_at_vertices(pos, a, b, edge_of, used, tolerance)
-        counts = np.bincount(tag, minlength=len(edge_of))
+        # loop edges were split already; only diagonals (edges two triangles of a group share) are new
+        g = np.repeat(groups, 3)
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        _, inverse, counts = np.unique(np.column_stack([g, lo, hi]), axis=0, return_inverse=True,
+                                       return_counts=True)
+        edge_of = np.flatnonzero(counts[inverse.ravel()] > 1)
+        sf, st, tag = split_edges_at_vertices(pos, a[edge_of], b[edge_of], edge_of, used, tolerance)
+        counts = np.bincount(tag, minlength=3 * len(triangles))
         if counts.max() <= 1:
             return triangles, groups
         # split each triangle along its first split edge this round (the others in later rounds)
@@ -182,13 +190,6 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
         triangles = np.vstack([triangles[keep], np.array(new_tris, dtype=np.int64).reshape(-1, 3)])
         groups = np.concatenate([groups[keep], np.array(new_groups, dtype=np.int64)])
     return triangles, groups
-
-
-def _vertex_mask(n, a, b):
-    mask = np.zeros(n, dtype=np.bool_)
-    mask[a] = True
-    mask[b] = True
-    return mask
 
 
 def _cancel_twins(he_from, he_to, he_group):
