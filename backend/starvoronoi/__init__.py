@@ -5,3 +5,4 @@ __version__ = "0.1.0"
 from starvoronoi.geometry.domain import Box, Domain
 from starvoronoi.geometry.metric import Metric
 from starvoronoi.diagram import VERTEX_TYPES, Diagram, voronoi
+from starvoronoi.mechanics import Homogenization, Material, PeriodicShell
