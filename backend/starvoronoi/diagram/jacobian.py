@@ -181,8 +181,9 @@ def vertex_plane_inputs(d):
     fixed_normal = np.zeros((len(flat), 3))
     fixed_offset = np.zeros(len(flat))
 
+    x = np.repeat(np.asarray(d.vertices, dtype=float), 3, axis=0)
     s = kind == PLANE_SEPARATOR
-    sep = ids.separator(flat[s])
+    sep = _genuine_separators(ids.separator(flat), s, x, d, metric_offset)[s]
     site = cones.sep_site[sep]
     points[s, 0] = site
     points[s, 1:3] = n + metric_offset[site][:, None] + cones.sep_edge[sep]
@@ -203,12 +204,73 @@ def vertex_plane_inputs(d):
         fixed_normal[fixed] = d.planes.box_normal[flat[fixed]]
         fixed_offset[fixed] = d.planes.box_offset[flat[fixed]]
         b &= ~fixed
-    x = np.repeat(np.asarray(d.vertices, dtype=float), 3, axis=0)
     tri = _holding_triangles(flat[b], x[b], tri_plane, d.domain.vertices, d.domain.faces)
     points[b, :3] = domain_start + d.domain.faces[tri]
     return VertexPlaneInputs(kind.reshape(nv, 3), points.reshape(nv, 3, MAX_POINTS),
                              fixed_normal.reshape(nv, 3, 3), fixed_offset.reshape(nv, 3), n, metric_offset,
                              len(d.domain.vertices))
+
+
+def _wedge_coordinates(w, a, b):
+    """``(alpha, beta, residual)`` of ``w ~ alpha a + beta b`` (least squares), all ``(m,)``."""
+    g11, g12, g22 = (a * a).sum(-1), (a * b).sum(-1), (b * b).sum(-1)
+    r1, r2 = (w * a).sum(-1), (w * b).sum(-1)
+    det = g11 * g22 - g12 * g12
+    alpha = (g22 * r1 - g12 * r2) / det
+    beta = (g11 * r2 - g12 * r1) / det
+    return alpha, beta, np.linalg.norm(w - alpha[..., None] * a - beta[..., None] * b, axis=-1)
+
+
+def _genuine_separators(sep, is_sep, x, d, metric_offset, tol=1e-9):
+    """Separators that bound the vertex's cones: ``sep`` with every non-genuine one replaced.
+
+    A separator plane (site ``c``, metric edge ``a, b``) is genuine at ``x`` when ``x - c`` lies in the
+    edge's wedge ``{alpha a + beta b : alpha, beta >= 0}``. Symmetric metrics (great circles of an
+    icosahedron, the coordinate planes of a subdivided octahedron) make other separators of the same site
+    contain ``x`` too; they hold the vertex only while that symmetry lasts (radii and rotations keep it,
+    general moves of metric vertices do not), so each is swapped for the genuine separator of the same site
+    through ``x`` that leaves the triple best conditioned.
+    """
+    cones = d.planes.cones
+    sep = sep.copy()
+    slots = np.flatnonzero(is_sep)
+    site = cones.sep_site[sep[slots]]
+    vertices = np.concatenate([m.vertices for m in d.metrics])
+    edge = metric_offset[site][:, None] + cones.sep_edge[sep[slots]]
+    w = x[slots] - d.sites[site]
+    alpha, beta, _ = _wedge_coordinates(w, vertices[edge[:, 0]], vertices[edge[:, 1]])
+    size = np.linalg.norm(w, axis=1)
+    bad = slots[(alpha * np.linalg.norm(vertices[edge[:, 0]], axis=1) < -tol * size)
+                | (beta * np.linalg.norm(vertices[edge[:, 1]], axis=1) < -tol * size)]
+    if len(bad) == 0:
+        return sep
+    first = np.searchsorted(cones.sep_site, np.arange(len(d.sites) + 1))
+    normal_of = {}
+    for f in bad:
+        i = int(cones.sep_site[sep[f]])
+        cand = np.arange(first[i], first[i + 1])
+        e = metric_offset[i] + cones.sep_edge[cand]
+        a, b = vertices[e[:, 0]], vertices[e[:, 1]]
+        wi = x[f] - d.sites[i]
+        al, be, res = _wedge_coordinates(wi[None], a, b)
+        size = np.linalg.norm(wi)
+        ok = ((al * np.linalg.norm(a, axis=1) >= -tol * size) & (be * np.linalg.norm(b, axis=1) >= -tol * size)
+              & (res <= tol * size))
+        if not ok.any():
+            continue
+        # conditioning with the triple's two other planes (as already repaired)
+        v, k = divmod(int(f), 3)
+        if v not in normal_of:
+            n_v, _ = d.planes.coefficients(d.vertex_planes[v])
+            normal_of[v] = n_v / np.linalg.norm(n_v, axis=1, keepdims=True)
+        rest = normal_of[v][[q for q in range(3) if q != k]]
+        n_c = np.cross(a[ok], b[ok])
+        n_c /= np.linalg.norm(n_c, axis=1, keepdims=True)
+        det = np.abs(n_c @ np.cross(rest[0], rest[1]))
+        best = int(np.argmax(det))
+        sep[f] = cand[ok][best]
+        normal_of[v][k] = n_c[best]
+    return sep
 
 
 def _box_face_planes(box):
