@@ -41,7 +41,3 @@ far above rounding (~1e-15), well below any feature a metamaterial needs."""
 VERTEX_WELD_TOLERANCE = 1e-10
 """Relative distance below which the construction merges computed vertices into one: features of the
 diagram smaller than this (x scene size) are collapsed."""
-
-CELL_REACH_GUESS = 2.5
-"""A cell's cones start truncated at this many nearest-neighbour distances (in the site's own metric);
-a cell found to reach the truncation is rebuilt with a 4x larger one, so this only tunes speed."""

@@ -18,9 +18,6 @@ from numba.typed import List
 
 from ._polytope import box_polytope, clip
 
-CAP_PLANE = -1_000_000
-"""Id of the provisional plane that truncates a cell's cones (never a face of a finished cell)."""
-
 @njit(cache=True)
 def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol):
     """Clip to the inside (or the outside) of one cone separator of a site."""
@@ -90,7 +87,7 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
             return -1
     bounding = np.zeros(n, dtype=np.bool_)
     for face_plane in region[2]:
-        if -(n + 1) <= face_plane <= -2:
+        if face_plane <= -2:
             bounding[-face_plane - 2] = True
     rest = poly
     for c in range(n):
@@ -245,18 +242,15 @@ def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid
 @njit(cache=True)
 def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, site_rmax,
                 rmax_all, grid_origin, grid_spacing, grid_dims, grid_start, grid_sites, bbox_lo, bbox_hi, bbox_ids,
-                n_boundary, n_separators, n_cones, cap, tol, max_pieces):
+                n_boundary, n_separators, n_cones, tol, max_pieces):
     """Convex pieces of cell ``i`` inside the bounding box.
 
     Neighbours are met nearest to the site first (the ones that shape the cell cut big pieces early), from
     a list grown shell by shell of the site grid. A piece is done once the next neighbour is too far to win
     anywhere in it: ``d_k(p) >= |p - c_k| / R_k``, and ``i``'s distance in the piece is at most ``dmax``.
 
-    The cones start truncated at distance ``cap`` (a guess of the cell's reach, so that the first cuts
-    work on small pieces); if any piece still touches that cap at the end, the guess was too small.
-
     Returns ``(pieces, cones, status)``: the pieces, the cone of ``i`` each lies in, and status 0 = done,
-    2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces, 4 = ``cap`` too small.
+    2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces.
     """
     site = sites[i]
     pieces = List()
@@ -276,11 +270,6 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
                 break
             if status < 0:
                 return pieces, piece_cone, 2
-        if not empty and cap < np.inf:
-            g = cone_grad[f]
-            length = np.sqrt(np.sum(g ** 2))
-            status, poly = clip(poly, g / length, -(np.sum(g * site) + cap) / length, CAP_PLANE, tol)
-            empty = status == 2
         if not empty:
             work.append(poly)
             work_cone.append(f)
@@ -341,9 +330,6 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
             q += 1
             h_start = 0
         if not consumed:
-            for face_plane in poly[2]:
-                if face_plane == CAP_PLANE:
-                    return pieces, piece_cone, 4
             pieces.append(poly)
             piece_cone.append(f)
     return pieces, piece_cone, 0

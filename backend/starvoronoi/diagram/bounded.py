@@ -45,7 +45,6 @@ class ConeTables:
     cone_face: np.ndarray
     site_rmax: np.ndarray
     site_convex: np.ndarray  # (n,) bool: the site's metric is convex (its distance is a max of cone functions)
-    site_rmin: np.ndarray  # (n,) smallest distance from the site's metric centre to its surface
 
 
 def _cone_tables(metrics):
@@ -63,7 +62,7 @@ def _cone_tables(metrics):
         sep /= np.linalg.norm(sep, axis=2, keepdims=True)
         # convex iff every vertex lies on or behind every face plane (distance <= 1 by every cone function)
         convex = bool(np.all(m.vertices @ grad.T <= 1.0 + 1e-12))
-        per_metric[id(m)] = (corners, inverse, grad, sep, m.face_edges, m.edges, m.r_max, convex, m.r_min)
+        per_metric[id(m)] = (corners, inverse, grad, sep, m.face_edges, m.edges, m.r_max, convex)
     counts = np.array([len(m.faces) for m in metrics])
     edge_counts = np.array([len(m.edges) for m in metrics])
     cone_offset = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
@@ -84,7 +83,6 @@ def _cone_tables(metrics):
         cone_face=np.concatenate([np.arange(c) for c in counts]).astype(np.int64),
         site_rmax=np.array([p[6] for p in parts], dtype=float),
         site_convex=np.array([p[7] for p in parts], dtype=np.bool_),
-        site_rmin=np.array([p[8] for p in parts], dtype=float),
     )
 
 
@@ -335,23 +333,12 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
     rmax_all = float(cones.site_rmax.max())
     bbox_ids = np.arange(6, dtype=np.int64)
     grid = _site_grid(sites, bbox_lo, bbox_hi)
-    # first guess of each cell's reach in its own distance: a few times the nearest neighbour's distance
-    if len(sites) > 1:
-        nearest = cKDTree(sites).query(sites, k=2)[0][:, 1]
-        reach = config.CELL_REACH_GUESS * nearest / cones.site_rmin
-    else:
-        reach = np.full(1, np.inf)
     faces = []
     for i in range(len(sites)):
-        cap = reach[i]
-        while True:
-            pieces, piece_cone, status = _cells.cell_pieces(
-                i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id,
-                cones.site_rmax, rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary,
-                ids.n_separators, ids.n_cones, cap, tol, config.MAX_PIECES_PER_CELL)
-            if status != 4:
-                break
-            cap *= 4.0  # bounded: once the cap is beyond the bounding box it can no longer be touched
+        pieces, piece_cone, status = _cells.cell_pieces(
+            i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id, cones.site_rmax,
+            rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary, ids.n_separators, ids.n_cones, tol,
+            config.MAX_PIECES_PER_CELL)
         if status == 2:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == 3:
