@@ -302,8 +302,10 @@ def test_parameter_jacobian_matches_finite_differences(name):
     assert relative_error(dense, fd) < TOL
 
 
-def test_parameter_jacobian_real_diagram():
-    d, base, euler, radii = case("icosahedron/box")
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_parameter_jacobian_real_diagram(name):
+    # rotations and radii keep a metric's symmetries (coplanar rays), so every metric is checked here
+    d, base, euler, radii = case(name)
     n = len(d.sites)
     rng = np.random.default_rng(9)
     vertices, unpack = _parameter_map(d, base, n)
@@ -352,3 +354,49 @@ def test_degenerate_lattice_translation():
     interior = d.planes.ids.kind(d.vertex_planes).min(axis=1) > 0
     assert interior.sum() > 0 and np.all(np.isfinite(moved))
     assert np.abs(moved[interior] - t).max() < 1e-9
+
+
+def test_symmetric_separator_is_swapped_for_a_genuine_one():
+    # icosahedron great circles: a separator of a non-adjacent edge can contain a metric vertex's ray. Put
+    # such a plane into the triple of 2M1V vertices: the derivative must not change (the repair applies)
+    import dataclasses
+
+    d, _, _, _ = case("icosahedron/box")
+    ids, cones = d.planes.ids, d.planes.cones
+    vertex_planes = d.vertex_planes.copy()
+    changed = []
+    for v in np.flatnonzero(d.vertex_types == sv.VERTEX_TYPES.index("2M1V")):
+        kind = ids.kind(vertex_planes[v])
+        slots = np.flatnonzero(kind == sv.diagram.bounded.PLANE_SEPARATOR)
+        if len(slots) != 2:
+            continue
+        sep = ids.separator(vertex_planes[v, slots])
+        shared = set(cones.sep_edge[sep[0]]) & set(cones.sep_edge[sep[1]])
+        if cones.sep_site[sep[0]] != cones.sep_site[sep[1]] or len(shared) != 1:
+            continue
+        ray = shared.pop()
+        others = np.flatnonzero(cones.sep_site == cones.sep_site[sep[0]])
+        n, b = d.planes.coefficients(others + ids.n_boundary)
+        on = (np.abs(n @ d.vertices[v] + b) < 1e-12) & ~np.any(cones.sep_edge[others] == ray, axis=1)
+        if on.any():
+            vertex_planes[v, slots[0]] = others[on][0] + ids.n_boundary
+            changed.append(v)
+    assert len(changed) >= 5
+    symmetric = dataclasses.replace(d, vertex_planes=vertex_planes)
+    rows = (3 * np.array(changed)[:, None] + np.arange(3)).ravel()
+    expected = d.jacobian()[rows].toarray()
+    assert np.abs(symmetric.jacobian()[rows].toarray() - expected).max() < 1e-9 * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("name", ["icosahedron/box", "icosahedron/lshape"])
+def test_boundary_planes_use_the_triangle_holding_the_vertex(name):
+    d, _, _, _ = case(name)
+    inputs = jm.vertex_plane_inputs(d)
+    points = jm.diagram_inputs(d)
+    kind = inputs.kind.ravel()
+    idx = inputs.points.reshape(-1, jm.MAX_POINTS)[kind == sv.diagram.bounded.PLANE_BOUNDARY]
+    x = np.repeat(d.vertices, 3, axis=0)[kind == sv.diagram.bounded.PLANE_BOUNDARY]
+    p0, e1, e2 = points[idx[:, 0]], points[idx[:, 1]] - points[idx[:, 0]], points[idx[:, 2]] - points[idx[:, 0]]
+    gram = np.stack([np.stack([(e1 * e1).sum(1), (e1 * e2).sum(1)], 1), np.stack([(e1 * e2).sum(1), (e2 * e2).sum(1)], 1)], 1)
+    lam = np.linalg.solve(gram, np.stack([((x - p0) * e1).sum(1), ((x - p0) * e2).sum(1)], 1)[..., None])[..., 0]
+    assert np.minimum(lam.min(axis=1), 1 - lam.sum(axis=1)).min() > -1e-9
