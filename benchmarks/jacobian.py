@@ -1,0 +1,74 @@
+"""Jacobian assembly time relative to construction time (speed is measured, not asserted).
+
+    .venv/bin/python benchmarks/jacobian.py            # 1000 sites (construction takes a while)
+    .venv/bin/python benchmarks/jacobian.py --n 300    # smaller
+
+The case is the construction benchmark's (benchmarks/voronoi.py (i)): uniform random sites in the unit box,
+one randomly rotated regular icosahedron per site. Measured after a JIT warm-up call: ``sv.voronoi`` (best of
+``--repeats``), then ``d.jacobian()``, ``d.domain_jacobian()`` and ``d.parameter_jacobian(...)`` (best of 3
+each), and each one's ratio to the construction time. The issue's aim: ``jacobian / voronoi <= 1``.
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "backend"))
+
+import starvoronoi as sv  # noqa: E402
+from starvoronoi.diagram.jacobian import design_metrics  # noqa: E402
+
+
+def best_time(fn, repeats):
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def case(n, seed=0):
+    """Sites, the base icosahedron, per-site Euler angles (unit radii), and the design metrics."""
+    rng = np.random.default_rng(seed)
+    sites = rng.random((n, 3))
+    base = sv.Metric.icosahedron()
+    euler = rng.uniform(0.0, 2.0 * np.pi, (n, 3))
+    return sites, base, euler, design_metrics(base, euler)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=1000, help="sites (default 1000)")
+    ap.add_argument("--repeats", type=int, default=1, help="construction repeats, best kept (default 1)")
+    args = ap.parse_args(argv)
+
+    print(f"jacobian benchmark  (python {sys.version.split()[0]}, numpy {np.__version__})")
+    t = time.perf_counter()
+    s, b, e, m = case(40, seed=99)
+    w = sv.voronoi(s, m, sv.Box([0, 0, 0], [1, 1, 1]))
+    w.jacobian()
+    w.domain_jacobian()
+    w.parameter_jacobian(b, e)
+    print(f"      warm-up (JIT) {time.perf_counter() - t:.2f} s")
+
+    sites, base, euler, metrics = case(args.n)
+    box = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    t_build, d = best_time(lambda: sv.voronoi(sites, metrics, box), args.repeats)
+    print(f"\n{args.n} sites, rotated icosahedra, unit box: {len(d.vertices)} vertices")
+    print(f"      sv.voronoi               {t_build:8.3f} s")
+    rows = [("d.jacobian()", d.jacobian),
+            ("d.domain_jacobian()", d.domain_jacobian),
+            ("d.parameter_jacobian(...)", lambda: d.parameter_jacobian(base, euler))]
+    for name, fn in rows:
+        seconds, j = best_time(fn, 3)
+        print(f"      {name:26s} {seconds:8.3f} s   {j.shape[0]} x {j.shape[1]}, {j.nnz:,} nonzeros;"
+              f"  ratio to construction {seconds / t_build:.3f}x")
+
+
+if __name__ == "__main__":
+    main()
