@@ -8,6 +8,54 @@ _TRIANGLE = types.UniTuple(types.int64, 3)
 
 
 @njit(cache=True)
+def _segment_parameter(pos, a, b, v, tol):
+    """``t`` in (0, 1) where vertex ``v`` lies on the open segment ``a -> b`` within ``tol``, else -1."""
+    ab = pos[b] - pos[a]
+    length2 = np.sum(ab * ab)
+    if length2 == 0.0:
+        return -1.0
+    av = pos[v] - pos[a]
+    t = np.sum(av * ab) / length2
+    if t <= 0.0 or t >= 1.0:
+        return -1.0
+    off = av - t * ab
+    return t if np.sum(off * off) <= tol * tol else -1.0
+
+
+@njit(cache=True)
+def _emit_split(out_from, out_to, out_tag, m, a, b, tag, found_v, found_t, n_found):
+    """Append the edge ``a -> b`` split at the found vertices (in order of ``t``); grows the outputs."""
+    if m + n_found + 1 > out_from.shape[0]:
+        grow = out_from.shape[0] + n_found + 1
+        out_from = np.concatenate((out_from, np.empty(grow, dtype=np.int64)))
+        out_to = np.concatenate((out_to, np.empty(grow, dtype=np.int64)))
+        out_tag = np.concatenate((out_tag, np.empty(grow, dtype=np.int64)))
+    prev = a
+    order = np.argsort(found_t[:n_found])
+    for j in range(n_found):
+        v = found_v[order[j]]
+        out_from[m], out_to[m], out_tag[m] = prev, v, tag
+        m += 1
+        prev = v
+    out_from[m], out_to[m], out_tag[m] = prev, b, tag
+    return out_from, out_to, out_tag, m + 1
+
+
+@njit(cache=True)
+def _add_found(found_v, found_t, n_found, v, t):
+    """Record vertex ``v`` at parameter ``t`` once; grows the buffers."""
+    for j in range(n_found):
+        if found_v[j] == v:
+            return found_v, found_t, n_found
+    if n_found == found_v.shape[0]:
+        found_v = np.concatenate((found_v, np.empty(n_found, dtype=np.int64)))
+        found_t = np.concatenate((found_t, np.empty(n_found)))
+    found_v[n_found] = v
+    found_t[n_found] = t
+    return found_v, found_t, n_found + 1
+
+
+@njit(cache=True)
 def _grid_keys(cells, dims):
     return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
 
@@ -44,64 +92,37 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
     order = np.argsort(keys)
     sorted_keys = keys[order]
 
-    out_from = []
-    out_to = []
-    out_tag = []
+    out_from = np.empty(n_edges + 16, dtype=np.int64)
+    out_to = np.empty(n_edges + 16, dtype=np.int64)
+    out_tag = np.empty(n_edges + 16, dtype=np.int64)
+    m = 0
     found_v = np.empty(64, dtype=np.int64)
     found_t = np.empty(64)
+    c_lo = np.empty(3, dtype=np.int64)
+    c_hi = np.empty(3, dtype=np.int64)
     for e in range(n_edges):
         a = pos[he_from[e]]
         b = pos[he_to[e]]
-        ab = b - a
-        length2 = np.sum(ab * ab)
         n_found = 0
-        if length2 > 0.0:
-            c_lo = np.empty(3, dtype=np.int64)
-            c_hi = np.empty(3, dtype=np.int64)
-            for d in range(3):
-                c_lo[d] = min(dims[d] - 1, max(0, int((min(a[d], b[d]) - tol - lo[d]) / spacing)))
-                c_hi[d] = min(dims[d] - 1, max(0, int((max(a[d], b[d]) + tol - lo[d]) / spacing)))
-            for x in range(c_lo[0], c_hi[0] + 1):
-                for y in range(c_lo[1], c_hi[1] + 1):
-                    for z in range(c_lo[2], c_hi[2] + 1):
-                        key = (x * dims[1] + y) * dims[2] + z
-                        k = np.searchsorted(sorted_keys, key)
-                        while k < sorted_keys.shape[0] and sorted_keys[k] == key:
-                            v = candidates[order[k]]
-                            k += 1
-                            if v == he_from[e] or v == he_to[e]:
-                                continue
-                            av = pos[v] - a
-                            t = np.sum(av * ab) / length2
-                            if t <= 0.0 or t >= 1.0:
-                                continue
-                            off = av - t * ab
-                            if np.sum(off * off) > tol * tol:
-                                continue
-                            if n_found == found_v.shape[0]:
-                                found_v = np.concatenate((found_v, np.empty(64, dtype=np.int64)))
-                                found_t = np.concatenate((found_t, np.empty(64)))
-                            found_v[n_found] = v
-                            found_t[n_found] = t
-                            n_found += 1
-        if n_found == 0:
-            out_from.append(he_from[e])
-            out_to.append(he_to[e])
-            out_tag.append(he_tag[e])
-            continue
-        idx = np.argsort(found_t[:n_found])
-        prev = he_from[e]
-        for j in range(n_found):
-            v = found_v[idx[j]]
-            out_from.append(prev)
-            out_to.append(v)
-            out_tag.append(he_tag[e])
-            prev = v
-        out_from.append(prev)
-        out_to.append(he_to[e])
-        out_tag.append(he_tag[e])
-    return np.array(out_from, dtype=np.int64), np.array(out_to, dtype=np.int64), \
-        np.array(out_tag, dtype=np.int64)
+        for d in range(3):
+            c_lo[d] = min(dims[d] - 1, max(0, int((min(a[d], b[d]) - tol - lo[d]) / spacing)))
+            c_hi[d] = min(dims[d] - 1, max(0, int((max(a[d], b[d]) + tol - lo[d]) / spacing)))
+        for x in range(c_lo[0], c_hi[0] + 1):
+            for y in range(c_lo[1], c_hi[1] + 1):
+                for z in range(c_lo[2], c_hi[2] + 1):
+                    key = (x * dims[1] + y) * dims[2] + z
+                    k = np.searchsorted(sorted_keys, key)
+                    while k < sorted_keys.shape[0] and sorted_keys[k] == key:
+                        v = candidates[order[k]]
+                        k += 1
+                        if v == he_from[e] or v == he_to[e]:
+                            continue
+                        t = _segment_parameter(pos, he_from[e], he_to[e], v, tol)
+                        if t > 0.0:
+                            found_v, found_t, n_found = _add_found(found_v, found_t, n_found, v, t)
+        out_from, out_to, out_tag, m = _emit_split(out_from, out_to, out_tag, m, he_from[e], he_to[e],
+                                                   he_tag[e], found_v, found_t, n_found)
+    return out_from[:m].copy(), out_to[:m].copy(), out_tag[:m].copy()
 
 
 @njit(cache=True)
@@ -165,16 +186,9 @@ def chain_loops(pos, he_from, he_to, he_group, group_normal):
 @njit(cache=True)
 def _straight(pos, a, v, b, tol):
     """Whether ``v`` lies on the segment from ``a`` to ``b`` (within ``tol``)."""
-    ab = pos[b] - pos[a]
-    length2 = np.sum(ab * ab)
-    if length2 == 0.0:
+    if np.sum((pos[b] - pos[a]) ** 2) == 0.0:
         return True
-    av = pos[v] - pos[a]
-    t = np.sum(av * ab) / length2
-    if t <= 0.0 or t >= 1.0:
-        return False
-    off = av - t * ab
-    return np.sum(off * off) <= tol * tol
+    return _segment_parameter(pos, a, b, v, tol) > 0.0
 
 
 @njit(cache=True)
@@ -324,58 +338,27 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
     Groups are small, so each edge is tested against its group's vertices directly.
     """
     n = he_from.shape[0]
-    out_from = np.empty(2 * n + 16, dtype=np.int64)
-    out_to = np.empty(2 * n + 16, dtype=np.int64)
-    out_group = np.empty(2 * n + 16, dtype=np.int64)
+    out_from = np.empty(n + 16, dtype=np.int64)
+    out_to = np.empty(n + 16, dtype=np.int64)
+    out_group = np.empty(n + 16, dtype=np.int64)
     m = 0
-    g0 = 0
     found_v = np.empty(64, dtype=np.int64)
     found_t = np.empty(64)
+    g0 = 0
     while g0 < n:
         g1 = g0
         while g1 < n and he_group[g1] == he_group[g0]:
             g1 += 1
         for e in range(g0, g1):
-            a = pos[he_from[e]]
-            ab = pos[he_to[e]] - a
-            length2 = np.sum(ab * ab)
             n_found = 0
             for c in range(g0, g1):
                 v = he_from[c]
-                if v == he_from[e] or v == he_to[e] or length2 == 0.0:
+                if v == he_from[e] or v == he_to[e]:
                     continue
-                av = pos[v] - a
-                t = np.sum(av * ab) / length2
-                if t <= 0.0 or t >= 1.0:
-                    continue
-                off = av - t * ab
-                if np.sum(off * off) > tol * tol:
-                    continue
-                duplicate = False
-                for j in range(n_found):
-                    if found_v[j] == v:
-                        duplicate = True
-                if duplicate:
-                    continue
-                if n_found == found_v.shape[0]:
-                    found_v = np.concatenate((found_v, np.empty(64, dtype=np.int64)))
-                    found_t = np.concatenate((found_t, np.empty(64)))
-                found_v[n_found] = v
-                found_t[n_found] = t
-                n_found += 1
-            if m + n_found + 1 > out_from.shape[0]:
-                grow = out_from.shape[0] + n_found + 1
-                out_from = np.concatenate((out_from, np.empty(grow, dtype=np.int64)))
-                out_to = np.concatenate((out_to, np.empty(grow, dtype=np.int64)))
-                out_group = np.concatenate((out_group, np.empty(grow, dtype=np.int64)))
-            prev = he_from[e]
-            order = np.argsort(found_t[:n_found])
-            for j in range(n_found):
-                v = found_v[order[j]]
-                out_from[m], out_to[m], out_group[m] = prev, v, he_group[e]
-                m += 1
-                prev = v
-            out_from[m], out_to[m], out_group[m] = prev, he_to[e], he_group[e]
-            m += 1
+                t = _segment_parameter(pos, he_from[e], he_to[e], v, tol)
+                if t > 0.0:
+                    found_v, found_t, n_found = _add_found(found_v, found_t, n_found, v, t)
+            out_from, out_to, out_group, m = _emit_split(out_from, out_to, out_group, m, he_from[e],
+                                                         he_to[e], he_group[e], found_v, found_t, n_found)
         g0 = g1
     return out_from[:m].copy(), out_to[:m].copy(), out_group[:m].copy()
