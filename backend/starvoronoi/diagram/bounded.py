@@ -233,7 +233,6 @@ class PlaneTable:
 def _separator_cone(cones, sep):
     """For each separator, one (cone, edge slot) that has it."""
     flat = cones.sep_id.ravel()
-    first = np.full(cones.sep_site.shape[0], -1, dtype=np.int64)
     order = np.argsort(flat, kind="stable")
     idx = np.searchsorted(flat[order], np.arange(cones.sep_site.shape[0]))
     first = order[idx]
@@ -242,7 +241,10 @@ def _separator_cone(cones, sep):
 
 
 def _validate(sites, metrics, domain):
-    sites = np.asarray(sites, dtype=float) if not isinstance(sites, np.ndarray) else sites.astype(float)
+    try:
+        sites = np.array(sites, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"sites must be an (n, 3) array of numbers: {error}") from None
     if sites.ndim != 2 or sites.shape[1] != 3:
         raise ValueError(f"sites must have shape (n, 3), got {sites.shape}")
     if len(sites) == 0:
@@ -303,7 +305,6 @@ def voronoi(sites, metrics, domain):
     tol = config.CLIP_TOLERANCE * scale
     weld_tol = config.VERTEX_WELD_TOLERANCE * scale
     cones = _cone_tables(metrics)
-    n_sites = len(sites)
     lo, hi = domain.bounds
     if domain.is_box:
         bbox_lo, bbox_hi = lo.astype(float), hi.astype(float)
