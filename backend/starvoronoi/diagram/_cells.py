@@ -239,7 +239,7 @@ def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid
     return nb, nb_dist, n_nb
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, site_rmax,
                 rmax_all, grid_origin, grid_spacing, grid_dims, grid_start, grid_sites, bbox_lo, bbox_hi, bbox_ids,
                 n_boundary, n_separators, n_cones, tol, max_pieces):
@@ -335,7 +335,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     return pieces, piece_cone, 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, leaf_id, leaf_lo, leaf_hi, tol):
     """Intersect every piece with every convex leaf of the domain it overlaps."""
     out = List()

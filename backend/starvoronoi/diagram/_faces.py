@@ -22,7 +22,7 @@ KIND_INTERFACE = 0
 KIND_BOUNDARY = 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def piece_faces(pieces, piece_cone, tol):
     """Every face of every piece as a face record.
 

@@ -1,5 +1,7 @@
 """The bounded star-shaped Voronoi diagram: ``voronoi(sites, metrics, domain)``."""
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import manifold3d
@@ -334,12 +336,12 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
     rmax_all = float(cones.site_rmax.max())
     bbox_ids = np.arange(6, dtype=np.int64)
     grid = _site_grid(sites, bbox_lo, bbox_hi)
-    faces = []
-    for i in range(len(sites)):
+
+    def cell_faces(i):
         pieces, piece_cone, status = _cells.cell_pieces(
-            i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id, cones.site_rmax,
-            rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary, ids.n_separators, ids.n_cones, tol,
-            config.MAX_PIECES_PER_CELL)
+            i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id,
+            cones.site_rmax, rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary, ids.n_separators,
+            ids.n_cones, tol, config.MAX_PIECES_PER_CELL)
         if status == 2:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == 3:
@@ -348,7 +350,11 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
             pieces, piece_cone = _cells.clip_to_leaves(pieces, piece_cone, leaves.start, leaves.normal,
                                                        leaves.offset, leaves.plane_id, leaves.lo, leaves.hi,
                                                        tol)
-        faces.append(_faces.piece_faces(pieces, piece_cone, tol) + (i,))
+        return _faces.piece_faces(pieces, piece_cone, tol) + (i,)
+
+    # cells are independent and the kernels release the GIL: one thread per core
+    with ThreadPoolExecutor(max_workers=max(1, min(len(sites), os.cpu_count() or 1))) as pool:
+        faces = list(pool.map(cell_faces, range(len(sites))))
     faces.append(_domain_faces(domain, ids) + (-1,))
     start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = _concatenate_faces(faces)
     cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
