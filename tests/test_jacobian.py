@@ -7,12 +7,15 @@ Two oracles:
   vertices (combinatorial stability), and its vertices' finite differences must match too.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.diagram import jacobian as jm
+from starvoronoi.geometry.metric import euler_matrix
 from starvoronoi.geometry.shapes import l_shape_domain
 
 H = 1e-6
@@ -283,10 +286,13 @@ def _parameter_map(d, base, n):
         radii = np.split(u[6 * n:], split)
         return sites, euler, radii
 
+    bases = [base] * n if isinstance(base, sv.Metric) else list(base)
+
     def vertices(u):
+        # Metric.with_radii then Metric.rotated, without building Metric objects (checked against them below)
         sites, euler, radii = unpack(u)
-        metrics = jm.design_metrics(base, euler, radii)
-        return jm.solve_vertices(inputs, jm.stack_inputs(sites, [m.vertices for m in metrics], d.domain.vertices))
+        metric_vertices = [(b.directions * r[:, None]) @ euler_matrix(e).T for b, e, r in zip(bases, euler, radii)]
+        return jm.solve_vertices(inputs, jm.stack_inputs(sites, metric_vertices, d.domain.vertices))
 
     return vertices, unpack
 
@@ -297,6 +303,7 @@ def test_parameter_jacobian_matches_finite_differences(name):
     n = len(d.sites)
     vertices, _ = _parameter_map(d, base, n)
     u = np.concatenate([d.sites.ravel(), euler.ravel()] + list(radii))
+    assert np.abs(vertices(u) - d.vertices).max() < 1e-11  # the map is the diagram's, at u
     dense = d.parameter_jacobian(base, euler, radii).toarray()
     fd = fd_columns(lambda v: vertices(v), u)
     assert relative_error(dense, fd) < TOL
@@ -359,8 +366,6 @@ def test_degenerate_lattice_translation():
 def test_symmetric_separator_is_swapped_for_a_genuine_one():
     # icosahedron great circles: a separator of a non-adjacent edge can contain a metric vertex's ray. Put
     # such a plane into the triple of 2M1V vertices: the derivative must not change (the repair applies)
-    import dataclasses
-
     d, _, _, _ = case("icosahedron/box")
     ids, cones = d.planes.ids, d.planes.cones
     vertex_planes = d.vertex_planes.copy()
@@ -397,6 +402,7 @@ def test_boundary_planes_use_the_triangle_holding_the_vertex(name):
     idx = inputs.points.reshape(-1, jm.MAX_POINTS)[kind == sv.diagram.bounded.PLANE_BOUNDARY]
     x = np.repeat(d.vertices, 3, axis=0)[kind == sv.diagram.bounded.PLANE_BOUNDARY]
     p0, e1, e2 = points[idx[:, 0]], points[idx[:, 1]] - points[idx[:, 0]], points[idx[:, 2]] - points[idx[:, 0]]
-    gram = np.stack([np.stack([(e1 * e1).sum(1), (e1 * e2).sum(1)], 1), np.stack([(e1 * e2).sum(1), (e2 * e2).sum(1)], 1)], 1)
+    g12 = (e1 * e2).sum(1)
+    gram = np.stack([np.stack([(e1 * e1).sum(1), g12], 1), np.stack([g12, (e2 * e2).sum(1)], 1)], 1)
     lam = np.linalg.solve(gram, np.stack([((x - p0) * e1).sum(1), ((x - p0) * e2).sum(1)], 1)[..., None])[..., 0]
     assert np.minimum(lam.min(axis=1), 1 - lam.sum(axis=1)).min() > -1e-9
