@@ -161,11 +161,10 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
         a = triangles.ravel()
         b = triangles[:, [1, 2, 0]].ravel()
         # loop edges were split already; only diagonals (edges two triangles of a group share) are new
-        g = np.repeat(groups, 3)
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        _, inverse, counts = np.unique(np.column_stack([g, lo, hi]), axis=0, return_inverse=True,
+        edge, n_edges = _undirected_edge_ids(a, b)
+        _, inverse, counts = np.unique(np.repeat(groups, 3) * n_edges + edge, return_inverse=True,
                                        return_counts=True)
-        edge_of = np.flatnonzero(counts[inverse.ravel()] > 1)
+        edge_of = np.flatnonzero(counts[inverse] > 1)
         sf, st, tag = split_edges_at_vertices(pos, a[edge_of], b[edge_of], edge_of, used, tolerance)
         counts = np.bincount(tag, minlength=3 * len(triangles))
         if counts.max() <= 1:
@@ -194,9 +193,10 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
 
 def _cancel_twins(he_from, he_to, he_group):
     """Remove pairs of opposite half-edges within a group (shared edges of the group's polygons)."""
-    n = he_from.max() + 1 if len(he_from) else 1
-    fwd = (he_group * n + he_from) * n + he_to
-    bwd = (he_group * n + he_to) * n + he_from
+    edge, n_edges = _undirected_edge_ids(he_from, he_to)
+    forward = (he_from > he_to).astype(np.int64)
+    fwd = (he_group * n_edges + edge) * 2 + forward
+    bwd = (he_group * n_edges + edge) * 2 + (1 - forward)
     # count each directed edge; opposite pairs cancel one for one
     keys, inverse, counts = np.unique(fwd, return_inverse=True, return_counts=True)
     rev_pos = np.searchsorted(keys, bwd)
@@ -207,6 +207,14 @@ def _cancel_twins(he_from, he_to, he_group):
     rank = _rank_within(fwd)
     keep = rank < own - np.minimum(own, rev_count)
     return he_from[keep], he_to[keep], he_group[keep]
+
+
+def _undirected_edge_ids(a, b):
+    """An id per unordered vertex pair (so that keys built from it stay far below int64 limits)."""
+    n = np.int64(max(a.max(), b.max()) + 1) if len(a) else np.int64(1)
+    _, edge = np.unique(np.minimum(a, b) * n + np.maximum(a, b), return_inverse=True)
+    edge = edge.ravel().astype(np.int64)
+    return edge, np.int64(edge.max() + 1 if len(edge) else 1)
 
 
 def _rank_within(keys):
