@@ -398,11 +398,7 @@ def _domain_faces(domain, ids):
     corners = domain.vertices[tri]
     normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    if domain.is_box:
-        axis = np.argmax(np.abs(normal), axis=1)
-        plane = 2 * axis + (normal[np.arange(len(tri)), axis] > 0)
-    else:
-        plane = 6 + domain.face_plane
+    plane = box_face_planes(domain) if domain.is_box else 6 + domain.face_plane
     plane = plane.astype(np.int64)
     # the plane across each triangle edge, and three planes through each domain vertex
     edge_key = {}
@@ -421,6 +417,14 @@ def _domain_faces(domain, ids):
     start = np.arange(0, 3 * len(tri) + 1, 3, dtype=np.int64)
     return (start, corners.reshape(-1, 3).copy(), vpl, epl, plane, np.full(len(tri), -1, dtype=np.int64),
             normal)
+
+
+def box_face_planes(box):
+    """Plane id (0..5: -x, +x, -y, +y, -z, +z) of each triangle of a ``Box``."""
+    corners = box.vertices[box.faces]
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    axis = np.argmax(np.abs(normal), axis=1)
+    return (2 * axis + (normal[np.arange(len(normal)), axis] > 0)).astype(np.int64)
 
 
 def _plane_clusters(planes, face_plane, normal, tol):

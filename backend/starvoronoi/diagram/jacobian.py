@@ -46,7 +46,7 @@ from numba import njit
 
 from starvoronoi.geometry.metric import Metric, euler_matrix, euler_matrix_derivative
 
-from .bounded import PLANE_BISECTOR, PLANE_BOUNDARY, PLANE_SEPARATOR
+from .bounded import PLANE_BISECTOR, PLANE_BOUNDARY, PLANE_SEPARATOR, box_face_planes
 
 KIND_FIXED = 3
 """A plane independent of every input (a non-box domain's construction box)."""
@@ -196,7 +196,7 @@ def vertex_plane_inputs(d):
 
     b = kind == PLANE_BOUNDARY
     if d.domain.is_box:
-        tri_plane = _box_face_planes(d.domain)
+        tri_plane = box_face_planes(d.domain)
     else:
         tri_plane = 6 + np.asarray(d.domain.face_plane, dtype=np.int64)
         fixed = b & (flat < 6)
@@ -271,14 +271,6 @@ def _genuine_separators(sep, is_sep, x, d, metric_offset, tol=1e-9):
         sep[f] = cand[ok][best]
         normal_of[v][k] = n_c[best]
     return sep
-
-
-def _box_face_planes(box):
-    """Construction plane id (0..5: -x, +x, -y, +y, -z, +z) of each triangle of a ``Box``."""
-    corners = box.vertices[box.faces]
-    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    axis = np.argmax(np.abs(normal), axis=1)
-    return (2 * axis + (normal[np.arange(len(normal)), axis] > 0)).astype(np.int64)
 
 
 def _holding_triangles(plane, x, tri_plane, vertices, faces):
