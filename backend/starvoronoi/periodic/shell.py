@@ -1,0 +1,367 @@
+"""The metamaterial shell of a unit cell: its periodic, conforming triangle mesh (paper §3.3–3.4).
+
+Built by :meth:`UnitCell.shell_mesh`:
+
+1. the tiled diagram's interfaces are cut to the closed cell exactly (:mod:`._clip`);
+2. points on opposite cell faces become periodic twins, and points closer than ``MERGE_TOLERANCE * a``
+   (periodically) are merged into one vertex (:func:`._quotient.weld`); the full foam is checked to have
+   no free edge, which catches a non-periodic or non-conforming cut;
+3. interface exclusion drops the faces between copies of one site;
+4. edge flips make every planar interface piece Delaunay; optional longest-edge refinement, flips again.
+
+The result has exactly the fields :class:`starvoronoi.mechanics.PeriodicShell` asks for.
+"""
+
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from starvoronoi.diagram.jacobian import bisector_gradient, metric_parameter_jacobian, _design_arguments
+from starvoronoi.geometry.metric import euler_matrix
+
+from . import _clip, _quotient
+from ._clip import CONSTANT, EDGE, FACE, VERTEX
+
+MERGE_TOLERANCE = 1e-6
+"""Vertices closer than this (x cell size ``a``), and points this close to a cell plane, are merged /
+snapped: features of the diagram smaller than this (e.g. near-degenerate Voronoi edges, which would give
+sliver triangles) are collapsed. ``a = 1 cm`` gives 10 nm."""
+
+SLIVER_ANGLE = 1.0
+"""Triangles with a smallest angle below this (degrees) are counted as slivers in :meth:`ShellMesh.quality`."""
+
+
+class ShellMesh:
+    """The triangulated interfaces of one periodic unit cell (api.md).
+
+    Attributes
+    ----------
+    vertices : (nv, 3) float
+        Every vertex of the cell's triangles (``rest_vertices`` is the same array), m. Vertices on the
+        ``+`` faces are images of free vertices on the ``-`` faces.
+    triangles : (nt, 3) int
+        Vertex indices; oriented from ``face_sites[:, 0]`` into ``face_sites[:, 1]``.
+    size : float
+        Cell side ``a``, m.
+    periodic_source : (nv,) int
+        The free vertex each vertex is an image of (free vertices: themselves; they come first).
+    periodic_shift : (nv, 3) int
+        ``vertices[v] = vertices[periodic_source[v]] + size * periodic_shift[v]`` exactly.
+    face_sites : (nt, 2) int
+        The two cell sites (not copies) each triangle separates.
+    vertex_kind : (nv,) int
+        What each vertex is: 0 a Voronoi vertex, 1 a Voronoi edge crossing a cell face, 2 an interface
+        crossing a cell edge, 3 a cell corner, -1 a refinement vertex.
+    cell : UnitCell
+        The cell it was built from.
+    exclude_self : bool
+    """
+
+    def __init__(self, cell, mesh, clipped, groups_base, exclude_self):
+        self.cell = cell
+        self.size = cell.size
+        self.exclude_self = exclude_self
+        self._mesh = mesh
+        self._clipped = clipped
+        nc = len(mesh.position)
+        # vertices: every class once (free, shift 0), then the images the triangles use
+        corner_keys = np.concatenate([mesh.tri_class.reshape(-1, 1), mesh.tri_shift.reshape(-1, 3)], axis=1)
+        free_keys = np.concatenate([np.arange(nc)[:, None], np.zeros((nc, 3), dtype=np.int64)], axis=1)
+        keys, inverse = np.unique(np.vstack([free_keys, corner_keys]), axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        # order: free vertices first (in class order), then images
+        is_free = np.all(keys[:, 1:] == 0, axis=1)
+        order = np.concatenate([np.flatnonzero(is_free), np.flatnonzero(~is_free)])
+        rank = np.empty(len(keys), dtype=np.int64)
+        rank[order] = np.arange(len(keys))
+        keys = keys[order]
+        self.periodic_source = np.ascontiguousarray(keys[:, 0])
+        self.periodic_shift = np.ascontiguousarray(keys[:, 1:])
+        self.vertices = mesh.position[self.periodic_source] + self.size * self.periodic_shift
+        self.triangles = rank[inverse[nc:]].reshape(-1, 3)
+        self.face_sites = groups_base[mesh.tri_group]
+        self.vertex_kind = mesh.kind[self.periodic_source]
+        self.stats = dict(mesh.stats)
+        self.stats["merged_vertices"] = mesh.n_merged
+
+    # the names the mechanics layer reads
+    @property
+    def rest_vertices(self):
+        return self.vertices
+
+    def __repr__(self):
+        return (f"ShellMesh({len(self.vertices)} vertices ({len(self._mesh.position)} free), "
+                f"{len(self.triangles)} triangles, size {self.size})")
+
+    # ------------------------------------------------------------------ structure facts
+
+    @property
+    def triangle_areas(self):
+        """``(nt,)`` triangle areas, m^2."""
+        t = self.vertices[self.triangles]
+        return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+
+    @property
+    def area(self):
+        """Total shell area in the cell, m^2."""
+        return float(self.triangle_areas.sum())
+
+    def relative_density(self, thickness):
+        """Solid volume fraction ``area * thickness / a^3`` of a shell of that thickness (m); thin-shell
+        estimate, which double-counts the small overlaps where walls meet."""
+        if not np.isfinite(thickness) or thickness <= 0:
+            raise ValueError(f"thickness must be positive, got {thickness!r}")
+        return self.area * thickness / self.size**3
+
+    @cached_property
+    def connectivity(self):
+        """Components of the infinite structure this cell tiles.
+
+        Returns
+        -------
+        dict
+            ``components`` (number of connected pieces in one cell, across the periodic identification),
+            ``ranks`` (per piece, in how many independent lattice directions it connects to its own
+            copies: 3 spans the tiling, 2 is a layer, 1 a rod, 0 an island), ``spanning`` (some piece has
+            rank 3), ``connected`` (one piece), and ``message``.
+        """
+        labels, ranks = _quotient.components(self._mesh)
+        spanning = bool(np.any(ranks == 3))
+        n = len(ranks)
+        if n == 1 and spanning:
+            message = "connected, spans the tiling in all three directions"
+        elif spanning:
+            message = (f"{n} separate pieces (interpenetrating), {int(np.sum(ranks == 3))} spanning the tiling; "
+                       "pieces that do not span carry no load")
+        else:
+            message = (f"no piece spans the tiling in all three directions (ranks {ranks.tolist()}): the "
+                       "metamaterial has no stiffness in some direction")
+        return {"components": n, "ranks": ranks, "spanning": spanning, "connected": n == 1,
+                "message": message}
+
+    def check_spanning(self):
+        """Raise ``ValueError`` with :attr:`connectivity`'s message unless a piece spans the tiling."""
+        if not self.connectivity["spanning"]:
+            raise ValueError(self.connectivity["message"])
+
+    def quality(self):
+        """Triangle-quality report.
+
+        Returns
+        -------
+        dict
+            ``min_angle`` (degrees), ``mean_min_angle``, ``slivers`` (triangles with a smallest angle
+            below :data:`SLIVER_ANGLE` degrees), ``min_edge`` / ``max_edge`` (relative to ``a``),
+            ``triangles``, ``free_vertices``, ``merged_vertices`` (vertex pairs merged below
+            :data:`MERGE_TOLERANCE`), ``flips``.
+        """
+        t = self.vertices[self.triangles]
+        angles = np.degrees(_quotient.triangle_angles(t)).min(axis=1)
+        edges = np.linalg.norm(t[:, [1, 2, 0]] - t, axis=2)
+        return {
+            "min_angle": float(angles.min()),
+            "mean_min_angle": float(angles.mean()),
+            "slivers": int(np.sum(angles < SLIVER_ANGLE)),
+            "min_edge": float(edges.min() / self.size),
+            "max_edge": float(edges.max() / self.size),
+            "triangles": len(self.triangles),
+            "free_vertices": len(self._mesh.position),
+            "merged_vertices": int(self.stats.get("merged_vertices", 0)),
+            "flips": int(self.stats.get("flips", 0)),
+        }
+
+    # ------------------------------------------------------------------ tiling and export
+
+    def tiled(self, k):
+        """``(vertices, triangles)`` of a ``k x k x k`` block of cells, the base cell at the low corner
+        (the block covers ``[-a/2, (k - 1/2) a]^3``); shared vertices are stored once, so the block is
+        conforming.
+        """
+        if int(k) != k or k < 1:
+            raise ValueError(f"k must be a positive integer, got {k!r}")
+        k = int(k)
+        m = self._mesh
+        offs = np.array([[x, y, z] for x in range(k) for y in range(k) for z in range(k)], dtype=np.int64)
+        cls = np.tile(m.tri_class, (len(offs), 1))
+        shift = (m.tri_shift[None] + offs[:, None, None, :]).reshape(-1, 3, 3)
+        keys = np.concatenate([cls.reshape(-1, 1), shift.reshape(-1, 3)], axis=1)
+        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        vertices = m.position[uniq[:, 0]] + self.size * uniq[:, 1:]
+        return vertices, inverse.reshape(-1, 3)
+
+    def export(self, path, k=2):
+        """Write the ``k x k x k`` tiling to ``.obj``, ``.ply`` or ``.stl`` (:func:`starvoronoi.io.write_mesh`);
+        each triangle is labelled with the lower of the two sites it separates."""
+        from starvoronoi.io import write_mesh
+
+        vertices, triangles = self.tiled(k)
+        labels = np.tile(self.face_sites.min(axis=1), int(k) ** 3).astype(np.int64)
+        write_mesh(path, vertices, triangles, labels)
+
+    # ------------------------------------------------------------------ derivatives
+
+    def jacobian(self):
+        """Sparse ``(3 nv, 3 n + sum_i 3 V_i)``: derivative of :attr:`vertices` (rows ``x0, y0, z0, x1, ...``)
+        w.r.t. the cell's site coordinates (first ``3 n`` columns) and then the vertex coordinates of the
+        metric of site 0, site 1, ... (api.md's ``d.jacobian()`` layout, for the cell's sites).
+
+        Images on the ``+`` faces get their free vertex's rows (the lattice vectors are fixed).
+        Derivatives are exact for the current combinatorics; at degenerate configurations (several
+        faces through one point, faces in a cell plane) they are the one-sided ones the construction's
+        plane triples define.
+        """
+        return self._class_jacobian()[self._rows()]
+
+    def parameter_jacobian(self, base_metrics, euler, radii=None):
+        """Sparse ``(3 nv, 3 n + 3 n + sum_i V_i)``: derivative of :attr:`vertices` w.r.t. the design
+        parameters: site coordinates, per-site Euler angles, per-site vertex radii, for a cell built with
+        metrics ``base_i.with_radii(radii_i).rotated(euler_i)`` (``Diagram.parameter_jacobian``'s layout).
+
+        Raises
+        ------
+        ValueError
+            If the cell's metrics are not those design metrics.
+        """
+        n = len(self.cell.sites)
+        base, euler, radii = _design_arguments(base_metrics, euler, radii, n)
+        for i, (m, e, r) in enumerate(zip(base, euler, radii)):
+            expected = (m.directions * r[:, None]) @ euler_matrix(e).T
+            have = self.cell.metrics[i].vertices
+            if have.shape != expected.shape or np.abs(have - expected).max() > 1e-9 * np.abs(expected).max():
+                raise ValueError(f"metric of site {i} is not base.with_radii(radii[{i}]).rotated(euler[{i}])")
+        j = self.jacobian().tocsc()
+        chain = metric_parameter_jacobian(base, euler, radii).tocsc()
+        return sp.hstack([j[:, :3 * n], j[:, 3 * n:] @ chain], format="csr")
+
+    def _rows(self):
+        rows = 3 * self.periodic_source[:, None] + np.arange(3)
+        return rows.ravel()
+
+    def _class_jacobian(self):
+        """``(3 nc, ncols)`` derivative of the free vertices (classes)."""
+        clipped, d = self._clipped, self.cell.periodic_diagram
+        base_j = _base_point_jacobian(self.cell, d, clipped)
+        w = _quotient.weights_matrix(self._mesh.weights, len(clipped.points))
+        return (sp.kron(w, sp.identity(3, format="csr"), format="csr") @ base_j).tocsr()
+
+
+def _collapse_matrix(cell, shifts, base, d):
+    """``(3 m + sum 3 V_copies, 3 n + sum 3 V_i)``: copies' sites and metric vertices onto the cell's."""
+    n = len(cell.sites)
+    m = len(base)
+    counts = np.array([len(mm.vertices) for mm in cell.metrics])
+    b_off = np.concatenate([[0], np.cumsum(counts)])
+    c_counts = counts[base]
+    c_off = np.concatenate([[0], np.cumsum(c_counts)])
+    rows = [np.arange(3 * m)]
+    cols = [(3 * base[:, None] + np.arange(3)).ravel()]
+    for k in range(m):
+        v = np.arange(3 * c_counts[k])
+        rows.append(3 * m + 3 * c_off[k] + v)
+        cols.append(3 * n + 3 * b_off[base[k]] + v)
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m + 3 * c_off[-1], 3 * n + 3 * b_off[-1]))
+
+
+def _base_point_jacobian(cell, d, clipped):
+    """``(3 np, 3 n + sum 3 V_i)`` derivative of every clipped point (``_clip`` recipes)."""
+    shifts, base = cell.copies
+    n = len(cell.sites)
+    counts = np.array([len(mm.vertices) for mm in cell.metrics])
+    b_off = np.concatenate([[0], np.cumsum(counts)])
+    ncols = 3 * n + 3 * b_off[-1]
+    collapse = _collapse_matrix(cell, shifts, base, d)
+    jd = (d.jacobian() @ collapse).tocsr()  # (3 nv_d, ncols)
+    npts = len(clipped.points)
+    kind, data, x = clipped.kind, clipped.data, clipped.points
+    # linear maps from diagram-vertex derivatives (3x3 blocks)
+    rows, cols, vals = [], [], []
+
+    def block(point, vertex, mat):
+        r = 3 * point + np.arange(3)
+        c = 3 * vertex + np.arange(3)
+        rows.append(np.repeat(r, 3))
+        cols.append(np.tile(c, 3))
+        vals.append(np.asarray(mat).ravel())
+
+    eye = np.eye(3)
+    for p in np.flatnonzero(kind == VERTEX):
+        block(p, data[p, 0], eye)
+    for p in np.flatnonzero(kind == EDGE):
+        u, w, k = data[p]
+        xu, xw = d.vertices[u], d.vertices[w]
+        denom = xw[k] - xu[k]
+        t = (x[p, k] - xu[k]) / denom
+        ek = eye[k]
+        diff = xw - xu
+        block(p, u, (1 - t) * eye - np.outer(diff, ek) * (1 - t) / denom)
+        block(p, w, t * eye - np.outer(diff, ek) * t / denom)
+    nv_d = len(d.vertices)
+    if rows:
+        m_v = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                            shape=(3 * npts, 3 * nv_d))
+    else:
+        m_v = sp.csr_matrix((3 * npts, 3 * nv_d))
+    out = m_v @ jd
+    # interface pieces crossing cell edges: three planes (the bisector, two cell planes)
+    face = np.flatnonzero(kind == FACE)
+    if len(face):
+        rows, cols, vals = [], [], []
+        for p in face:
+            g, k1, k2 = data[p]
+            ci, cj, fi, fj = clipped.groups[g]
+            mi, mj = d.metrics[ci], d.metrics[cj]
+            ca, cb = mi.vertices[mi.faces[fi]], mj.vertices[mj.faces[fj]]
+            grad = bisector_gradient(d.sites[ci][None], ca[None], d.sites[cj][None], cb[None], x[p][None])[0]
+            ga = np.linalg.solve(ca, np.ones(3))
+            gb = np.linalg.solve(cb, np.ones(3))
+            A = np.zeros((3, 3))
+            A[0] = ga - gb
+            A[1, k1] = 1.0
+            A[2, k2] = 1.0
+            col0 = -np.linalg.solve(A, eye[:, 0])  # dx/dphi_face
+            bi, bj = base[ci], base[cj]
+            targets = [3 * bi] + [3 * n + 3 * (b_off[bi] + v) for v in mi.faces[fi]] + \
+                      [3 * bj] + [3 * n + 3 * (b_off[bj] + v) for v in mj.faces[fj]]
+            for slot, c0 in enumerate(targets):
+                blk = np.outer(col0, grad[slot])
+                rows.append(np.repeat(3 * p + np.arange(3), 3))
+                cols.append(np.tile(c0 + np.arange(3), 3))
+                vals.append(blk.ravel())
+        out = out + sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                  shape=(3 * npts, ncols))
+    return out.tocsr()
+
+
+def build_shell(cell, exclude_self=True, target_edge_length=None, merge_tolerance=None):
+    """:meth:`UnitCell.shell_mesh` (module notes)."""
+    a = cell.size
+    if merge_tolerance is None:
+        merge_tolerance = MERGE_TOLERANCE
+    if not np.isfinite(merge_tolerance) or merge_tolerance <= 0 or merge_tolerance > 1e-2:
+        raise ValueError(f"merge_tolerance must be in (0, 1e-2], got {merge_tolerance!r}")
+    if target_edge_length is not None:
+        if not np.isfinite(target_edge_length) or target_edge_length <= 0:
+            raise ValueError(f"target_edge_length must be positive, got {target_edge_length!r}")
+        if target_edge_length < 1e-3 * a:
+            raise ValueError(f"target_edge_length {target_edge_length!r} is below a / 1000: too many triangles")
+    tol = merge_tolerance * a
+    d = cell.periodic_diagram
+    _, copy_base = cell.copies
+    clipped = _clip.clip_interfaces(d, a, tol)
+    groups_base = copy_base[clipped.groups[:, :2]]
+    mesh = _quotient.weld(clipped.points, clipped.kind, clipped.triangles, clipped.triangle_group, a, tol, tol)
+    _quotient.check_conforming(mesh)
+    if exclude_self:
+        keep = groups_base[mesh.tri_group, 0] != groups_base[mesh.tri_group, 1]
+        if not np.any(keep):
+            raise ValueError("exclude_self removes every face: all interfaces separate copies of one site "
+                             "(e.g. a cell with a single site); use exclude_self=False")
+        mesh = _quotient.keep_triangles(mesh, keep)
+    mesh = _quotient.flip_to_delaunay(mesh)
+    if target_edge_length is not None:
+        mesh = _quotient.refine(mesh, float(target_edge_length), tol)
+        mesh = _quotient.flip_to_delaunay(mesh)
+    return ShellMesh(cell, mesh, clipped, groups_base, exclude_self)
