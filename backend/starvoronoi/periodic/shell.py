@@ -24,9 +24,13 @@ from . import _clip, _quotient
 from ._clip import CONSTANT, EDGE, FACE, VERTEX
 
 MERGE_TOLERANCE = 1e-6
-"""Vertices closer than this (x cell size ``a``), and points this close to a cell plane, are merged /
-snapped: features of the diagram smaller than this (e.g. near-degenerate Voronoi edges, which would give
+"""Vertices closer than this (x cell size ``a``, periodically) are merged into one (the one on more cell
+planes, else a Voronoi vertex, is kept): features of the diagram smaller than this (e.g. near-degenerate Voronoi edges, which would give
 sliver triangles) are collapsed. ``a = 1 cm`` gives 10 nm."""
+
+SNAP_TOLERANCE = 1e-9
+"""Points closer than this (x cell size) to a cell plane are on it (snapped onto it); far above the
+construction's rounding (~1e-14 a), far below :data:`MERGE_TOLERANCE`."""
 
 SLIVER_ANGLE = 1.0
 """Triangles with a smallest angle below this (degrees) are counted as slivers in :meth:`ShellMesh.quality`."""
@@ -173,10 +177,11 @@ class ShellMesh:
 
     # ------------------------------------------------------------------ tiling and export
 
-    def tiled(self, k):
+    def tiled(self, k, return_sources=False):
         """``(vertices, triangles)`` of a ``k x k x k`` block of cells, the base cell at the low corner
         (the block covers ``[-a/2, (k - 1/2) a]^3``); shared vertices are stored once, so the block is
-        conforming.
+        conforming. With ``return_sources``, also the free vertex (index into :attr:`vertices`) each block
+        vertex is a copy of.
         """
         if int(k) != k or k < 1:
             raise ValueError(f"k must be a positive integer, got {k!r}")
@@ -188,6 +193,8 @@ class ShellMesh:
         keys = np.concatenate([cls.reshape(-1, 1), shift.reshape(-1, 3)], axis=1)
         uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
         vertices = m.position[uniq[:, 0]] + self.size * uniq[:, 1:]
+        if return_sources:
+            return vertices, inverse.reshape(-1, 3), uniq[:, 0].copy()
         return vertices, inverse.reshape(-1, 3)
 
     def export(self, path, k=2):
@@ -347,12 +354,13 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
             raise ValueError(f"target_edge_length must be positive, got {target_edge_length!r}")
         if target_edge_length < 1e-3 * a:
             raise ValueError(f"target_edge_length {target_edge_length!r} is below a / 1000: too many triangles")
-    tol = merge_tolerance * a
+    tol = SNAP_TOLERANCE * a
     d = cell.periodic_diagram
     _, copy_base = cell.copies
     clipped = _clip.clip_interfaces(d, a, tol)
     groups_base = copy_base[clipped.groups[:, :2]]
-    mesh = _quotient.weld(clipped.points, clipped.kind, clipped.triangles, clipped.triangle_group, a, tol, tol)
+    mesh = _quotient.weld(clipped.points, clipped.kind, clipped.triangles, clipped.triangle_group, a, tol,
+                          merge_tolerance * a)
     _quotient.check_conforming(mesh)
     if exclude_self:
         keep = groups_base[mesh.tri_group, 0] != groups_base[mesh.tri_group, 1]

@@ -286,7 +286,9 @@ class UnitCell:
             (edge midpoints, recursively) of the Voronoi-derived vertices, so derivatives follow.
         merge_tolerance : float, optional
             Vertices closer than this, relative to the cell size, are merged (near-degenerate Voronoi
-            edges, Voronoi vertices next to a cell face); default :data:`shell.MERGE_TOLERANCE`.
+            edges, Voronoi vertices next to a cell face); default :data:`shell.MERGE_TOLERANCE`. Larger
+            values (e.g. ``1e-3``) remove the needle triangles that short Voronoi edges make, at the
+            price of moving vertices by up to that much.
 
         Returns
         -------

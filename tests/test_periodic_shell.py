@@ -1,0 +1,316 @@
+"""Periodic unit cells and their shells (issue 4): exact walls, periodicity and exclusion oracles,
+degenerate lattices, the mechanics contract."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+import starvoronoi as sv
+from starvoronoi.mechanics import PeriodicShell
+from starvoronoi.periodic import UnitCell
+
+M = sv.Metric
+
+
+# --------------------------------------------------------------------------- independent helpers
+
+
+def clipped_area(vertices, triangles, lo, hi):
+    """Area of triangles clipped to the box ``[lo, hi]`` (plain Sutherland–Hodgman, one triangle at a time);
+    a triangle lying in a ``hi`` plane is left out, one in a ``lo`` plane kept (the half-open box)."""
+    total = 0.0
+    scale = np.max(hi - lo)
+    for tri in vertices[triangles]:
+        poly = list(tri)
+        for k in range(3):
+            for side, bound in ((1, lo[k]), (-1, hi[k])):
+                if side < 0 and all(abs(p[k] - bound) <= 1e-12 * scale for p in poly):
+                    poly = []
+                    break
+                out = []
+                for i in range(len(poly)):
+                    p, q = poly[i], poly[(i + 1) % len(poly)]
+                    sp, sq = side * (p[k] - bound), side * (q[k] - bound)
+                    sp, sq = (0.0 if abs(v) <= 1e-12 * scale else v for v in (sp, sq))
+                    if sp >= 0:
+                        out.append(p)
+                    if sp * sq < 0:
+                        out.append(p + sp / (sp - sq) * (q - p))
+                poly = out
+                if len(poly) < 3:
+                    break
+            if len(poly) < 3:
+                break
+        if len(poly) >= 3:
+            c = np.array(poly)
+            total += 0.5 * np.linalg.norm(np.cross(c[1:-1] - c[0], c[2:] - c[0]).sum(axis=0))
+    return total
+
+
+def tiled_block(cell, lo, hi):
+    """A bounded diagram of every copy that can own a point of the box ``[lo, hi]``: for every point some
+    copy of site ``i`` is within ``sqrt(3) a / 2`` (Euclidean), so ``D(p) <= sqrt(3) a / (2 r_min)``, and
+    the owner ``k`` is within ``R_k D(p)`` of ``p``."""
+    a = cell.size
+    bound = min(np.sqrt(3) * a / 2 / m.r_min for m in cell.metrics)
+    span = int(np.ceil((bound * max(m.r_max for m in cell.metrics) + max(hi - lo)) / a)) + 2
+    rng = np.arange(-span, span + 1)
+    shifts = np.array(np.meshgrid(rng, rng, rng, indexing="ij")).reshape(3, -1).T
+    sites, metrics, base = [], [], []
+    for i, (x, m) in enumerate(zip(cell.sites, cell.metrics)):
+        c = x + a * shifts
+        gap = np.linalg.norm(np.maximum(0, np.maximum(lo - c, c - hi)), axis=1)
+        keep = gap <= m.r_max * bound + 1e-9 * a
+        sites.append(c[keep])
+        base.append(np.full(int(keep.sum()), i))
+        metrics += [m] * int(keep.sum())
+    # translation-invariant tie order: by lattice shift, then site (as UnitCell does)
+    sites, base = np.vstack(sites), np.concatenate(base)
+    shift = np.round((sites - cell.sites[base]) / a).astype(int)
+    order = np.lexsort((base, shift[:, 2], shift[:, 1], shift[:, 0]))
+    sites, base = sites[order], base[order]
+    metrics = [metrics[k] for k in order]
+    dom_lo, dom_hi = np.minimum(sites.min(axis=0), lo) - 0.3 * a, np.maximum(sites.max(axis=0), hi) + 0.3 * a
+    return sv.voronoi(sites, metrics, sv.Box(dom_lo, dom_hi)), base
+
+
+def free_edges(triangles):
+    """Undirected edges used by a single triangle."""
+    e = np.sort(np.vstack([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(e, axis=0, return_counts=True)
+    return uniq[counts == 1]
+
+
+@pytest.fixture(scope="module")
+def random_cell():
+    rng = np.random.default_rng(7)
+    metrics = [M.icosahedron().rotated(rng.uniform(0, 2 * np.pi, 3)),
+               M.octahedron().rotated(rng.uniform(0, 2 * np.pi, 3))]
+    return UnitCell(np.array([[-0.31, 0.12, 0.27], [0.18, -0.22, -0.05]]), metrics, size=1.0)
+
+
+@pytest.fixture(scope="module")
+def bcc_icosahedra():
+    return UnitCell.bcc(M.icosahedron(), size=1.0)
+
+
+# --------------------------------------------------------------------------- exact walls
+
+
+@pytest.mark.parametrize("refine", [None, 0.2])
+def test_sc_octahedra_three_walls(refine):
+    a = 0.01
+    shell = UnitCell.sc(M.octahedron(), a).shell_mesh(exclude_self=False, target_edge_length=None if refine is None
+                                                      else refine * a)
+    assert shell.area == pytest.approx(3 * a * a, rel=1e-12)
+    assert shell.relative_density(3e-4) == pytest.approx(3 * 3e-4 / a, rel=1e-12)
+    # the walls are the planes x = 0, y = 0, z = 0
+    normals = np.cross(*(shell.vertices[shell.triangles[:, k]] - shell.vertices[shell.triangles[:, 0]]
+                         for k in (1, 2)))
+    axis = np.argmax(np.abs(normals), axis=1)
+    centroid = shell.vertices[shell.triangles].mean(axis=1)
+    assert np.allclose(centroid[np.arange(len(axis)), axis], 0.0, atol=1e-15)
+    for k in range(3):
+        assert shell.triangle_areas[axis == k].sum() == pytest.approx(a * a, rel=1e-12)
+    q = shell.quality()
+    assert q["min_angle"] == pytest.approx(45.0) and q["slivers"] == 0
+    assert shell.connectivity["spanning"] and shell.connectivity["connected"]
+    if refine is not None:
+        assert q["max_edge"] <= refine + 1e-12
+
+
+def test_single_site_exclusion_leaves_nothing():
+    with pytest.raises(ValueError, match="exclude_self removes every face"):
+        UnitCell.sc(M.octahedron(), 1.0).shell_mesh(exclude_self=True)
+
+
+# --------------------------------------------------------------------------- periodicity oracle
+
+
+@pytest.mark.parametrize("which", ["random_cell", "bcc_icosahedra"])
+@pytest.mark.parametrize("exclude", [False, True])
+def test_tiling_equals_a_larger_bounded_diagram(which, exclude, request):
+    cell = request.getfixturevalue(which)
+    a = cell.size
+    shell = cell.shell_mesh(exclude_self=exclude)
+    vertices, triangles, source = shell.tiled(2, return_sources=True)
+    lo, hi = np.full(3, -0.5 * a), np.full(3, 1.5 * a)
+    d, base = tiled_block(cell, lo, hi)
+    keep = np.ones(len(d.interfaces), dtype=bool)
+    if exclude:
+        keep = base[d.interface_sites[:, 0]] != base[d.interface_sites[:, 1]]
+    expected = clipped_area(d.vertices, d.interfaces[keep], lo, hi)
+    t = vertices[triangles]
+    area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+    assert area == pytest.approx(expected, rel=1e-10)
+    assert area == pytest.approx(8 * shell.area, rel=1e-12)
+    # Voronoi vertices strictly inside the block, both ways, to 1e-10
+    used = np.unique(d.interfaces[keep])
+    oracle = d.vertices[used]
+    inner = np.all((oracle > lo + 1e-6) & (oracle < hi - 1e-6), axis=1)
+    oracle = oracle[inner]
+    mine = vertices[np.unique(triangles)]
+    kind = shell.vertex_kind[source[np.unique(triangles)]]
+    mine = mine[(kind == 0) & np.all((mine > lo + 1e-6) & (mine < hi - 1e-6), axis=1)]
+    assert len(oracle) > 20
+    assert cKDTree(mine).query(oracle)[0].max() < 1e-10
+    assert cKDTree(oracle).query(mine)[0].max() < 1e-10
+
+
+def test_tiling_is_conforming(random_cell):
+    """The 2x2x2 block has free edges only on its outer boundary (no exclusion: the foam is closed)."""
+    a = random_cell.size
+    vertices, triangles = random_cell.shell_mesh(exclude_self=False).tiled(2)
+    ends = vertices[free_edges(triangles)]
+    on_block = np.any(np.all((np.abs(ends + 0.5 * a) < 1e-12) | (np.abs(ends - 1.5 * a) < 1e-12), axis=1), axis=1)
+    assert np.all(on_block)
+    assert len(np.unique(np.round(vertices, 12), axis=0)) == len(vertices)
+
+
+def test_more_copies_change_nothing(random_cell):
+    """The copy selection is sound: a full 5x5x5 block of copies gives the same shell."""
+    small = random_cell.shell_mesh(exclude_self=True)
+    big = UnitCell(random_cell.sites, random_cell.metrics, random_cell.size)
+    rng = np.arange(-2, 3)
+    shifts = np.array(np.meshgrid(rng, rng, rng, indexing="ij")).reshape(3, -1).T
+    shifts = np.repeat(shifts, 2, axis=0)
+    big.copies = (shifts, np.tile([0, 1], len(shifts) // 2))
+    assert len(big.copies[0]) > 2 * len(random_cell.copies[0])
+    large = big.shell_mesh(exclude_self=True)
+    assert large.area == pytest.approx(small.area, rel=1e-12)
+    assert len(large.vertices) == len(small.vertices)
+    assert cKDTree(large.vertices).query(small.vertices)[0].max() < 1e-12
+
+
+def test_too_few_copies_are_detected(random_cell):
+    cell = UnitCell(random_cell.sites, random_cell.metrics, random_cell.size)
+    shifts, base = random_cell.copies
+    keep = np.all(shifts <= 0, axis=1)
+    cell.copies = (shifts[keep], base[keep])
+    with pytest.raises(RuntimeError, match="not periodic"):
+        cell.shell_mesh(exclude_self=False)
+
+
+# --------------------------------------------------------------------------- exclusion oracle
+
+
+def test_exclusion_removes_exactly_the_self_faces(random_cell):
+    a = random_cell.size
+    full = random_cell.shell_mesh(exclude_self=False)
+    open_ = random_cell.shell_mesh(exclude_self=True)
+    assert np.all(open_.face_sites[:, 0] != open_.face_sites[:, 1])
+    self_faces = full.face_sites[:, 0] == full.face_sites[:, 1]
+    assert np.any(self_faces)
+    removed = full.triangle_areas[self_faces].sum()
+    assert open_.area == pytest.approx(full.area - removed, rel=1e-12)
+    # against the tiled diagram: faces between two copies of one site, inside the cell
+    d, base = random_cell.periodic_diagram, random_cell.copies[1]
+    same = base[d.interface_sites[:, 0]] == base[d.interface_sites[:, 1]]
+    box = (np.full(3, -0.5 * a), np.full(3, 0.5 * a))
+    assert removed == pytest.approx(clipped_area(d.vertices, d.interfaces[same], *box), rel=1e-10)
+    assert open_.area == pytest.approx(clipped_area(d.vertices, d.interfaces[~same], *box), rel=1e-10)
+    # per site pair
+    for pair in {tuple(sorted(p)) for p in open_.face_sites.tolist()}:
+        mine = open_.triangle_areas[np.all(np.sort(open_.face_sites, axis=1) == pair, axis=1)].sum()
+        rows = np.all(np.sort(base[d.interface_sites], axis=1) == pair, axis=1)
+        assert mine == pytest.approx(clipped_area(d.vertices, d.interfaces[rows], *box), rel=1e-10)
+
+
+# --------------------------------------------------------------------------- degenerate lattices, contract
+
+
+@pytest.mark.parametrize("name, cell, exclude", [
+    ("bcc icosahedra", UnitCell.bcc(M.icosahedron(), 1.0), True),
+    ("bcc icosahedra, closed", UnitCell.bcc(M.icosahedron(), 1.0), False),
+    ("sc cubes", UnitCell.sc(M.cube(), 1.0), False),
+    ("bcc cubes", UnitCell.bcc(M.cube(), 1.0), True),
+    ("fcc octahedra", UnitCell.fcc(M.octahedron(), 1.0), True),
+])
+def test_degenerate_lattices_give_valid_periodic_meshes(name, cell, exclude):
+    shell = cell.shell_mesh(exclude_self=exclude)
+    PeriodicShell.from_mesh(shell)  # the mechanics layer's validation
+    src, shift = shell.periodic_source, shell.periodic_shift
+    assert np.array_equal(shell.vertices, shell.vertices[src] + cell.size * shift)
+    free = src == np.arange(len(src))
+    assert np.all(shell.vertices[free] < 0.5 * cell.size - 1e-9)  # free vertices in the half-open cell
+    assert shell.quality()["slivers"] == 0
+    assert shell.connectivity["spanning"], shell.connectivity["message"]
+    refined = cell.shell_mesh(exclude_self=exclude, target_edge_length=0.25)
+    PeriodicShell.from_mesh(refined)
+    assert refined.area == pytest.approx(shell.area, rel=1e-12)
+    assert refined.quality()["max_edge"] <= 0.25 + 1e-12
+    if not exclude:
+        vertices, triangles = shell.tiled(2)
+        ends = vertices[free_edges(triangles)]
+        outer = np.all((np.abs(ends + 0.5) < 1e-12) | (np.abs(ends - 1.5) < 1e-12), axis=1)
+        assert np.all(np.any(outer, axis=1))
+
+
+def test_sc_cubes_are_the_cube_walls():
+    """Cubes on a cubic lattice tie on whole regions; lexicographic tie order keeps the result periodic."""
+    shell = UnitCell.sc(M.cube(), 1.0).shell_mesh(exclude_self=False)
+    assert shell.area == pytest.approx(3.0, rel=1e-12)
+
+
+def test_homogenized_stiffness_of_sc_octahedra():
+    a = 0.01
+    shell = UnitCell.sc(M.octahedron(), a).shell_mesh(exclude_self=False)
+    material = sv.Material()
+    c = sv.Homogenization(shell, material).elasticity_tensor()
+    E, nu, h = material.youngs_modulus, material.poisson_ratio, material.thickness
+    assert c[0, 0] == pytest.approx(2 * E * h / ((1 - nu**2) * a), rel=1e-6)
+    assert c[1, 1] == pytest.approx(c[0, 0], rel=1e-9) and c[2, 2] == pytest.approx(c[0, 0], rel=1e-9)
+
+
+def test_non_spanning_shell_is_reported():
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        rng.uniform(0, 2 * np.pi, 3)
+    metrics = [M.subdivided_octahedron().rotated(rng.uniform(0, 2 * np.pi, 3)) for _ in range(2)]
+    cell = UnitCell([[-0.23838787, -0.20150886, 0.31422574], [-0.40808406, 0.10010053, 0.22856053]], metrics, 1.0)
+    closed = cell.shell_mesh(exclude_self=False)
+    assert closed.connectivity["spanning"] and closed.connectivity["ranks"].tolist() == [3]
+    layer = cell.shell_mesh(exclude_self=True)
+    assert not layer.connectivity["spanning"]
+    with pytest.raises(ValueError, match="no stiffness"):
+        layer.check_spanning()
+
+
+def test_export_of_a_tiling(tmp_path, bcc_icosahedra):
+    from starvoronoi.io import read_mesh
+
+    shell = bcc_icosahedra.shell_mesh()
+    for suffix in (".obj", ".ply", ".stl"):
+        path = tmp_path / f"tiling{suffix}"
+        shell.export(path, k=2)
+        v, t = read_mesh(path)
+        assert len(t) == 8 * len(shell.triangles)
+    v, t = shell.tiled(3)
+    assert len(t) == 27 * len(shell.triangles)
+    assert np.all(v >= -0.5 - 1e-12) and np.all(v <= 2.5 + 1e-12)
+
+
+def test_merge_tolerance_collapses_short_edges(random_cell):
+    fine = random_cell.shell_mesh()
+    coarse = random_cell.shell_mesh(merge_tolerance=1e-2)
+    assert coarse.quality()["merged_vertices"] > 0
+    assert coarse.quality()["min_edge"] >= 1e-2 * (1 - 1e-9)
+    assert len(coarse.triangles) < len(fine.triangles)
+    assert coarse.area == pytest.approx(fine.area, rel=1e-2)
+    PeriodicShell.from_mesh(coarse)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="not in the cell"):
+        UnitCell([[0.5, 0, 0]], M.octahedron(), 1.0)
+    with pytest.raises(ValueError, match="coincide"):
+        UnitCell([[0.1, 0, 0], [0.1, 0, 0]], M.octahedron(), 1.0)
+    with pytest.raises(ValueError, match="metrics"):
+        UnitCell([[0.1, 0, 0], [0.2, 0, 0]], [M.octahedron()], 1.0)
+    with pytest.raises(ValueError, match="size"):
+        UnitCell([[0.1, 0, 0]], M.octahedron(), -1.0)
+    cell = UnitCell.bcc(M.icosahedron(), 1.0)
+    with pytest.raises(ValueError, match="target_edge_length"):
+        cell.shell_mesh(target_edge_length=0.0)
+    with pytest.raises(ValueError, match="k must"):
+        cell.shell_mesh().tiled(0)
