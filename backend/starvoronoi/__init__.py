@@ -6,3 +6,4 @@ from starvoronoi.geometry.domain import Box, Domain
 from starvoronoi.geometry.metric import Metric
 from starvoronoi.diagram import VERTEX_TYPES, Diagram, voronoi
 from starvoronoi.mechanics import Homogenization, Material, PeriodicShell
+from starvoronoi.periodic import ShellMesh, UnitCell
