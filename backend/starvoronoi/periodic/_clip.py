@@ -261,7 +261,8 @@ def _retriangulate(group_id, group, triangles, pts):
             if kinds[p] == EDGE:
                 u, w, _ = pts.data[p]
                 if uses.get((u, w), 0) >= 2:
-                    on = [pl for pl in range(6) if pts.state(p, pl) == 0]
+                    # cell planes through the point other than one the piece lies in
+                    on = [pl for pl in range(6) if pts.state(p, pl) == 0 and abs(normal[pl // 2]) < 1 - 1e-9]
                     if len(on) < 2:
                         continue
                     p = pts.face(group_id, group, on[:2]) if len(on) == 2 else pts.corner(x[p])

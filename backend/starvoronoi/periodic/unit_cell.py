@@ -99,7 +99,7 @@ def max_distance_over_boxes(metric, lo, hi):
             for bound in (lo, hi):
                 with np.errstate(divide="ignore", invalid="ignore"):
                     lam = bound[:, k, None] / directions[None, :, k]
-                pts = lam[:, :, None] * directions[None]
+                    pts = lam[:, :, None] * directions[None]
                 ok = np.isfinite(lam) & (lam > 0)
                 ok &= np.all((pts >= lo[:, None, :] - 1e-15) & (pts <= hi[:, None, :] + 1e-15), axis=2)
                 pts = np.where(ok[:, :, None], pts, lo[:, None, :])
