@@ -252,6 +252,21 @@ def test_sc_cubes_are_the_cube_walls():
     assert shell.area == pytest.approx(3.0, rel=1e-12)
 
 
+def test_walls_in_the_cell_planes():
+    """A cube metric at (-a/4, 0, -a/4): the wall y = a/2 lies in a cell plane (kept once, on the - side)
+    and the walls x, z = a/4 have Voronoi edges exactly one lattice vector long (split so that no triangle
+    uses a free vertex twice)."""
+    shell = UnitCell([[-0.25, 0.0, -0.25]], M.cube(), 1.0).shell_mesh(exclude_self=False)
+    assert shell.area == pytest.approx(3.0, rel=1e-12)
+    PeriodicShell.from_mesh(shell)
+    src = shell.periodic_source[shell.triangles]
+    assert np.all((src[:, 0] != src[:, 1]) & (src[:, 1] != src[:, 2]) & (src[:, 2] != src[:, 0]))
+    material = sv.Material(thickness=3e-3)
+    c = sv.Homogenization(shell, material).elasticity_tensor()
+    E, nu, h = material.youngs_modulus, material.poisson_ratio, material.thickness
+    assert np.diag(c)[:3] == pytest.approx(np.full(3, 2 * E * h / (1 - nu**2)), rel=1e-6)
+
+
 def test_homogenized_stiffness_of_sc_octahedra():
     a = 0.01
     shell = UnitCell.sc(M.octahedron(), a).shell_mesh(exclude_self=False)

@@ -135,21 +135,37 @@ def weld(points, kind, triangles, tri_group, size, tol, merge_tol):
 
 
 def _drop_degenerate(mesh):
-    """Remove triangles with two identical corners (from merges); raise on a corner and its own image."""
+    """Remove triangles with two identical corners (from merges)."""
     c, s = mesh.tri_class, mesh.tri_shift
     same = np.zeros(len(c), dtype=bool)
     for i, j in ((0, 1), (1, 2), (2, 0)):
-        same_class = c[:, i] == c[:, j]
-        equal = same_class & np.all(s[:, i] == s[:, j], axis=1)
-        if np.any(same_class & ~equal):
-            t = int(np.flatnonzero(same_class & ~equal)[0])
-            raise RuntimeError(f"triangle {t} joins a vertex to its own periodic image: the merge tolerance is "
-                               "too large for this cell")
-        same |= equal
+        same |= (c[:, i] == c[:, j]) & np.all(s[:, i] == s[:, j], axis=1)
     mesh.stats["dropped_degenerate"] = int(same.sum())
     keep = ~same
     mesh.tri_class, mesh.tri_shift, mesh.tri_group = c[keep], s[keep], mesh.tri_group[keep]
     return mesh
+
+
+def split_self_images(mesh, tol):
+    """Split every edge that joins a vertex to its own periodic image (a Voronoi edge exactly one lattice
+    vector long, e.g. cubes on a shifted cubic lattice), so that no element uses one free vertex twice."""
+    for _ in range(4):
+        keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
+        uniq, inverse = np.unique(keys.reshape(-1, 5), axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1, 3)
+        split = uniq[:, 0] == uniq[:, 1]
+        if not np.any(split):
+            return mesh
+        # one split edge per triangle per pass
+        first = np.zeros(len(uniq), dtype=bool)
+        taken = np.zeros(len(inverse), dtype=bool)
+        for e in np.flatnonzero(split).tolist():
+            tris = np.flatnonzero(np.any(inverse == e, axis=1))
+            if not np.any(taken[tris]):
+                first[e] = True
+                taken[tris] = True
+        _split_edges(mesh, uniq, inverse, a_low, first, tol)
+    raise RuntimeError("could not split the edges joining a vertex to its own periodic image")
 
 
 def edge_keys(tri_class, tri_shift):
@@ -285,6 +301,8 @@ def flip_to_delaunay(mesh, max_sweeps=50):
         if _dot(_cross(_sub(S, P), _sub(R, P)), n) <= 0 or _dot(_cross(_sub(Q, S), _sub(R, S)), n) <= 0:
             continue
         r1, s2 = (tc[t1][(j1 + 2) % 3], ts[t1][(j1 + 2) % 3]), (tc[t2][(j2 + 2) % 3], ts[t2][(j2 + 2) % 3])
+        if r1[0] == s2[0]:
+            continue  # the new edge would join a vertex to its own image
         old = [key(t1, j) for j in range(3)] + [key(t2, j) for j in range(3)]
         for t in (t1, t2):
             for j in range(3):
@@ -332,53 +350,61 @@ def refine(mesh, target, tol):
         is_longest_count = np.bincount(longest, minlength=len(uniq))
         total = np.bincount(inverse.ravel(), minlength=len(uniq))
         split = (is_longest_count == total) & (length > target)
-        new_class = np.full(len(uniq), -1, dtype=np.int64)
-        chosen = np.flatnonzero(split)
-        nc = len(mesh.position)
-        new_class[chosen] = nc + np.arange(len(chosen))
-        c_lo, c_hi, delta = uniq[chosen, 0], uniq[chosen, 1], uniq[chosen, 2:]
-        mid = 0.5 * (mesh.position[c_lo] + mesh.position[c_hi] + a * delta)
-        sigma = np.floor((mid - lo) / a + tol / a).astype(np.int64)
-        mid = mid - a * sigma
-        on = np.abs(mid - lo) <= tol
-        mid[on] = lo
-        mesh.position = np.vstack([mesh.position, mid])
-        mesh.on_plane = np.vstack([mesh.on_plane, on])
-        mesh.kind = np.concatenate([mesh.kind, np.full(len(chosen), REFINED, dtype=np.int64)])
-        for lo_c, hi_c in zip(c_lo.tolist(), c_hi.tolist()):
-            w = {}
-            for src in (lo_c, hi_c):
-                for b, v in mesh.weights[src].items():
-                    w[b] = w.get(b, 0.0) + 0.5 * v
-            mesh.weights.append(w)
-        mid_sigma = np.zeros((len(uniq), 3), dtype=np.int64)
-        mid_sigma[chosen] = sigma
-        # split triangles: at most one split edge each (terminal edges are each triangle's longest)
-        tri_edge = inverse
-        has = split[tri_edge]
-        t_idx, j_idx = np.nonzero(has)
-        tc, ts, tg = mesh.tri_class, mesh.tri_shift, mesh.tri_group
-        e = tri_edge[t_idx, j_idx]
-        # frame of the edge's low end in this triangle
-        low_is_start = a_low[t_idx, j_idx]
-        start_shift = ts[t_idx, j_idx]
-        end_shift = ts[t_idx, (j_idx + 1) % 3]
-        low_shift = np.where(low_is_start[:, None], start_shift, end_shift)
-        m_corner_class = new_class[e]
-        m_corner_shift = mid_sigma[e] + low_shift
-        j0, j1, j2 = j_idx, (j_idx + 1) % 3, (j_idx + 2) % 3
-        first_c = np.stack([tc[t_idx, j0], m_corner_class, tc[t_idx, j2]], axis=1)
-        first_s = np.stack([ts[t_idx, j0], m_corner_shift, ts[t_idx, j2]], axis=1)
-        second_c = np.stack([m_corner_class, tc[t_idx, j1], tc[t_idx, j2]], axis=1)
-        second_s = np.stack([m_corner_shift, ts[t_idx, j1], ts[t_idx, j2]], axis=1)
-        keep = np.ones(len(tc), dtype=bool)
-        keep[t_idx] = False
-        mesh.tri_class = np.vstack([tc[keep], first_c, second_c])
-        mesh.tri_shift = np.concatenate([ts[keep], first_s, second_s])
-        mesh.tri_group = np.concatenate([tg[keep], tg[t_idx], tg[t_idx]])
+        _split_edges(mesh, uniq, inverse, a_low, split, tol)
     else:
         raise RuntimeError("refinement did not converge in 200 rounds")
     return mesh
+
+
+def _split_edges(mesh, uniq, inverse, a_low, split, tol):
+    """Split the edges ``uniq[split]`` at their midpoints in every triangle containing them (at most one
+    per triangle); ``inverse``/``a_low`` as from :func:`edge_keys` of the current triangles."""
+    a = mesh.size
+    lo = -0.5 * a
+    new_class = np.full(len(uniq), -1, dtype=np.int64)
+    chosen = np.flatnonzero(split)
+    nc = len(mesh.position)
+    new_class[chosen] = nc + np.arange(len(chosen))
+    c_lo, c_hi, delta = uniq[chosen, 0], uniq[chosen, 1], uniq[chosen, 2:]
+    mid = 0.5 * (mesh.position[c_lo] + mesh.position[c_hi] + a * delta)
+    sigma = np.floor((mid - lo) / a + tol / a).astype(np.int64)
+    mid = mid - a * sigma
+    on = np.abs(mid - lo) <= tol
+    mid[on] = lo
+    mesh.position = np.vstack([mesh.position, mid])
+    mesh.on_plane = np.vstack([mesh.on_plane, on])
+    mesh.kind = np.concatenate([mesh.kind, np.full(len(chosen), REFINED, dtype=np.int64)])
+    for lo_c, hi_c in zip(c_lo.tolist(), c_hi.tolist()):
+        w = {}
+        for src in (lo_c, hi_c):
+            for b, v in mesh.weights[src].items():
+                w[b] = w.get(b, 0.0) + 0.5 * v
+        mesh.weights.append(w)
+    mid_sigma = np.zeros((len(uniq), 3), dtype=np.int64)
+    mid_sigma[chosen] = sigma
+    # split triangles: at most one split edge each (terminal edges are each triangle's longest)
+    tri_edge = inverse
+    has = split[tri_edge]
+    t_idx, j_idx = np.nonzero(has)
+    tc, ts, tg = mesh.tri_class, mesh.tri_shift, mesh.tri_group
+    e = tri_edge[t_idx, j_idx]
+    # frame of the edge's low end in this triangle
+    low_is_start = a_low[t_idx, j_idx]
+    start_shift = ts[t_idx, j_idx]
+    end_shift = ts[t_idx, (j_idx + 1) % 3]
+    low_shift = np.where(low_is_start[:, None], start_shift, end_shift)
+    m_corner_class = new_class[e]
+    m_corner_shift = mid_sigma[e] + low_shift
+    j0, j1, j2 = j_idx, (j_idx + 1) % 3, (j_idx + 2) % 3
+    first_c = np.stack([tc[t_idx, j0], m_corner_class, tc[t_idx, j2]], axis=1)
+    first_s = np.stack([ts[t_idx, j0], m_corner_shift, ts[t_idx, j2]], axis=1)
+    second_c = np.stack([m_corner_class, tc[t_idx, j1], tc[t_idx, j2]], axis=1)
+    second_s = np.stack([m_corner_shift, ts[t_idx, j1], ts[t_idx, j2]], axis=1)
+    keep = np.ones(len(tc), dtype=bool)
+    keep[t_idx] = False
+    mesh.tri_class = np.vstack([tc[keep], first_c, second_c])
+    mesh.tri_shift = np.concatenate([ts[keep], first_s, second_s])
+    mesh.tri_group = np.concatenate([tg[keep], tg[t_idx], tg[t_idx]])
 
 
 # --------------------------------------------------------------------------- reports

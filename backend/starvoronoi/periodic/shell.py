@@ -362,6 +362,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
     mesh = _quotient.weld(clipped.points, clipped.kind, clipped.triangles, clipped.triangle_group, a, tol,
                           merge_tolerance * a)
     _quotient.check_conforming(mesh)
+    mesh = _quotient.split_self_images(mesh, tol)
     if exclude_self:
         keep = groups_base[mesh.tri_group, 0] != groups_base[mesh.tri_group, 1]
         if not np.any(keep):

@@ -136,11 +136,8 @@ def select_copies(sites, metrics, size, subdivisions=SUBDIVISIONS):
     b_hi = b_hi + eta
     centre = 0.5 * (b_lo + b_hi)
     upper = np.full(len(b_lo), np.inf)
-    unique = {}
     for i in range(n):
         nearest = sites[i] + a * np.round((centre - sites[i]) / a)
-        key = id(metrics[i])
-        unique.setdefault(key, metrics[i])
         upper = np.minimum(upper, max_distance_over_boxes(metrics[i], b_lo - nearest, b_hi - nearest))
     upper = upper * (1.0 + BOUND_MARGIN)
     m_lo, m_hi = _bounding_boxes(metrics)
