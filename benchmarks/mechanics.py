@@ -2,7 +2,7 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/mechanics.py [--n 32] [--directions 100]
+    .venv/bin/python benchmarks/mechanics.py [--cell voronoi3|foam] [--n 32] [--directions 100]
 
 The cell is the corrugated cubic foam (:func:`starvoronoi.mechanics.meshes.cubic_foam`,
 ``n x n`` squares per wall, each cut into 4 triangles): both stretching and bending
@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+import starvoronoi as sv
 from starvoronoi.mechanics import Homogenization, sphere_directions
 from starvoronoi.mechanics.homogenization import strain_parametrization
 from starvoronoi.mechanics.meshes import cubic_foam
@@ -70,9 +71,19 @@ def main():
     parser.add_argument("--n", type=int, default=32, help="squares per wall side (even)")
     parser.add_argument("--directions", type=int, default=100)
     parser.add_argument("--strain", type=float, default=0.01)
+    parser.add_argument("--cell", choices=["foam", "voronoi3"], default="voronoi3",
+                        help="the paper's 3-site icosahedral Voronoi cell (default) or the hand-built foam")
     args = parser.parse_args()
 
-    shell = cubic_foam(0.01, args.n, amplitude=0.05)
+    if args.cell == "voronoi3":
+        # the paper's Table 2 start: 3 random sites with randomly rotated icosahedra, default refinement
+        rng = np.random.default_rng(1)
+        metrics = [sv.Metric.icosahedron().rotated(rng.uniform(0, 2 * np.pi, 3)) for _ in range(3)]
+        start = time.perf_counter()
+        shell = sv.UnitCell.random(3, metrics, size=0.01, seed=1).shell_mesh()
+        print(f"3-site icosahedral cell: parameters -> shell mesh {time.perf_counter() - start:.2f} s")
+    else:
+        shell = cubic_foam(0.01, args.n, amplitude=0.05)
     Homogenization(cubic_foam(0.01, 2, amplitude=0.05)).stretch([1, 0, 0], 0.01)  # compile / load kernels
     seconds, sim = best_of(1, lambda: Homogenization(shell))
     energy = sim.shell_energy
