@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from starvoronoi import config
 from starvoronoi.geometry.domain import Domain
-from starvoronoi.geometry.metric import Metric
+from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _cells, _faces
 from .assemble import FaceSoup, assemble
@@ -253,15 +253,7 @@ def _validate(sites, metrics, domain):
         raise ValueError("sites is empty: at least one site is needed")
     if not np.all(np.isfinite(sites)):
         raise ValueError("sites contain NaN or infinite coordinates")
-    if isinstance(metrics, Metric):
-        metrics = [metrics] * len(sites)
-    else:
-        metrics = list(metrics)
-        if len(metrics) != len(sites):
-            raise ValueError(f"got {len(metrics)} metrics for {len(sites)} sites: give one, or one per site")
-        for k, m in enumerate(metrics):
-            if not isinstance(m, Metric):
-                raise ValueError(f"metrics[{k}] is a {type(m).__name__}, not a starvoronoi.Metric")
+    metrics = metrics_per_site(metrics, len(sites))
     if not isinstance(domain, Domain):
         raise ValueError(f"domain must be a starvoronoi.Box or Domain, got {type(domain).__name__}")
     lo, hi = domain.bounds

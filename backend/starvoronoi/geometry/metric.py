@@ -301,3 +301,22 @@ class Metric:
         inward = np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])) < 0
         faces[inward] = faces[inward][:, ::-1]
         return cls(points, faces)
+
+
+def metrics_per_site(metrics, n_sites):
+    """One :class:`Metric` per site from ``metrics`` (one for all sites, or a sequence of ``n_sites``).
+
+    Raises
+    ------
+    ValueError
+        For a wrong count or an entry that is not a ``Metric``.
+    """
+    if isinstance(metrics, Metric):
+        return [metrics] * n_sites
+    metrics = list(metrics)
+    if len(metrics) != n_sites:
+        raise ValueError(f"got {len(metrics)} metrics for {n_sites} sites: give one, or one per site")
+    for k, m in enumerate(metrics):
+        if not isinstance(m, Metric):
+            raise ValueError(f"metrics[{k}] is a {type(m).__name__}, not a starvoronoi.Metric")
+    return metrics
