@@ -5,18 +5,22 @@ Every point of the result has a closed form in the diagram's vertices and planes
 =========== ========================================================= ======================================
 kind        point                                                     data
 =========== ========================================================= ======================================
-VERTEX      a Voronoi vertex of the tiled diagram                     ``(u, -1, -1)``
-EDGE        the segment between Voronoi vertices ``u, w`` cut by the  ``(u, w, axis)``
+VERTEX      a Voronoi vertex of the tiled diagram                     ``(u, -1, -1, -1, -1)``
+EDGE        the segment between Voronoi vertices ``u, w`` cut by the  ``(u, w, axis, -1, -1)``
             cell plane ``x[axis] = +-a/2`` (a Voronoi edge crossing
             a cell face)
-FACE        an interface plane (bisector of the group's two cones)    ``(group, axis1, axis2)``
-            crossing a cell edge
-CONSTANT    a cell corner                                             ``(-1, -1, -1)``
+FACE        the plane of an interface piece (through its Voronoi      ``(u, v, w, axis1, axis2)``
+            vertices ``u, v, w``) crossing a cell edge
+CONSTANT    a cell corner                                             ``(-1, -1, -1, -1, -1)``
 =========== ========================================================= ======================================
 
 A point within ``tol`` of a cell plane counts as on it and is snapped onto it; cut points are made only
 where an edge crosses a plane by more than ``tol`` on both sides. Faces lying in a cell plane are kept on
 the ``-`` side and dropped on the ``+`` side (the half-open cell), so each is counted once periodically.
+
+Pieces are the construction's triangles grouped by site pair and cone pair, split further into planar,
+edge-connected parts (exact ties, e.g. cube metrics on a lattice, can give one label to non-coplanar
+triangles); a piece's plane is taken through its Voronoi vertices, not from its cone labels.
 
 Interface pieces (one per pair of cones, a planar region) that the cell planes touch are clipped triangle
 by triangle (Sutherland–Hodgman), their union's boundary is extracted, the points where a triangulation
@@ -46,14 +50,14 @@ class ClippedInterfaces:
         Point positions (cell-plane coordinates exact).
     kind : (np,) int
         Recipe kind of each point (module table).
-    data : (np, 3) int
+    data : (np, 5) int
         Recipe data of each point.
     triangles : (nt, 3) int
         Point indices, oriented with the interface normal (from the group's first site into its second).
     triangle_group : (nt,) int
         Interface piece of each triangle.
     groups : (ng, 4) int
-        ``(copy i, copy j, cone of i, cone of j)`` of each piece.
+        ``(copy i, copy j, cone of i, cone of j)`` of each piece (planar parts of one label repeat it).
     """
 
     points: np.ndarray
@@ -80,15 +84,12 @@ def _snap(x, lo, hi, tol):
     return np.where(np.abs(x - hi) <= tol, hi, x)
 
 
-def face_point(d, group, axes, values):
-    """The point of interface piece ``group`` (its bisector plane) on the planes ``x[axes[k]] = values[k]``."""
-    ci, cj, fi, fj = (int(v) for v in group)
-    mi, mj = d.metrics[ci], d.metrics[cj]
-    n, b = bisector_plane(d.sites[ci][None], mi.vertices[mi.faces[fi]][None],
-                          d.sites[cj][None], mj.vertices[mj.faces[fj]][None])
+def plane_point(p0, p1, p2, axes, values):
+    """The point of the plane through ``p0, p1, p2`` on the cell planes ``x[axes[k]] = values[k]``."""
     A = np.zeros((3, 3))
     r = np.zeros(3)
-    A[0], r[0] = n[0], -b[0]
+    A[0] = np.cross(p1 - p0, p2 - p0)
+    r[0] = A[0] @ p0
     for row, (k, v) in enumerate(zip(axes, values), start=1):
         A[row, k] = 1.0
         r[row] = v
@@ -115,7 +116,7 @@ class _Points:
     def vertex(self, u):
         key = ("V", u)
         if key not in self.index:
-            self._add(key, self.vertex_pos[u], VERTEX, (u, -1, -1))
+            self._add(key, self.vertex_pos[u], VERTEX, (u, -1, -1, -1, -1))
         return self.index[key]
 
     def cut(self, u, w, plane):
@@ -129,26 +130,27 @@ class _Points:
             t = (value - xu[k]) / (xw[k] - xu[k])
             x = xu + t * (xw - xu)
             x[k] = value
-            self._add(key, _snap(x, self.lo, self.hi, self.tol), EDGE, (u, w, k))
+            self._add(key, _snap(x, self.lo, self.hi, self.tol), EDGE, (u, w, k, -1, -1))
         return self.index[key]
 
-    def face(self, group_id, group, planes):
-        """Where interface piece ``group`` crosses two cell planes (a cell edge)."""
+    def face(self, group_id, triple, planes):
+        """Where interface piece ``group_id`` (the plane through Voronoi vertices ``triple``) crosses two
+        cell planes (a cell edge)."""
         planes = tuple(sorted(planes))
         key = ("F", group_id, planes)
         if key not in self.index:
             axes = [p // 2 for p in planes]
             values = [(self.lo, self.hi)[p % 2] for p in planes]
-            x = face_point(self.d, group, axes, values)
+            x = plane_point(*(self.d.vertices[v] for v in triple), axes, values)
             x[axes] = values
-            self._add(key, _snap(x, self.lo, self.hi, self.tol), FACE, (group_id, axes[0], axes[1]))
+            self._add(key, _snap(x, self.lo, self.hi, self.tol), FACE, tuple(triple) + (axes[0], axes[1]))
         return self.index[key]
 
     def corner(self, x):
         x = _snap(x, self.lo, self.hi, self.tol)
         key = ("C", tuple(x))
         if key not in self.index:
-            self._add(key, x, CONSTANT, (-1, -1, -1))
+            self._add(key, x, CONSTANT, (-1, -1, -1, -1, -1))
         return self.index[key]
 
     def state(self, p, plane):
@@ -157,7 +159,7 @@ class _Points:
         return 1 if s > self.tol else (-1 if s < -self.tol else 0)
 
 
-def _clip_polygon(poly, plane, pts, group_id, group):
+def _clip_polygon(poly, plane, pts, group_id, triple):
     """Sutherland–Hodgman on one cell plane. ``poly``: list of ``(point, carrier)`` where the carrier of
     the edge to the next point is ``("e", u, w)`` (a segment of the tiled diagram) or ``("p", plane)``."""
     states = [pts.state(p, plane) for p, _ in poly]
@@ -179,7 +181,7 @@ def _clip_polygon(poly, plane, pts, group_id, group):
             if carrier[0] == "e":
                 c = pts.cut(carrier[1], carrier[2], plane)
             else:
-                c = pts.face(group_id, group, (carrier[1], plane))
+                c = pts.face(group_id, triple, (carrier[1], plane))
             out.append((c, ("p", plane) if sp > 0 else carrier))
     return out
 
@@ -215,10 +217,14 @@ def _triangle_area(x, tri):
 def _retriangulate(group_id, group, triangles, pts):
     """Clip one interface piece's triangles to the cell and triangulate the clipped region again."""
     polys = []
+    x = pts.d.vertices
+    tri = np.asarray(triangles)
+    areas = np.linalg.norm(np.cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]), axis=1)
+    triple = tuple(int(v) for v in tri[np.argmax(areas)])
     for u, v, w in triangles:
         poly = [(pts.vertex(u), ("e", u, v)), (pts.vertex(v), ("e", v, w)), (pts.vertex(w), ("e", w, u))]
         for plane in range(6):
-            poly = _clip_polygon(poly, plane, pts, group_id, group)
+            poly = _clip_polygon(poly, plane, pts, group_id, triple)
             if len(poly) < 3:
                 poly = []
                 break
@@ -259,13 +265,13 @@ def _retriangulate(group_id, group, triangles, pts):
         kept = []
         for p in loop:
             if kinds[p] == EDGE:
-                u, w, _ = pts.data[p]
+                u, w = pts.data[p][:2]
                 if uses.get((u, w), 0) >= 2:
                     # cell planes through the point other than one the piece lies in
                     on = [pl for pl in range(6) if pts.state(p, pl) == 0 and abs(normal[pl // 2]) < 1 - 1e-9]
                     if len(on) < 2:
                         continue
-                    p = pts.face(group_id, group, on[:2]) if len(on) == 2 else pts.corner(x[p])
+                    p = pts.face(group_id, triple, on[:2]) if len(on) == 2 else pts.corner(x[p])
                     x = np.asarray(pts.pos)
             kept.append(p)
         if len(kept) >= 3:
@@ -287,6 +293,33 @@ def _retriangulate(group_id, group, triangles, pts):
         raise RuntimeError(f"interface piece {group.tolist()}: the clipped region (area {area:.6g}) was "
                            f"triangulated to area {got:.6g}")
     return out
+
+
+def _planar_parts(x, tri, label):
+    """Split each label's triangles into edge-connected coplanar parts: ``(nt,)`` part ids."""
+    n = np.cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    parent = np.arange(len(tri))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    edges = {}
+    for t, (p, q, r) in enumerate(tri.tolist()):
+        for u, v in ((p, q), (q, r), (r, p)):
+            edges.setdefault((label[t], min(u, v), max(u, v)), []).append(t)
+    for members in edges.values():
+        for t in members[1:]:
+            if np.abs(n[t] - n[members[0]]).max() < 1e-8:
+                a, b = find(t), find(members[0])
+                if a != b:
+                    parent[a] = b
+    roots = np.array([find(i) for i in range(len(tri))], dtype=np.int64)
+    _, part = np.unique(roots, return_inverse=True)
+    return part.ravel()
 
 
 def clip_interfaces(d, size, tol):
@@ -312,8 +345,10 @@ def clip_interfaces(d, size, tol):
     near = np.all(corners.max(axis=1) >= lo - tol, axis=1) & np.all(corners.min(axis=1) <= hi + tol, axis=1)
     tri = tri[near]
     rows = np.column_stack([d.interface_sites[near], d.interface_cones[near]]).astype(np.int64)
-    groups, inverse = np.unique(rows, axis=0, return_inverse=True)
-    inverse = inverse.ravel()
+    labels, inverse = np.unique(rows, axis=0, return_inverse=True)
+    inverse = _planar_parts(x, tri, inverse.ravel())
+    groups = np.zeros((inverse.max() + 1, 4), dtype=np.int64)
+    groups[inverse] = rows
     pts = _Points(d, lo, hi, tol)
     inside = np.all(pts.vertex_state[tri] == 1, axis=(1, 2))
     order = np.argsort(inverse, kind="stable")
@@ -333,7 +368,7 @@ def clip_interfaces(d, size, tol):
     return ClippedInterfaces(
         points=np.asarray(pts.pos, dtype=float).reshape(-1, 3),
         kind=np.asarray(pts.kind, dtype=np.int64),
-        data=np.asarray(pts.data, dtype=np.int64).reshape(-1, 3),
+        data=np.asarray(pts.data, dtype=np.int64).reshape(-1, 5),
         triangles=np.vstack(out_tri),
         triangle_group=np.concatenate(out_group),
         groups=groups,

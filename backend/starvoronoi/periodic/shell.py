@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from starvoronoi.diagram.jacobian import bisector_gradient, metric_parameter_jacobian, _design_arguments
+from starvoronoi.diagram.jacobian import _design_arguments, boundary_gradient, metric_parameter_jacobian
 from starvoronoi.geometry.metric import euler_matrix
 
 from . import _clip, _quotient
@@ -275,10 +275,6 @@ def _collapse_matrix(cell, shifts, base, d):
 def _base_point_jacobian(cell, d, clipped):
     """``(3 np, 3 n + sum 3 V_i)`` derivative of every clipped point (``_clip`` recipes)."""
     shifts, base = cell.copies
-    n = len(cell.sites)
-    counts = np.array([len(mm.vertices) for mm in cell.metrics])
-    b_off = np.concatenate([[0], np.cumsum(counts)])
-    ncols = 3 * n + 3 * b_off[-1]
     collapse = _collapse_matrix(cell, shifts, base, d)
     jd = (d.jacobian() @ collapse).tocsr()  # (3 nv_d, ncols)
     npts = len(clipped.points)
@@ -297,7 +293,7 @@ def _base_point_jacobian(cell, d, clipped):
     for p in np.flatnonzero(kind == VERTEX):
         block(p, data[p, 0], eye)
     for p in np.flatnonzero(kind == EDGE):
-        u, w, k = data[p]
+        u, w, k = data[p, :3]
         xu, xw = d.vertices[u], d.vertices[w]
         denom = xw[k] - xu[k]
         t = (x[p, k] - xu[k]) / denom
@@ -305,6 +301,18 @@ def _base_point_jacobian(cell, d, clipped):
         diff = xw - xu
         block(p, u, (1 - t) * eye - np.outer(diff, ek) * (1 - t) / denom)
         block(p, w, t * eye - np.outer(diff, ek) * t / denom)
+    # interface pieces crossing cell edges: the plane through three Voronoi vertices, and two cell planes
+    for p in np.flatnonzero(kind == FACE):
+        v0, v1, v2, k1, k2 = data[p]
+        p0, p1, p2 = d.vertices[v0], d.vertices[v1], d.vertices[v2]
+        grad = boundary_gradient(p0[None], p1[None], p2[None], x[p][None])[0]  # d phi / d (p0, p1, p2)
+        A = np.zeros((3, 3))
+        A[0] = np.cross(p1 - p0, p2 - p0)
+        A[1, k1] = 1.0
+        A[2, k2] = 1.0
+        col0 = -np.linalg.solve(A, eye[:, 0])  # dx / dphi
+        for v, g in zip((v0, v1, v2), grad):
+            block(p, v, np.outer(col0, g))
     nv_d = len(d.vertices)
     if rows:
         m_v = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
@@ -312,33 +320,6 @@ def _base_point_jacobian(cell, d, clipped):
     else:
         m_v = sp.csr_matrix((3 * npts, 3 * nv_d))
     out = m_v @ jd
-    # interface pieces crossing cell edges: three planes (the bisector, two cell planes)
-    face = np.flatnonzero(kind == FACE)
-    if len(face):
-        rows, cols, vals = [], [], []
-        for p in face:
-            g, k1, k2 = data[p]
-            ci, cj, fi, fj = clipped.groups[g]
-            mi, mj = d.metrics[ci], d.metrics[cj]
-            ca, cb = mi.vertices[mi.faces[fi]], mj.vertices[mj.faces[fj]]
-            grad = bisector_gradient(d.sites[ci][None], ca[None], d.sites[cj][None], cb[None], x[p][None])[0]
-            ga = np.linalg.solve(ca, np.ones(3))
-            gb = np.linalg.solve(cb, np.ones(3))
-            A = np.zeros((3, 3))
-            A[0] = ga - gb
-            A[1, k1] = 1.0
-            A[2, k2] = 1.0
-            col0 = -np.linalg.solve(A, eye[:, 0])  # dx/dphi_face
-            bi, bj = base[ci], base[cj]
-            targets = [3 * bi] + [3 * n + 3 * (b_off[bi] + v) for v in mi.faces[fi]] + \
-                      [3 * bj] + [3 * n + 3 * (b_off[bj] + v) for v in mj.faces[fj]]
-            for slot, c0 in enumerate(targets):
-                blk = np.outer(col0, grad[slot])
-                rows.append(np.repeat(3 * p + np.arange(3), 3))
-                cols.append(np.tile(c0 + np.arange(3), 3))
-                vals.append(blk.ravel())
-        out = out + sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                  shape=(3 * npts, ncols))
     return out.tocsr()
 
 

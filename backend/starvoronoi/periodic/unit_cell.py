@@ -33,7 +33,7 @@ from starvoronoi.geometry.metric import Metric
 
 from . import lattices
 
-SUBDIVISIONS = 4
+SUBDIVISIONS = 6
 """Sub-boxes per axis used to bound which periodic copies can matter (see the module notes)."""
 
 BOUND_MARGIN = 1e-6
