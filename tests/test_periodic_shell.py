@@ -225,6 +225,9 @@ def test_exclusion_removes_exactly_the_self_faces(random_cell):
     ("sc cubes", UnitCell.sc(M.cube(), 1.0), False),
     ("bcc cubes", UnitCell.bcc(M.cube(), 1.0), True),
     ("fcc octahedra", UnitCell.fcc(M.octahedron(), 1.0), True),
+    # exact ties label non-coplanar triangles with one cone pair
+    ("cubes on a quarter grid", UnitCell([[-0.25, 0.0, -0.5], [-0.25, -0.5, 0.0]], M.cube(), 1.0), True),
+    ("cubes on a quarter grid, closed", UnitCell([[-0.25, 0.0, -0.5], [-0.25, -0.5, 0.0]], M.cube(), 1.0), False),
 ])
 def test_degenerate_lattices_give_valid_periodic_meshes(name, cell, exclude):
     shell = cell.shell_mesh(exclude_self=exclude)
