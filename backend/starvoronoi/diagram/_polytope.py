@@ -58,20 +58,8 @@ def clip(poly, normal, offset, plane_id, tol):
     """Keep the part of ``poly`` where ``normal . x + offset <= 0``.
 
     Returns ``(status, polytope)`` with status 0 = unchanged (the input is returned), 1 = cut,
-    2 = empty (nothing strictly inside), -1 = the cap could not be closed even with a coarser tolerance.
-    A cap that does not close means vertices within rounding of the plane were classified inconsistently
-    (nearly coplanar faces); counting a little more as "on the plane" resolves it.
+    2 = empty (nothing strictly inside), -1 = the cap could not be closed (numerically inconsistent input).
     """
-    for scale in (1.0, 16.0, 256.0):
-        status, result = _clip_once(poly, normal, offset, plane_id, tol * scale)
-        if status >= 0:
-            return status, result
-    return -1, poly
-
-
-@njit(cache=True)
-def _clip_once(poly, normal, offset, plane_id, tol):
-    """``clip`` with a fixed tolerance; -1 if the cap cannot be closed."""
     pos, vertex_planes, face_plane, face_start, face_vertices = poly
     nv = pos.shape[0]
     side = np.empty(nv)
