@@ -471,3 +471,76 @@ def weights_matrix(weights, n_base):
             cols.append(b)
             vals.append(v)
     return csr_matrix((vals, (rows, cols)), shape=(len(weights), n_base))
+
+
+def remove_flat(mesh, rel=1e-12, max_passes=20):
+    """Remove zero-area triangles (a vertex ``M`` on the opposite edge ``P Q``, e.g. a sliver of a piece
+    cut by a cell plane), keeping the mesh conforming: every other triangle on edge ``P Q`` is split at
+    ``M`` (an existing vertex, so positions and derivatives are unchanged), then the flat one is dropped."""
+    a = mesh.size
+    removed = 0
+    for _ in range(max_passes):
+        corners = mesh.corners()
+        e = corners[:, [1, 2, 0]] - corners
+        twice_area = np.linalg.norm(np.cross(e[:, 0], -e[:, 2]), axis=1)
+        longest_sq = np.max(np.sum(e**2, axis=2), axis=1)
+        flat = np.flatnonzero(twice_area <= rel * longest_sq)
+        if len(flat) == 0:
+            break
+        keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
+        uniq, inverse = np.unique(keys.reshape(-1, 5), axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1, 3)
+        order = np.argsort(inverse.ravel(), kind="stable")
+        starts = np.searchsorted(inverse.ravel()[order], np.arange(len(uniq) + 1))
+        tc, ts, tg = mesh.tri_class.tolist(), mesh.tri_shift.tolist(), mesh.tri_group.tolist()
+        drop, touched = set(), set()
+        for t in flat.tolist():
+            if t in touched:
+                continue
+            angles = triangle_angles(corners[t][None])[0]
+            m = int(np.argmax(angles))  # the middle vertex
+            j = (m + 1) % 3  # edge j -> j+1 is the long edge P Q
+            edge = inverse[t, j]
+            others = [h // 3 for h in order[starts[edge]:starts[edge + 1]].tolist() if h // 3 != t]
+            if any(u in touched for u in others):
+                continue
+            P = (tc[t][j], ts[t][j])
+            Q = (tc[t][(j + 1) % 3], ts[t][(j + 1) % 3])
+            m_cls, m_sh = tc[t][m], ts[t][m]
+            for u in others:
+                found = None
+                for i in range(3):
+                    a0, a1 = (tc[u][i], ts[u][i]), (tc[u][(i + 1) % 3], ts[u][(i + 1) % 3])
+                    for first, second in ((P, Q), (Q, P)):
+                        if a0[0] == first[0] and a1[0] == second[0]:
+                            delta = [a0[1][c] - first[1][c] for c in range(3)]
+                            if all(a1[1][c] - second[1][c] == delta[c] for c in range(3)):
+                                found = (i, delta)
+                if found is None:
+                    continue
+                if sorted(tc[u]) == sorted(tc[t]):
+                    drop.add(u)  # the same sliver, from the piece on its other side
+                    touched.add(u)
+                    continue
+                i, delta = found
+                mid_sh = [m_sh[c] + delta[c] for c in range(3)]
+                i1, i2 = (i + 1) % 3, (i + 2) % 3
+                tc.append([tc[u][i], m_cls, tc[u][i2]])
+                ts.append([ts[u][i], mid_sh, ts[u][i2]])
+                tg.append(tg[u])
+                tc.append([m_cls, tc[u][i1], tc[u][i2]])
+                ts.append([mid_sh, ts[u][i1], ts[u][i2]])
+                tg.append(tg[u])
+                drop.add(u)
+                touched.add(u)
+            drop.add(t)
+            touched.add(t)
+            removed += 1
+        keep = np.ones(len(tc), dtype=bool)
+        keep[list(drop)] = False
+        mesh.tri_class = np.asarray(tc, dtype=np.int64).reshape(-1, 3)[keep]
+        mesh.tri_shift = np.asarray(ts, dtype=np.int64).reshape(-1, 3, 3)[keep]
+        mesh.tri_group = np.asarray(tg, dtype=np.int64)[keep]
+        _drop_degenerate(mesh)
+    mesh.stats["flat_removed"] = mesh.stats.get("flat_removed", 0) + removed
+    return mesh

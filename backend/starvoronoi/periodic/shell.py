@@ -351,6 +351,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
                              "(e.g. a cell with a single site); use exclude_self=False")
         mesh = _quotient.keep_triangles(mesh, keep)
     mesh = _quotient.flip_to_delaunay(mesh)
+    mesh = _quotient.remove_flat(mesh)
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length), tol)
         mesh = _quotient.flip_to_delaunay(mesh)
