@@ -332,3 +332,48 @@ def test_bad_arguments():
         cell.shell_mesh(target_edge_length=0.0)
     with pytest.raises(ValueError, match="k must"):
         cell.shell_mesh().tiled(0)
+
+
+def _sweep_case(seed):
+    """A random cell of the robustness sweep: 1-4 sites (random or on a quarter grid), library metrics,
+    some rotated, some with random radii."""
+    shapes = ["tetrahedron", "octahedron", "cube", "icosahedron", "subdivided_octahedron"]
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 5))
+    metrics = []
+    for _ in range(n):
+        m = getattr(M, shapes[rng.integers(0, 5)])()
+        if rng.random() < 0.5:
+            m = m.rotated(rng.uniform(0, 2 * np.pi, 3))
+        if rng.random() < 0.3:
+            m = m.with_radii(m.radii * rng.uniform(0.6, 1.4, len(m.vertices)))
+        metrics.append(m)
+    if rng.random() < 0.3:
+        sites = np.round(rng.uniform(-0.5, 0.5, (n, 3)) * 4) / 4
+        sites = np.where(sites >= 0.5, -0.5, sites)
+    else:
+        sites = rng.uniform(-0.5, 0.5, (n, 3))
+    return UnitCell(sites, metrics, 1.0)
+
+
+@pytest.mark.parametrize("seed", [15, 180, 252, 298, 523, 526])
+def test_sweep_regressions(seed):
+    """Configurations that once failed (in-plane pieces at cell edges, self-image edges, tie-labelled
+    non-coplanar pieces, zero-area slivers at a cell plane)."""
+    cell = _sweep_case(seed)
+    for exclude in (False, True):
+        try:
+            shell = cell.shell_mesh(exclude_self=exclude)
+        except ValueError as error:
+            assert "removes every face" in str(error)
+            continue
+        PeriodicShell.from_mesh(shell)
+        refined = cell.shell_mesh(exclude_self=exclude, target_edge_length=0.2)
+        PeriodicShell.from_mesh(refined)
+        assert refined.area == pytest.approx(shell.area, rel=1e-9)
+        d, base = cell.periodic_diagram, cell.copies[1]
+        keep = np.ones(len(d.interfaces), dtype=bool)
+        if exclude:
+            keep = base[d.interface_sites[:, 0]] != base[d.interface_sites[:, 1]]
+        expected = clipped_area(d.vertices, d.interfaces[keep], np.full(3, -0.5), np.full(3, 0.5))
+        assert shell.area == pytest.approx(expected, rel=1e-9)
