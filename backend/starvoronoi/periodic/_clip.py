@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import manifold3d
 import numpy as np
 
-from starvoronoi.diagram.jacobian import bisector_plane
 
 VERTEX, EDGE, FACE, CONSTANT = 0, 1, 2, 3
 KIND_NAMES = ("vertex", "edge", "face", "constant")

@@ -21,12 +21,14 @@ from starvoronoi.diagram.jacobian import _design_arguments, boundary_gradient, m
 from starvoronoi.geometry.metric import euler_matrix
 
 from . import _clip, _quotient
-from ._clip import CONSTANT, EDGE, FACE, VERTEX
+from ._clip import EDGE, FACE, VERTEX
 
 MERGE_TOLERANCE = 1e-6
 """Vertices closer than this (x cell size ``a``, periodically) are merged into one (the one on more cell
-planes, else a Voronoi vertex, is kept): features of the diagram smaller than this (e.g. near-degenerate Voronoi edges, which would give
-sliver triangles) are collapsed. ``a = 1 cm`` gives 10 nm."""
+planes, else a Voronoi vertex, is kept): features of the diagram smaller than this (e.g. near-degenerate
+Voronoi edges, which would give sliver triangles) are collapsed. ``a = 1 cm`` gives 10 nm. Short but
+real Voronoi edges (0.01-1 % of ``a``, common with star-shaped metrics) still give needle triangles;
+:meth:`ShellMesh.quality` counts them, and ``merge_tolerance=1e-2`` removes them at a 1 % geometric cost."""
 
 SNAP_TOLERANCE = 1e-9
 """Points closer than this (x cell size) to a cell plane are on it (snapped onto it); far above the
