@@ -29,7 +29,7 @@ import numpy as np
 
 from starvoronoi.diagram import voronoi
 from starvoronoi.geometry.domain import Box
-from starvoronoi.geometry.metric import Metric
+from starvoronoi.geometry.metric import metrics_per_site
 
 from . import lattices
 
@@ -197,15 +197,7 @@ class UnitCell:
             k = int(outside[0])
             raise ValueError(f"site {k} at {sites[k].tolist()} is not in the cell [-size/2, size/2)^3 "
                              f"(size {a})")
-        if isinstance(metrics, Metric):
-            metrics = [metrics] * len(sites)
-        else:
-            metrics = list(metrics)
-            if len(metrics) != len(sites):
-                raise ValueError(f"got {len(metrics)} metrics for {len(sites)} sites: give one, or one per site")
-            for k, m in enumerate(metrics):
-                if not isinstance(m, Metric):
-                    raise ValueError(f"metrics[{k}] is a {type(m).__name__}, not a starvoronoi.Metric")
+        metrics = metrics_per_site(metrics, len(sites))
         for i in range(len(sites)):
             delta = sites[i + 1:] - sites[i]
             delta -= a * np.round(delta / a)
