@@ -1,12 +1,37 @@
-"""Command-line entry point ``starvoronoi``."""
+"""Command-line entry point ``starvoronoi``.
+
+Each subcommand lives in its own module under ``starvoronoi.commands`` and exposes two functions:
+``add_parser(subparsers)``, which registers the subcommand and its options, and ``run(args)``, which
+does the work and returns the exit code. Errors the user can fix (``ValueError``, ``FileNotFoundError``)
+are printed as one line, without a traceback, and give exit code 2.
+"""
 
 import argparse
+import importlib
+import sys
 
 from starvoronoi import __version__
 
+# The modules under starvoronoi.commands, in the order ``--help`` lists them.
+COMMAND_MODULES = ()
+
+
+def build_parser():
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="starvoronoi",
+        description="Exact 3D Voronoi diagrams with star-shaped polyhedral metrics.",
+    )
+    parser.add_argument("--version", action="version", version=f"starvoronoi {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(f"starvoronoi.commands.{name}")
+        module.add_parser(subparsers).set_defaults(run=module.run)
+    return parser
+
 
 def main(argv=None):
-    """Parse the command line; for now it only reports the version and usage.
+    """Run the command line.
 
     Parameters
     ----------
@@ -16,16 +41,18 @@ def main(argv=None):
     Returns
     -------
     int
-        Process exit code.
+        Process exit code: 0 on success, 2 on a usage or input error.
     """
-    parser = argparse.ArgumentParser(
-        prog="starvoronoi",
-        description="Exact 3D Voronoi diagrams with star-shaped polyhedral metrics.",
-    )
-    parser.add_argument("--version", action="version", version=f"starvoronoi {__version__}")
-    parser.parse_args(argv)
-    parser.print_help()
-    return 0
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "run"):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.run(args) or 0)
+    except (ValueError, FileNotFoundError) as error:
+        print(f"starvoronoi {args.command}: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -1,0 +1,1 @@
+"""The subcommands of the ``starvoronoi`` command line, one module each (see ``starvoronoi.cli``)."""
