@@ -445,7 +445,13 @@ def domain_jacobian(d):
 # --------------------------------------------------------------------------- design parameters
 
 
-def _design_arguments(base_metrics, euler, radii, n_sites):
+def design_arguments(base_metrics, euler, radii, n_sites):
+    """Validated design parameters: ``(base (list of n Metric), euler (n, 3) float, radii (list of n arrays))``.
+
+    One base metric is repeated for every site; ``radii=None`` keeps the base radii. Raises ``ValueError``
+    naming the wrong count or shape (used by :func:`design_metrics` and the periodic shell's
+    ``parameter_jacobian``).
+    """
     if isinstance(base_metrics, Metric):
         base = [base_metrics] * n_sites
     else:
@@ -488,7 +494,7 @@ def design_metrics(base_metrics, euler, radii=None):
     Setting radii and rotating commute exactly (vertex ``k`` becomes ``radii_k R u_k`` with ``u_k`` the base
     direction either way), so ``base.rotated(e).with_radii(r)`` is the same metric.
     """
-    base, euler, radii = _design_arguments(base_metrics, euler, radii, len(np.asarray(euler)))
+    base, euler, radii = design_arguments(base_metrics, euler, radii, len(np.asarray(euler)))
     return [m.with_radii(r).rotated(e) for m, e, r in zip(base, euler, radii)]
 
 
@@ -498,7 +504,7 @@ def metric_parameter_jacobian(base_metrics, euler, radii=None):
     site 1's, ...) and then the radii (``sum_i V_i``: site 0's ``V_0`` radii, then site 1's, ...), for the
     metrics of :func:`design_metrics`."""
     n = len(np.asarray(euler))
-    base, euler, radii = _design_arguments(base_metrics, euler, radii, n)
+    base, euler, radii = design_arguments(base_metrics, euler, radii, n)
     counts = np.array([len(m.vertices) for m in base])
     offset = np.concatenate([[0], np.cumsum(counts)])
     rows, cols, vals = [], [], []
@@ -533,7 +539,7 @@ def parameter_jacobian(d, base_metrics, euler, radii=None):
         metric's size).
     """
     n = len(d.sites)
-    base, euler, radii = _design_arguments(base_metrics, euler, radii, n)
+    base, euler, radii = design_arguments(base_metrics, euler, radii, n)
     for i, (m, e, r) in enumerate(zip(base, euler, radii)):
         expected = (m.directions * r[:, None]) @ euler_matrix(e).T
         have = d.metrics[i].vertices

@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from starvoronoi.diagram.jacobian import _design_arguments, boundary_gradient, metric_parameter_jacobian
+from starvoronoi.diagram.jacobian import boundary_gradient, design_arguments, metric_parameter_jacobian
 from starvoronoi.geometry.metric import euler_matrix
 
 from . import _clip, _quotient
@@ -233,7 +233,7 @@ class ShellMesh:
             If the cell's metrics are not those design metrics.
         """
         n = len(self.cell.sites)
-        base, euler, radii = _design_arguments(base_metrics, euler, radii, n)
+        base, euler, radii = design_arguments(base_metrics, euler, radii, n)
         for i, (m, e, r) in enumerate(zip(base, euler, radii)):
             expected = (m.directions * r[:, None]) @ euler_matrix(e).T
             have = self.cell.metrics[i].vertices
