@@ -10,16 +10,17 @@ _TRIANGLE = types.UniTuple(types.int64, 3)
 @njit(cache=True)
 def _segment_parameter(pos, a, b, v, tol):
     """``t`` in (0, 1) where vertex ``v`` lies on the open segment ``a -> b`` within ``tol``, else -1."""
-    ab = pos[b] - pos[a]
-    length2 = np.sum(ab * ab)
+    # scalar arithmetic: this runs for every (edge, candidate) pair and must not allocate
+    abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+    length2 = abx * abx + aby * aby + abz * abz
     if length2 == 0.0:
         return -1.0
-    av = pos[v] - pos[a]
-    t = np.sum(av * ab) / length2
+    avx, avy, avz = pos[v, 0] - pos[a, 0], pos[v, 1] - pos[a, 1], pos[v, 2] - pos[a, 2]
+    t = (avx * abx + avy * aby + avz * abz) / length2
     if t <= 0.0 or t >= 1.0:
         return -1.0
-    off = av - t * ab
-    return t if np.sum(off * off) <= tol * tol else -1.0
+    ox, oy, oz = avx - t * abx, avy - t * aby, avz - t * abz
+    return t if ox * ox + oy * oy + oz * oz <= tol * tol else -1.0
 
 
 @njit(cache=True)

@@ -33,16 +33,20 @@ def _piece_extent(pos, site, grad):
     """Bounds of a piece: the largest distance value (cone function ``grad``) and its bounding sphere
     (centre, radius)."""
     dmax = 0.0
-    centre = np.zeros(3)
+    cx = cy = cz = 0.0
     for v in range(pos.shape[0]):
         dmax = max(dmax, grad[0] * (pos[v, 0] - site[0]) + grad[1] * (pos[v, 1] - site[1])
                    + grad[2] * (pos[v, 2] - site[2]))
-        centre += pos[v]
-    centre /= pos.shape[0]
-    radius = 0.0
+        cx += pos[v, 0]
+        cy += pos[v, 1]
+        cz += pos[v, 2]
+    cx /= pos.shape[0]
+    cy /= pos.shape[0]
+    cz /= pos.shape[0]
+    radius2 = 0.0
     for v in range(pos.shape[0]):
-        radius = max(radius, np.sqrt(np.sum((pos[v] - centre) ** 2)))
-    return dmax, centre, radius
+        radius2 = max(radius2, (pos[v, 0] - cx) ** 2 + (pos[v, 1] - cy) ** 2 + (pos[v, 2] - cz) ** 2)
+    return dmax, np.array([cx, cy, cz]), np.sqrt(radius2)
 
 
 @njit(cache=True)
@@ -110,12 +114,15 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
 
 
 @njit(cache=True)
-def _bisector(site_i, grad_i, site_k, grad_k):
-    """``d_i^f(x) - d_k^h(x) = normal . x + offset`` (not normalised) and the normal's length."""
-    normal = grad_i - grad_k
+def _bisector(site_i, grad_i, site_k, grad_k, normal):
+    """``d_i^f(x) - d_k^h(x) = normal . x + offset`` (not normalised): writes ``normal``, returns the offset
+    and the normal's length. (Scalar work into a given buffer: this runs for every cone pair met.)"""
+    normal[0] = grad_i[0] - grad_k[0]
+    normal[1] = grad_i[1] - grad_k[1]
+    normal[2] = grad_i[2] - grad_k[2]
     offset = -(grad_i[0] * site_i[0] + grad_i[1] * site_i[1] + grad_i[2] * site_i[2]) \
         + (grad_k[0] * site_k[0] + grad_k[1] * site_k[1] + grad_k[2] * site_k[2])
-    return normal, offset, np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+    return offset, np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
 
 
 @njit(cache=True)
@@ -164,12 +171,13 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
         ids = np.empty(m, dtype=np.int64)
         n = 0
         for c in range(m):
-            normal, offset, length = _bisector(site, grad_i, sites[k], cone_grad[h0 + c])
+            normal = normals[n]
+            offset, length = _bisector(site, grad_i, sites[k], cone_grad[h0 + c], normal)
             if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
                 return 0  # the piece lies where i beats this cone function, hence k
             if length <= 1e-12 or not _i_wins_somewhere(pos, normal, offset, length, tol):
                 continue  # k beats this cone function on the whole piece: no constraint here
-            normals[n] = normal / length
+            normal /= length
             offsets[n] = offset / length
             ids[n] = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
             n += 1
@@ -179,8 +187,9 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
     normals = np.empty((4, 3))
     offsets = np.empty(4)
     ids = np.empty(4, dtype=np.int64)
+    normal = np.empty(3)
     for h in range(h0 + h_start, h0 + m):
-        normal, offset, length = _bisector(site, grad_i, sites[k], cone_grad[h])
+        offset, length = _bisector(site, grad_i, sites[k], cone_grad[h], normal)
         if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol) \
                 or _outside_cone(pos, sites[k], cone_sep_normal[h], tol):
             continue
@@ -231,7 +240,8 @@ def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid
                         nb = np.concatenate((nb, np.empty(n_nb, dtype=np.int64)))
                         nb_dist = np.concatenate((nb_dist, np.empty(n_nb)))
                     nb[n_nb] = k
-                    nb_dist[n_nb] = np.sqrt(np.sum((sites[k] - sites[i]) ** 2))
+                    nb_dist[n_nb] = np.sqrt((sites[k, 0] - sites[i, 0]) ** 2 + (sites[k, 1] - sites[i, 1]) ** 2
+                                            + (sites[k, 2] - sites[i, 2]) ** 2)
                     n_nb += 1
     order = np.argsort(nb_dist[n_done:n_nb]) + n_done
     nb[n_done:n_nb] = nb[order]
@@ -296,7 +306,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
         q = work_q.pop()
         h_start = work_h.pop()
         dmax, centre, radius = _piece_extent(poly[0], site, cone_grad[f])
-        offset = np.sqrt(np.sum((centre - site) ** 2))
+        offset = np.sqrt((centre[0] - site[0]) ** 2 + (centre[1] - site[1]) ** 2 + (centre[2] - site[2]) ** 2)
         # no site farther than this from the site can win in the piece
         horizon = offset + radius + rmax_all * dmax * (1.0 + 1e-9) + tol
         consumed = False
@@ -316,7 +326,8 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
             if nb_dist[q] > horizon:
                 break
             k = nb[q]
-            reach = np.sqrt(np.sum((sites[k] - centre) ** 2)) - radius
+            reach = np.sqrt((sites[k, 0] - centre[0]) ** 2 + (sites[k, 1] - centre[1]) ** 2
+                            + (sites[k, 2] - centre[2]) ** 2) - radius
             if reach <= site_rmax[k] * dmax * (1.0 + 1e-9) + tol:
                 status = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset,
                                              cone_grad,
