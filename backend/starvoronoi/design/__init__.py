@@ -1,0 +1,1 @@
+"""Inverse design of periodic metamaterial cells (paper §3.5, §4)."""

@@ -1,0 +1,253 @@
+"""From a design to measured mechanics and their exact derivatives with respect to the design parameters.
+
+One evaluation: design ``p`` -> :class:`UnitCell` -> shell mesh (rebuilt every time: the combinatorics may
+change between designs) -> :class:`Homogenization` -> the stretch tests an objective asks for -> energies
+``U_k`` and deformation gradients ``F_k`` and, by the chain rule (paper Eq. 12),
+
+    dU_k/dp = (dX/dp)^T dU_k/dX,   dF_k/dp = (dX/dp)^T dF_k/dX,
+
+with ``dX/dp`` the shell's :meth:`~starvoronoi.ShellMesh.parameter_jacobian` (Voronoi vertices -> sites,
+angles, radii) and ``dU/dX``, ``dF/dX`` through equilibrium: the envelope theorem for an energy (``dU/dq = 0``
+at equilibrium for every free dof, so ``dU/dX`` is the partial derivative at fixed dofs: no solve) and the
+adjoint solves of :meth:`Homogenization.sensitivities` for ``F``.
+
+The linear path
+---------------
+With ``linear=True`` the energies are the small-strain ones, ``U_k = V E(d_k) eps_k^2 / 2`` from the
+homogenized elasticity tensor ``C`` (one factorization for all directions). Their derivative needs
+``dC/dX``: with ``V C = min_y`` of the rest Hessian ``H`` over the fluctuations (a Schur complement), the
+envelope theorem gives ``V dC_ij/dX = m_i^T (dH/dX) m_j`` for the unit-strain modes ``m_j = [W e_j, e_j]``
+(``W`` the fluctuation modes). ``dH/dX`` is the total derivative of the rest Hessian (the rest configuration
+moves with ``X``), a third derivative of the energy; it is contracted with ``m_i`` by a central difference of
+the exact second derivatives along ``m_i``, Richardson-extrapolated (steps ``s`` and ``2 s``): that is exact
+to rounding for the membrane energy (a polynomial of degree 4 in the positions, so its second derivatives are
+cubic) and leaves an ``O(s^4)`` (~1e-12 relative) error in the bending part.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from starvoronoi.mechanics import Homogenization, NewtonOptions
+from starvoronoi.mechanics.homogenization import strain_parametrization, voigt_dyad
+
+LINEAR_STEP = 1e-3
+"""Strain step of the Richardson-extrapolated difference along each unit-strain mode (linear path)."""
+
+
+class EvaluationError(RuntimeError):
+    """A design whose mechanics cannot be evaluated (no valid shell, a mechanism, a failed stretch test)."""
+
+
+@dataclass(frozen=True)
+class MeshSettings:
+    """How each design's shell is built (:meth:`UnitCell.shell_mesh`).
+
+    Attributes
+    ----------
+    exclude_self : bool
+    target_edge_length : float or None
+        Refinement edge length relative to the cell size (None: the coarse shell).
+    merge_tolerance : float or None
+    """
+
+    exclude_self: bool = True
+    target_edge_length: float = None
+    merge_tolerance: float = None
+
+    def build(self, cell):
+        length = None if self.target_edge_length is None else self.target_edge_length * cell.size
+        return cell.shell_mesh(exclude_self=self.exclude_self, target_edge_length=length,
+                               merge_tolerance=self.merge_tolerance)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """Stretch tests along one direction: one strain, or several solved by continuation.
+
+    Attributes
+    ----------
+    direction : (3,) float array
+        Unit stretch direction.
+    strains : tuple of float
+        Strictly increasing strains.
+    """
+
+    direction: np.ndarray
+    strains: tuple
+
+
+@dataclass(frozen=True, eq=False)
+class Measurements:
+    """The mechanics of one design.
+
+    Attributes
+    ----------
+    energies : (K,) float array
+        Energy of every stretch test (curves in order, strains in order), J.
+    F : (K, 3, 3) float array or None
+        Their deformation gradients (None on the linear path).
+    dU_dp : (K, n_p) float array or None
+        ``dU_k/dp`` (J per unit of each parameter), None without gradients.
+    dF_dp : (K, 3, 3, n_p) float array or None
+        ``dF_k/dp``, when asked for.
+    shell : ShellMesh
+    homogenization : Homogenization
+    results : tuple of StretchResult
+        Empty on the linear path.
+    """
+
+    energies: np.ndarray
+    F: np.ndarray
+    dU_dp: np.ndarray
+    dF_dp: np.ndarray
+    shell: object
+    homogenization: Homogenization
+    results: tuple
+
+
+def build_shell(space, design, mesh):
+    """The checked shell of a design; ``EvaluationError`` if there is none that carries load."""
+    try:
+        shell = mesh.build(space.cell(design))
+    except (ValueError, RuntimeError) as error:
+        raise EvaluationError(f"no shell for this design: {error}") from error
+    if not shell.connectivity["spanning"]:
+        raise EvaluationError(shell.connectivity["message"])
+    return shell
+
+
+def energy_rest_gradient(homogenization, result):
+    """``dU/dX (nv, 3)`` of a converged exact-constraint stretch result (envelope theorem: no solve)."""
+    energy = homogenization.shell_energy
+    top = energy.topology
+    pmat = strain_parametrization(result.basis)
+    gradient, _ = energy.rest_derivatives(result.x[top.free], result.F, pmat, top.gauge)
+    return gradient
+
+
+def elasticity_rest_gradient(homogenization, step=LINEAR_STEP):
+    """``dC/dX (6, 6, nv, 3)``, Pa/m: derivative of the elasticity tensor w.r.t. the rest positions (module notes).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the rest Hessian is singular (a mechanism).
+    """
+    C, W = homogenization._condensed()  # (C, fluctuation modes W (3 nf, 6)); no public accessor for W yet
+    energy = homogenization.shell_energy
+    top = energy.topology
+    nf = energy.n_free
+    nv = homogenization.shell.rest_vertices.shape[0]
+    rest = homogenization.shell.rest_vertices[top.free]
+    pmat = strain_parametrization(np.eye(3))
+    modes = np.vstack([W, np.eye(6)])  # (n_dofs, 6) unit-strain modes m_j
+    free_rows = (3 * top.free[:, None] + np.arange(3)).ravel()
+    t_rest = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+
+    def contracted(q):
+        """``(3 nv, 6)``: total ``d^2 U / dX dq`` at ``rest + q`` applied to every mode."""
+        y = rest + q[:3 * nf].reshape(nf, 3)
+        F = (pmat @ (t_rest + q[3 * nf:])).reshape(3, 3)
+        _, mixed = energy.rest_derivatives(y, F, pmat, ())
+        out = mixed.T @ modes
+        hessian = energy.evaluate(y, F, pmat, order=2).hessian.tocsr()
+        out[free_rows] += (hessian @ modes)[:3 * nf]  # the rest configuration y = X moves with X
+        return out
+
+    dC = np.zeros((6, 6, 3 * nv))
+    for i in range(6):
+        m = modes[:, i]
+        first = (contracted(step * m) - contracted(-step * m)) / (2 * step)
+        second = (contracted(2 * step * m) - contracted(-2 * step * m)) / (4 * step)
+        dC[i] = ((4.0 * first - second) / 3.0).T
+    dC = 0.5 * (dC + dC.transpose(1, 0, 2)) / homogenization.volume
+    return dC.reshape(6, 6, nv, 3)
+
+
+def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, needs_F=False, gradients=True,
+            options=NewtonOptions()):
+    """Energies (and deformation gradients) of a design's stretch tests, with their design derivatives.
+
+    Parameters
+    ----------
+    space : DesignSpace
+    design : Design
+    curves : sequence of Curve
+    material : Material
+    mesh : MeshSettings
+    linear : bool
+        Small-strain energies from the elasticity tensor (module notes); no ``F``.
+    needs_F : bool
+        Also return ``dF/dp`` (adjoint solves).
+    gradients : bool
+        Compute derivatives at all.
+    options : NewtonOptions
+
+    Returns
+    -------
+    Measurements
+
+    Raises
+    ------
+    EvaluationError
+        No load-carrying shell, a mechanism, or a stretch test that did not converge.
+    """
+    if linear and needs_F:
+        raise ValueError("the linear path gives energies only; objectives on F need the nonlinear stretch tests")
+    shell = build_shell(space, design, mesh)
+    sim = Homogenization(shell, material, options)
+    nv = shell.rest_vertices.shape[0]
+    try:
+        if linear:
+            energies, dU_dX, F, results = _linear(sim, curves, gradients)
+        else:
+            energies, dU_dX, F, results = _nonlinear(sim, curves, gradients)
+    except np.linalg.LinAlgError as error:
+        raise EvaluationError(f"the shell has a mechanism: {error}") from error
+    dU_dp = dF_dp = None
+    if gradients:
+        jp = shell.parameter_jacobian(list(space.base_metrics), design.euler, list(design.radii)).tocsc()
+        dU_dp = np.asarray((jp.T @ dU_dX.reshape(len(energies), 3 * nv).T).T)
+        if needs_F:
+            dF_dX = np.array([sim.sensitivities(r).F for r in results]).reshape(len(results) * 9, 3 * nv)
+            dF_dp = np.asarray((jp.T @ dF_dX.T).T).reshape(len(results), 3, 3, -1)
+    return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results))
+
+
+def _nonlinear(sim, curves, gradients):
+    results = []
+    for curve in curves:
+        out = sim.stress_strain(curve.direction, np.asarray(curve.strains, dtype=float))
+        for r in out.results:
+            if not r.converged:
+                raise EvaluationError(f"stretch along {np.round(r.direction, 4).tolist()} to strain {r.strain:g} "
+                                      f"did not converge: {r.message}")
+        results.extend(out.results)
+    energies = np.array([r.energy for r in results])
+    F = np.array([r.F for r in results])
+    dU_dX = np.array([energy_rest_gradient(sim, r) for r in results]) if gradients else None
+    return energies, dU_dX, F, results
+
+
+def _linear(sim, curves, gradients):
+    d = np.concatenate([np.repeat(np.asarray(c.direction, float)[None], len(c.strains), axis=0) for c in curves])
+    eps = np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
+    C = sim.elasticity_tensor()
+    dyad = voigt_dyad(d)  # (K, 6)
+    compliance = np.linalg.solve(C, dyad.T).T  # C^-1 (d x d)
+    modulus = 1.0 / np.sum(dyad * compliance, axis=1)
+    energies = 0.5 * sim.volume * modulus * eps**2
+    dU_dX = None
+    if gradients:
+        # U = V eps^2 / (2 b^T C^-1 b):  dU/dC_ij = V eps^2 E^2 g_i g_j / 2 with g = C^-1 b
+        dC = elasticity_rest_gradient(sim)
+        g = compliance * modulus[:, None]
+        dU_dX = 0.5 * sim.volume * eps[:, None, None] ** 2 * np.einsum("ki,kj,ijvc->kvc", g, g, dC)
+    return energies, dU_dX, None, []
+
+
+def to_unit_gradient(space, dp):
+    """Gradients w.r.t. the full vector ``(..., n_p)`` -> w.r.t. the optimizer variables ``z``."""
+    return dp[..., space.mask] * space.unit_scale()
+

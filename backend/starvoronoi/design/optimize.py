@@ -1,0 +1,329 @@
+"""Bound-constrained least-squares optimization: nlopt's MMA (or CCSAQ) steps alternating with
+Levenberg-Marquardt (damped Gauss-Newton) steps (paper §3.5).
+
+The variables ``z`` live in the unit box ``[0, 1]^n`` (:class:`~starvoronoi.design.parameters.DesignSpace`).
+One *iteration* is one step of the current kind, tried inside the trust box ``|z' - z| <= move``:
+
+- **Gauss-Newton** (Levenberg-Marquardt): minimize ``|J d + r|^2 + lambda |D d|^2`` within the box (SciPy's
+  bounded linear least squares; ``D^2 = diag(J^T J)``, Marquardt's scaling). A step that does not lower the
+  objective is retried with ten times the damping (``lm_tries`` times); success divides the damping by ten.
+- **MMA**: a fresh nlopt ``LD_MMA`` run (Svanberg's globally convergent MMA with conservative inner
+  iterations) or ``LD_CCSAQ``, limited to ``mma_evaluations`` evaluations, on ``L(z) / L(z_k)`` (MMA's
+  conservativeness parameters are absolute, so the objective is scaled to one). nlopt keeps no state worth
+  resuming between runs, so restarting it each iteration makes a checkpoint exact.
+
+Iterations alternate GN and MMA as in the paper. A step is accepted only if it lowers the objective, so the
+current design is always the best one found. An accepted step grows the trust box by 1.5 (up to
+``max_move``); an iteration in which no step is accepted halves it. Evaluations that fail (no valid shell,
+a mechanism, a stretch test that does not converge, see :class:`EvaluationError`) count as rejected points.
+
+Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
+``converged`` (relative decrease below ``relative_tolerance`` over the last ``patience`` iterations);
+``no_progress`` (the trust box shrank below ``min_move``); ``stopped`` (``should_stop()`` returned True).
+"""
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import nlopt
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from starvoronoi.design.measure import EvaluationError
+
+ALGORITHMS = {"mma": nlopt.LD_MMA, "ccsaq": nlopt.LD_CCSAQ}
+"""nlopt algorithms of the first-order steps."""
+
+
+@dataclass(frozen=True)
+class OptimizerSettings:
+    """Settings of :func:`optimize` (module notes). Moves are in unit-box coordinates."""
+
+    algorithm: str = "mma"
+    max_iterations: int = 30
+    gauss_newton: bool = True
+    mma_evaluations: int = 3
+    initial_move: float = 0.05
+    min_move: float = 1e-3
+    max_move: float = 0.3
+    damping: float = 1e-3
+    lm_tries: int = 2
+    objective_tolerance: float = 0.0
+    relative_tolerance: float = 1e-4
+    patience: int = 4
+
+    def __post_init__(self):
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"optimizer.algorithm must be one of {sorted(ALGORITHMS)}, got {self.algorithm!r}")
+        for name in ("max_iterations", "mma_evaluations", "lm_tries", "patience"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "max_iterations" else 1):
+                raise ValueError(f"optimizer.{name} must be a positive integer, got {value!r}")
+        if not 0 < self.min_move <= self.initial_move <= self.max_move <= 1:
+            raise ValueError("optimizer moves must satisfy 0 < min_move <= initial_move <= max_move <= 1, got "
+                             f"{self.min_move}, {self.initial_move}, {self.max_move}")
+        for name in ("damping", "objective_tolerance", "relative_tolerance"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"optimizer.{name} must be a non-negative number, got {value!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One evaluated point: objective, gradient and (for Gauss-Newton) residuals and their Jacobian.
+
+    Attributes
+    ----------
+    objective : float
+    gradient : (n,) float array
+        ``dL/dz``.
+    residuals : (m,) float array or None
+        ``r`` with ``objective = r . r``.
+    jacobian : (m, n) float array or None
+        ``dr/dz``.
+    data : object
+        Whatever the evaluator wants to keep (e.g. the measurements).
+    """
+
+    objective: float
+    gradient: np.ndarray
+    residuals: np.ndarray = None
+    jacobian: np.ndarray = None
+    data: object = None
+
+
+@dataclass
+class OptimizerState:
+    """Everything the next iteration depends on (the checkpoint).
+
+    Attributes
+    ----------
+    z : (n,) float array
+        Current (= best) point.
+    objective : float
+        Its objective.
+    iteration : int
+        Completed iterations.
+    move, damping : float
+        Trust-box half-width and Levenberg-Marquardt damping.
+    next_step : str
+        ``"gn"`` or ``"mma"``.
+    evaluations : int
+        Objective evaluations so far.
+    history : list of dict
+        One record per iteration (plus the start): ``iteration, objective, step, accepted, move,
+        evaluations, seconds``.
+    stop_reason : str or None
+    """
+
+    z: np.ndarray
+    objective: float
+    iteration: int = 0
+    move: float = 0.05
+    damping: float = 1e-3
+    next_step: str = "gn"
+    evaluations: int = 0
+    history: list = field(default_factory=list)
+    stop_reason: str = None
+
+    def to_dict(self):
+        out = asdict(self)
+        out["z"] = self.z.tolist()
+        return out
+
+    @classmethod
+    def from_dict(cls, data):
+        data = dict(data)
+        data["z"] = np.array(data["z"], dtype=float)
+        return cls(**data)
+
+
+class Stop(Exception):
+    """Raised inside an iteration when ``should_stop()`` asks to stop (the iteration is discarded)."""
+
+
+class Evaluator:
+    """Caches evaluations of ``evaluate(z) -> Evaluation`` by the exact point and counts them.
+
+    ``EvaluationError`` results are cached too (as None), so a failed point is not tried twice.
+    """
+
+    def __init__(self, evaluate, should_stop=None, cache_size=8):
+        self._evaluate = evaluate
+        self._should_stop = should_stop
+        self._cache = {}
+        self._cache_size = cache_size
+        self.count = 0
+
+    def __call__(self, z):
+        key = np.asarray(z, dtype=float).tobytes()
+        if key not in self._cache:
+            if self._should_stop is not None and self._should_stop():
+                raise Stop()
+            self.count += 1
+            try:
+                value = self._evaluate(np.array(z, dtype=float))
+            except EvaluationError:
+                value = None
+            if len(self._cache) >= self._cache_size:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = value
+        return self._cache[key]
+
+
+def start(evaluate, z0, settings):
+    """The initial state at ``z0`` (``EvaluationError`` if the start cannot be evaluated)."""
+    t0 = time.perf_counter()
+    evaluation = evaluate(z0)
+    if evaluation is None:
+        raise EvaluationError("the initial design cannot be evaluated")
+    state = OptimizerState(z=np.array(z0, dtype=float), objective=evaluation.objective, move=settings.initial_move,
+                           damping=settings.damping, next_step="gn" if settings.gauss_newton else "mma",
+                           evaluations=1)
+    state.history.append({"iteration": 0, "objective": evaluation.objective, "step": "start", "accepted": True,
+                          "move": state.move, "evaluations": 1, "seconds": time.perf_counter() - t0})
+    return state
+
+
+def _trust_box(z, move):
+    return np.maximum(0.0, z - move), np.minimum(1.0, z + move)
+
+
+def gauss_newton_step(evaluate, state, settings):
+    """Levenberg-Marquardt trials from the current point; ``(z, objective)`` of an accepted one, or None."""
+    current = evaluate(state.z)
+    if current.residuals is None:
+        return None
+    J, r = current.jacobian, current.residuals
+    lo, hi = _trust_box(state.z, state.move)
+    scale = np.sqrt(np.maximum(np.sum(J * J, axis=0), 1e-12 * max(np.sum(J * J), 1e-300)))
+    for _ in range(settings.lm_tries):
+        damped = np.vstack([J, np.sqrt(state.damping) * np.diag(scale)])
+        rhs = np.concatenate([-r, np.zeros(len(scale))])
+        step = lsq_linear(damped, rhs, bounds=(lo - state.z, hi - state.z), method="bvls").x
+        trial = np.clip(state.z + step, lo, hi)
+        evaluation = evaluate(trial)
+        if evaluation is not None and evaluation.objective < state.objective:
+            state.damping = max(state.damping / 10.0, 1e-12)
+            return trial, evaluation.objective
+        state.damping = min(state.damping * 10.0, 1e12)
+    return None
+
+
+def mma_step(evaluate, state, settings):
+    """One bounded nlopt MMA/CCSAQ run from the current point; ``(z, objective)`` of its best point if that is
+    better, or None."""
+    n = len(state.z)
+    lo, hi = _trust_box(state.z, state.move)
+    reference = state.objective if state.objective > 0 else 1.0
+    best = [None, state.objective]
+
+    def f(x, grad):
+        evaluation = evaluate(x)
+        if evaluation is None:
+            raise nlopt.ForcedStop()
+        if evaluation.objective < best[1]:
+            best[0], best[1] = np.array(x), evaluation.objective
+        if grad.size:
+            grad[:] = evaluation.gradient / reference
+        return evaluation.objective / reference
+
+    opt = nlopt.opt(ALGORITHMS[settings.algorithm], n)
+    opt.set_lower_bounds(lo)
+    opt.set_upper_bounds(hi)
+    opt.set_min_objective(f)
+    opt.set_maxeval(settings.mma_evaluations + 1)  # the first evaluation is the (cached) current point
+    try:
+        opt.optimize(state.z.copy())
+    except (nlopt.ForcedStop, nlopt.RoundoffLimited):
+        pass  # keep the best point seen; a failed point ends this run
+    if best[0] is None:
+        return None
+    return best[0], best[1]
+
+
+def iterate(evaluator, state, settings):
+    """One iteration in place (module notes); returns the state."""
+    t0 = time.perf_counter()
+    before = evaluator.count
+    kind = state.next_step
+    outcome = gauss_newton_step(evaluator, state, settings) if kind == "gn" else None
+    if kind == "gn" and outcome is None:
+        kind = "gn+mma"  # a failed Gauss-Newton step falls back to MMA in the same iteration
+        outcome = mma_step(evaluator, state, settings)
+    elif kind == "mma":
+        outcome = mma_step(evaluator, state, settings)
+    accepted = outcome is not None
+    if accepted:
+        state.z, state.objective = outcome
+        state.move = min(settings.max_move, 1.5 * state.move)
+    else:
+        state.move *= 0.5
+    state.iteration += 1
+    state.evaluations += evaluator.count - before
+    if settings.gauss_newton:
+        state.next_step = "mma" if state.next_step == "gn" else "gn"
+    state.history.append({"iteration": state.iteration, "objective": state.objective, "step": kind,
+                          "accepted": accepted, "move": state.move, "evaluations": evaluator.count - before,
+                          "seconds": time.perf_counter() - t0})
+    state.stop_reason = stop_reason(state, settings)
+    return state
+
+
+def stop_reason(state, settings):
+    """Why to stop after the last iteration, or None (module notes)."""
+    if state.objective <= settings.objective_tolerance:
+        return "objective_tolerance"
+    if state.iteration >= settings.max_iterations:
+        return "max_iterations"
+    if state.move < settings.min_move:
+        return "no_progress"
+    past = [h["objective"] for h in state.history]
+    if len(past) > settings.patience:
+        old = past[-1 - settings.patience]
+        if old - state.objective <= settings.relative_tolerance * abs(old):
+            return "converged"
+    return None
+
+
+def optimize(evaluate, z0=None, settings=OptimizerSettings(), state=None, should_stop=None, on_iteration=None):
+    """Minimize from ``z0`` (or continue ``state``) until a stopping rule holds.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(z) -> Evaluation``; may raise ``EvaluationError``.
+    z0 : (n,) array_like, optional
+        Start in ``[0, 1]^n`` (when ``state`` is None).
+    settings : OptimizerSettings
+    state : OptimizerState, optional
+        A checkpointed state to continue from.
+    should_stop : callable, optional
+        Polled before every iteration and every evaluation; when it returns True the current iteration is
+        discarded and the run ends with ``stop_reason = "stopped"``.
+    on_iteration : callable, optional
+        ``on_iteration(state)`` after every completed iteration (checkpoint, progress).
+
+    Returns
+    -------
+    OptimizerState
+    """
+    evaluator = Evaluator(evaluate, should_stop)
+    if state is None:
+        state = start(evaluator, z0, settings)
+        if on_iteration is not None:
+            on_iteration(state)
+    state.stop_reason = stop_reason(state, settings)
+    while state.stop_reason is None:
+        snapshot = OptimizerState.from_dict(state.to_dict())
+        try:
+            if should_stop is not None and should_stop():
+                raise Stop()
+            iterate(evaluator, state, settings)
+        except Stop:
+            state = snapshot
+            state.stop_reason = "stopped"
+            break
+        if on_iteration is not None:
+            on_iteration(state)
+    return state
