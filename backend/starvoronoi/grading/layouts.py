@@ -41,6 +41,9 @@ MAX_JITTER = 0.25
 MAX_RANDOM_BATCHES = 1000
 """Batches of random candidates drawn before a random layout gives up."""
 
+MAX_FRUITLESS_BATCHES = 20
+"""Consecutive batches that add no site after which a random layout gives up (the domain is full)."""
+
 
 @dataclass(frozen=True)
 class SiteLayout:
@@ -261,8 +264,9 @@ def random_layout(domain, count, seed=None, min_separation=None, clearance=None)
     Raises
     ------
     ValueError
-        Non-positive count or separation, or when ``count`` sites cannot be placed after
-        ``MAX_RANDOM_BATCHES`` batches of candidates (separation too large for the domain).
+        Non-positive count or separation, or when ``count`` sites cannot be placed: after
+        ``MAX_FRUITLESS_BATCHES`` batches in a row add no site, or ``MAX_RANDOM_BATCHES`` in all
+        (separation too large for the domain).
     """
     _check_domain(domain)
     if isinstance(count, bool) or int(count) != count or count < 1:
@@ -275,14 +279,19 @@ def random_layout(domain, count, seed=None, min_separation=None, clearance=None)
     lo, hi = domain.bounds
     fill = domain.volume / float(np.prod(hi - lo))
     accepted = np.zeros((0, 3))
+    fruitless = 0
     for _ in range(MAX_RANDOM_BATCHES):
+        if fruitless == MAX_FRUITLESS_BATCHES:
+            break
         missing = count - len(accepted)
         candidates = rng.uniform(lo, hi, size=(int(2 * missing / fill) + 16, 3))
         candidates = candidates[_keep_inside(domain, candidates, gap)]
         if len(accepted):
             far, _ = cKDTree(accepted).query(candidates, distance_upper_bound=separation)
             candidates = candidates[far >= separation]
-        accepted = np.vstack([accepted, _separated_subset(candidates, separation)])[:count]
+        added = _separated_subset(candidates, separation)
+        fruitless = 0 if len(added) else fruitless + 1
+        accepted = np.vstack([accepted, added])[:count]
         if len(accepted) == count:
             n = len(accepted)
             return SiteLayout(

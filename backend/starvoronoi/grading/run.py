@@ -155,7 +155,8 @@ def run_grading(config, out_dir, progress=None, should_stop=None):
 
     site_metrics = as_site_metrics(field, layout.sites)
     n_distinct = len(distinct_metrics(site_metrics)[1])
-    total = 3 + (n_distinct + 1 if settings else 0)
+    # Steps: 0 set up, 1 diagram, 2 meshes, then one per distinct metric's stiffness and the plot.
+    total = 2 + (n_distinct + 1 if settings else 0)
     report(0, total, f"{len(layout)} sites, {n_distinct} distinct metrics")
     if stop():
         return finish("stopped")

@@ -296,8 +296,8 @@ def plot_stiffness(coordinates, energies, moduli, path, ranges=None, range_label
         for (lo, hi), label in zip(ranges, labels):
             for ax in axes:
                 ax.axvspan(lo, hi, color="0.85", zorder=0)
-            axes[0].annotate(label, ((lo + hi) / 2, 1.0), xycoords=("data", "axes fraction"),
-                             ha="center", va="bottom")
+            axes[0].annotate(label, ((lo + hi) / 2, 0.97), xycoords=("data", "axes fraction"),
+                             ha="center", va="top")
     axes[1].set_xlabel(f"site position {axis_label}")
     if title:
         figure.suptitle(title)
