@@ -13,7 +13,7 @@ import sys
 from starvoronoi import __version__
 
 # The modules under starvoronoi.commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("grade",)
+COMMAND_MODULES = ("grade", "optimize")
 
 
 def build_parser():

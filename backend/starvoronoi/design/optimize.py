@@ -150,16 +150,20 @@ class Evaluator:
 
     def __init__(self, evaluate, should_stop=None, cache_size=8):
         self._evaluate = evaluate
-        self._should_stop = should_stop
+        self.should_stop = should_stop
         self._cache = {}
         self._cache_size = cache_size
         self.count = 0
 
+    def poll(self):
+        """Raise :class:`Stop` if ``should_stop()`` says so."""
+        if self.should_stop is not None and self.should_stop():
+            raise Stop()
+
     def __call__(self, z):
         key = np.asarray(z, dtype=float).tobytes()
         if key not in self._cache:
-            if self._should_stop is not None and self._should_stop():
-                raise Stop()
+            self.poll()
             self.count += 1
             try:
                 value = self._evaluate(np.array(z, dtype=float))
@@ -286,29 +290,27 @@ def stop_reason(state, settings):
     return None
 
 
-def optimize(evaluate, z0=None, settings=OptimizerSettings(), state=None, should_stop=None, on_iteration=None):
+def optimize(evaluator, z0=None, settings=OptimizerSettings(), state=None, on_iteration=None):
     """Minimize from ``z0`` (or continue ``state``) until a stopping rule holds.
 
     Parameters
     ----------
-    evaluate : callable
-        ``evaluate(z) -> Evaluation``; may raise ``EvaluationError``.
+    evaluator : Evaluator
+        Wraps ``evaluate(z) -> Evaluation`` (which may raise ``EvaluationError``) and ``should_stop``, polled
+        before every iteration and every evaluation: when it returns True the current iteration is discarded
+        and the run ends with ``stop_reason = "stopped"``.
     z0 : (n,) array_like, optional
         Start in ``[0, 1]^n`` (when ``state`` is None).
     settings : OptimizerSettings
     state : OptimizerState, optional
         A checkpointed state to continue from.
-    should_stop : callable, optional
-        Polled before every iteration and every evaluation; when it returns True the current iteration is
-        discarded and the run ends with ``stop_reason = "stopped"``.
     on_iteration : callable, optional
-        ``on_iteration(state)`` after every completed iteration (checkpoint, progress).
+        ``on_iteration(state)`` after the start and every completed iteration (checkpoint, progress).
 
     Returns
     -------
     OptimizerState
     """
-    evaluator = Evaluator(evaluate, should_stop)
     if state is None:
         state = start(evaluator, z0, settings)
         if on_iteration is not None:
@@ -317,8 +319,7 @@ def optimize(evaluate, z0=None, settings=OptimizerSettings(), state=None, should
     while state.stop_reason is None:
         snapshot = OptimizerState.from_dict(state.to_dict())
         try:
-            if should_stop is not None and should_stop():
-                raise Stop()
+            evaluator.poll()
             iterate(evaluator, state, settings)
         except Stop:
             state = snapshot

@@ -1,0 +1,32 @@
+"""``starvoronoi optimize CONFIG.toml --out DIR [--resume]``: run an inverse-design job (starvoronoi.design)."""
+
+from starvoronoi.design import load_config, run_optimization
+
+
+def add_parser(subparsers):
+    """Register the ``optimize`` subcommand."""
+    parser = subparsers.add_parser(
+        "optimize",
+        help="optimize a metamaterial cell for target mechanics",
+        description="Inverse design of a periodic Voronoi metamaterial cell (paper §3.5). Writes a checkpoint "
+                    "every iteration, result.json, meshes and plots to --out.",
+    )
+    parser.add_argument("config", help="design configuration (TOML), e.g. sample_files/design/*.toml")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--resume", action="store_true", help="continue the run checkpointed in --out")
+    return parser
+
+
+def run(args):
+    """Run the job, printing one progress line per iteration; exit code 0."""
+    config = load_config(args.config)
+
+    def progress(iteration, objective, message):
+        print(message, flush=True)
+
+    result = run_optimization(config, args.out, resume=args.resume, progress=progress)
+    summary = f"{result['status']} ({result['stop_reason']})"
+    if "objective" in result:
+        summary += f": objective {result['objective']['initial']:.6g} -> {result['objective']['final']:.6g}"
+    print(f"{summary}; {args.out}/result.json")
+    return 0

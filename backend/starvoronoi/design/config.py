@@ -1,0 +1,209 @@
+"""Design-run configuration files (TOML): validation, defaults, and the objects they describe.
+
+A configuration has these tables (every key optional but ``objective.type``; defaults below)::
+
+    name = "table2_isotropic"
+
+    [cell]                      # the starting design
+    sites = 3                   # random sites (seeded), or a list of [x, y, z] in m, or use lattice
+    lattice = ""                # "sc", "bcc" or "fcc" instead of random sites
+    metric = "icosahedron"      # one library metric for every site, or a list, one per site
+    size = 0.01                 # cell side a, m
+    seed = 0                    # sites, then random rotations
+    min_separation = 0.05       # random sites, x size
+    euler = []                  # per-site Euler angles (radians); default uniformly random rotations
+
+    [mesh]
+    exclude_self = true
+    target_edge_length = 0.0    # x size; 0: the coarse shell
+    merge_tolerance = 0.0       # x size; 0: the shell's default
+
+    [material]                  # paper §3.3
+    youngs_modulus = 1e9        # Pa
+    poisson_ratio = 0.45
+    thickness = 3e-4            # m
+
+    [parameters]                # which groups of u are free, and their bounds (parameters.py)
+    sites = true
+    euler = true
+    radii = true
+    site_move = 0.5             # x size
+    euler_move = 3.141592653589793
+    radius_bounds = [0.5, 2.0]  # x base radius
+
+    [objective]                 # type = "profile" | "stress_strain" | "auxetic_l1" | "auxetic_l2" (objectives.py)
+
+    [optimizer]                 # OptimizerSettings (optimize.py)
+
+    [newton]
+    tolerance = 1e-9            # NewtonOptions.tolerance
+    max_iterations = 100
+
+    [output]
+    tiling = 2                  # k of the k x k x k tiling written as OBJ
+    surface_model = ""          # "linear" or "nonlinear" profile surface in the plot; "": the objective's
+    surface_resolution = 8      # polar angles on the upper hemisphere (twice as many azimuths)
+    plots = true
+
+Unknown tables or keys, and values of the wrong type, raise ``ValueError`` naming the key.
+"""
+
+import copy
+import math
+import tomllib
+from pathlib import Path
+
+from starvoronoi.design.measure import MeshSettings
+from starvoronoi.design.objectives import build_objective
+from starvoronoi.design.optimize import OptimizerSettings
+from starvoronoi.design.parameters import LATTICES, METRIC_SHAPES, DesignSpace, initial_design
+from starvoronoi.mechanics import Material, NewtonOptions
+
+DEFAULTS = {
+    "cell": {"sites": 3, "lattice": "", "metric": "icosahedron", "size": 0.01, "seed": 0, "min_separation": 0.05,
+             "euler": []},
+    "mesh": {"exclude_self": True, "target_edge_length": 0.0, "merge_tolerance": 0.0},
+    "material": {"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4},
+    "parameters": {"sites": True, "euler": True, "radii": True, "site_move": 0.5, "euler_move": math.pi,
+                   "radius_bounds": [0.5, 2.0]},
+    "optimizer": {name: getattr(OptimizerSettings(), name) for name in OptimizerSettings.__dataclass_fields__},
+    "newton": {"tolerance": NewtonOptions().tolerance, "max_iterations": NewtonOptions().max_iterations},
+    "output": {"tiling": 2, "surface_model": "", "surface_resolution": 8, "plots": True},
+}
+"""Every table's keys and default values (the objective table is checked by its factory)."""
+
+_FLEXIBLE = {("cell", "sites"): (int, list), ("cell", "metric"): (str, list)}
+"""Keys whose type may differ from the default's."""
+
+
+def _check_type(table, key, value, default):
+    allowed = _FLEXIBLE.get((table, key))
+    if allowed is None:
+        allowed = (int, float) if isinstance(default, float) else (type(default),)
+    if isinstance(value, bool) != isinstance(default, bool) or not isinstance(value, allowed):
+        raise ValueError(f"{table}.{key} must be {' or '.join(t.__name__ for t in allowed)}, got {value!r}")
+
+
+def validate_config(config):
+    """The normalized configuration (defaults filled in), checked completely.
+
+    Parameters
+    ----------
+    config : dict
+        As read from TOML.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ValueError
+        Naming the bad table or key.
+    """
+    if not isinstance(config, dict):
+        raise ValueError(f"a configuration must be a table (dict), got {type(config).__name__}")
+    config = copy.deepcopy(config)
+    out = {"name": config.pop("name", "design")}
+    if not isinstance(out["name"], str):
+        raise ValueError(f"name must be a string, got {out['name']!r}")
+    objective = config.pop("objective", None)
+    if not isinstance(objective, dict) or "type" not in objective:
+        raise ValueError("objective.type is required ([objective] table with type = \"profile\", ...)")
+    for table, defaults in DEFAULTS.items():
+        given = config.pop(table, {})
+        if not isinstance(given, dict):
+            raise ValueError(f"{table} must be a table, got {given!r}")
+        for key, value in given.items():
+            if key not in defaults:
+                raise ValueError(f"unknown key {table}.{key}")
+            _check_type(table, key, value, defaults[key])
+        out[table] = {**defaults, **given}
+    if config:
+        raise ValueError(f"unknown table or key {sorted(config)[0]!r}")
+    out["objective"] = objective
+    build(out)  # every remaining check happens where the values are used
+    return out
+
+
+def load_config(path):
+    """Read and validate a TOML design configuration (:func:`validate_config`).
+
+    Raises
+    ------
+    FileNotFoundError
+    ValueError
+        Bad TOML, or a bad key (named).
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{path}: not valid TOML: {error}") from error
+    return validate_config(data)
+
+
+def _base_metrics(cell, n_sites):
+    names = cell["metric"] if isinstance(cell["metric"], list) else [cell["metric"]] * n_sites
+    if len(names) != n_sites:
+        raise ValueError(f"cell.metric lists {len(names)} metrics for {n_sites} sites")
+    for name in names:
+        if name not in METRIC_SHAPES:
+            raise ValueError(f"cell.metric {name!r} is not one of {sorted(METRIC_SHAPES)}")
+    return tuple(METRIC_SHAPES[name]() for name in names)
+
+
+def _sites(cell):
+    """``(n, explicit sites or None)`` of the ``[cell]`` table."""
+    if cell["lattice"]:
+        if cell["lattice"] not in LATTICES:
+            raise ValueError(f"cell.lattice must be one of {sorted(LATTICES)}, got {cell['lattice']!r}")
+        sites = LATTICES[cell["lattice"]](cell["size"])
+        return len(sites), sites
+    if isinstance(cell["sites"], list):
+        return len(cell["sites"]), cell["sites"]
+    if cell["sites"] < 1:
+        raise ValueError(f"cell.sites must be at least 1, got {cell['sites']}")
+    return cell["sites"], None
+
+
+def build(config):
+    """The objects a normalized configuration describes.
+
+    Returns
+    -------
+    dict
+        ``space`` (DesignSpace), ``objective``, ``material``, ``mesh`` (MeshSettings), ``newton``
+        (NewtonOptions), ``optimizer`` (OptimizerSettings).
+    """
+    cell = config["cell"]
+    if not cell["size"] > 0:
+        raise ValueError(f"cell.size must be positive, got {cell['size']}")
+    n, sites = _sites(cell)
+    base = _base_metrics(cell, n)
+    initial = initial_design(base, cell["size"], sites=sites, euler=cell["euler"] or None, seed=cell["seed"],
+                             min_separation=cell["min_separation"])
+    p = config["parameters"]
+    space = DesignSpace(base, cell["size"], initial, {g: p[g] for g in ("sites", "euler", "radii")},
+                        site_move=p["site_move"], euler_move=p["euler_move"], radius_bounds=tuple(p["radius_bounds"]))
+    mesh = config["mesh"]
+    mesh_settings = MeshSettings(exclude_self=mesh["exclude_self"],
+                                 target_edge_length=mesh["target_edge_length"] or None,
+                                 merge_tolerance=mesh["merge_tolerance"] or None)
+    output = config["output"]
+    if output["surface_model"] not in ("", "linear", "nonlinear"):
+        raise ValueError(f'output.surface_model must be "", "linear" or "nonlinear", got {output["surface_model"]!r}')
+    if output["tiling"] < 1 or output["surface_resolution"] < 2:
+        raise ValueError("output.tiling must be >= 1 and output.surface_resolution >= 2")
+    newton = config["newton"]
+    if not (newton["tolerance"] > 0 and newton["max_iterations"] >= 1):
+        raise ValueError("newton.tolerance must be positive and newton.max_iterations at least 1")
+    return {
+        "space": space,
+        "objective": build_objective(config["objective"]),
+        "material": Material(**config["material"]),
+        "mesh": mesh_settings,
+        "newton": NewtonOptions(tolerance=newton["tolerance"], max_iterations=newton["max_iterations"]),
+        "optimizer": OptimizerSettings(**config["optimizer"]),
+    }

@@ -1,0 +1,288 @@
+"""Design runs as jobs: configuration -> optimization with a checkpoint every iteration -> result files.
+
+Output directory::
+
+    checkpoint.json          optimizer state + normalized config, rewritten atomically after every iteration
+    progress.log             one line per iteration
+    result.json              status, stop reason, objective history, initial and final parameters, measured
+                             properties (energies, Poisson's ratios, Young's moduli, relative density), the
+                             objective's figures before and after
+    initial.obj, final.obj   the cell's shell; initial_kxkxk.obj, final_kxkxk.obj its k x k x k tiling
+    objective_history.png    and, by objective: stiffness_profile.png, stress_strain.png, transverse_strains.png
+
+A killed run resumes from its checkpoint (``resume=True``) and loses at most the iteration in progress; the
+optimizer's state is all in the checkpoint and every evaluation is deterministic, so the continuation is the
+one the uninterrupted run would have taken. A stopped run (``should_stop``) writes ``result.json`` with status
+``"stopped"``, the best design and its meshes, without the extra measurements.
+"""
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from starvoronoi.design import plots
+from starvoronoi.design.config import build, load_config, validate_config
+from starvoronoi.design.measure import Curve, EvaluationError, build_shell, measure
+from starvoronoi.design.objectives import PROFILE_TARGETS, STRESS_TARGETS, profile_target
+from starvoronoi.design.optimize import Evaluator, OptimizerState, Stop, optimize
+from starvoronoi.design.problem import DesignProblem
+from starvoronoi.mechanics import Homogenization
+
+CHECKPOINT_FORMAT = 1
+PROPERTY_STRAIN = 0.01
+"""Strain of the axis stretch tests whose energies and Poisson's ratios are reported."""
+
+RESUMABLE_CHANGES = (("optimizer", "max_iterations"), ("output", None))
+"""Config entries that may differ when resuming (``None``: the whole table)."""
+
+
+def write_json(path, data):
+    """Write JSON atomically: a temporary file in the same directory, flushed, then renamed over ``path``."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w") as f:
+        json.dump(data, f, indent=1, allow_nan=False)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _comparable(config):
+    out = json.loads(json.dumps(config))
+    for table, key in RESUMABLE_CHANGES:
+        if key is None:
+            out.pop(table, None)
+        else:
+            out.get(table, {}).pop(key, None)
+    return out
+
+
+def _check_resumable(saved, config):
+    a, b = _comparable(saved), _comparable(config)
+    if a != b:
+        tables = sorted(set(a) | set(b))
+        differing = [t for t in tables if a.get(t) != b.get(t)]
+        raise ValueError(f"the configuration differs from the checkpoint's in [{differing[0]}]; resume with the same "
+                         "configuration (only optimizer.max_iterations and [output] may change)")
+
+
+def _jsonable(value):
+    """Floats that JSON can hold (NaN and inf become None)."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    return value
+
+
+def progress_message(state):
+    """One line about the last iteration."""
+    last = state.history[-1]
+    if last["step"] == "start":
+        return f"start: objective {state.objective:.6g} ({last['seconds']:.1f} s)"
+    verdict = "accepted" if last["accepted"] else "rejected"
+    return (f"iteration {state.iteration}: objective {state.objective:.6g} ({last['step']} {verdict}, move "
+            f"{last['move']:.3g}, {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
+
+
+def run_optimization(config, out_dir, resume=False, progress=None, should_stop=None):
+    """Run (or resume) a design optimization job.
+
+    Parameters
+    ----------
+    config : dict or str or Path
+        A configuration (:mod:`.config`) or the path of its TOML file.
+    out_dir : str or Path
+        Output directory (created).
+    resume : bool
+        Continue from ``out_dir/checkpoint.json`` (a fresh start if there is none). Without it, an existing
+        checkpoint is an error, so a finished run is never overwritten by accident.
+    progress : callable, optional
+        ``progress(iteration, objective, message)``, once per iteration (iteration 0 is the start).
+    should_stop : callable, optional
+        ``should_stop() -> bool``, polled every iteration and before every evaluation; True stops cleanly
+        (the checkpoint keeps the last completed iteration, ``result.json`` is written).
+
+    Returns
+    -------
+    dict
+        The contents of ``result.json``.
+
+    Raises
+    ------
+    ValueError
+        Bad configuration (key named), an existing run without ``resume``, or a checkpoint of another
+        configuration.
+    EvaluationError
+        If the initial design cannot be evaluated.
+    """
+    config = validate_config(config) if isinstance(config, dict) else load_config(config)
+    parts = build(config)
+    problem = DesignProblem(parts["space"], parts["objective"], parts["material"], parts["mesh"], parts["newton"])
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    checkpoint = out / "checkpoint.json"
+    state = None
+    if checkpoint.exists():
+        if not resume:
+            raise ValueError(f"{out} already holds a run (checkpoint.json): resume it or choose another directory")
+        saved = json.loads(checkpoint.read_text())
+        if saved.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"{checkpoint} has format {saved.get('format')!r}, expected {CHECKPOINT_FORMAT}")
+        _check_resumable(saved["config"], config)
+        state = OptimizerState.from_dict(saved["state"])
+
+    def on_iteration(current):
+        write_json(checkpoint, {"format": CHECKPOINT_FORMAT, "config": config, "state": _jsonable(current.to_dict())})
+        message = progress_message(current)
+        with (out / "progress.log").open("a") as log:
+            log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {message}\n")
+        if progress is not None:
+            progress(current.iteration, current.objective, message)
+
+    evaluator = Evaluator(problem.evaluate, should_stop)
+    z0 = problem.space.to_unit(problem.space.initial)
+    try:
+        state = optimize(evaluator, z0, parts["optimizer"], state, on_iteration)
+    except Stop:  # stopped before the start was evaluated: nothing to keep
+        result = {"status": "stopped", "stop_reason": "stopped", "name": config["name"], "history": []}
+        write_json(out / "result.json", result)
+        return result
+    result = _jsonable(finish(problem, config, state, out))
+    write_json(out / "result.json", result)
+    return result
+
+
+def finish(problem, config, state, out):
+    """Meshes, measurements and plots of the initial and best designs; the result dictionary."""
+    space = problem.space
+    designs = {"initial": space.from_unit(space.to_unit(space.initial)), "final": space.from_unit(state.z)}
+    k = config["output"]["tiling"]
+    files = {}
+    for label, design in designs.items():
+        shell = build_shell(space, design, problem.mesh)
+        for name, tiles in ((f"{label}.obj", 1), (f"{label}_{k}x{k}x{k}.obj", k)):
+            shell.export(out / name, k=tiles)
+            files[name] = name
+    history = state.history
+    result = {
+        "status": "stopped" if state.stop_reason == "stopped" else "finished",
+        "stop_reason": state.stop_reason,
+        "name": config["name"],
+        "objective": {"type": problem.objective.name, **problem.objective.settings,
+                      "initial": history[0]["objective"], "final": state.objective},
+        "iterations": state.iteration,
+        "evaluations": state.evaluations,
+        "seconds": float(sum(h["seconds"] for h in history)),
+        "history": history,
+        "parameters": {label: design.to_dict() for label, design in designs.items()},
+        "z": state.z.tolist(),
+        "files": files,
+        "config": config,
+    }
+    output = config["output"]
+    if output["plots"]:
+        plots.plot_history(out / "objective_history.png", history)
+        files["objective_history.png"] = "objective_history.png"
+    if result["status"] == "stopped":
+        return result
+    result["properties"] = {label: measured_properties(problem, design) for label, design in designs.items()}
+    result["report"] = {label: objective_figures(problem, design) for label, design in designs.items()}
+    if output["plots"]:
+        files.update(objective_plots(problem, designs, result["report"], out, output))
+    return result
+
+
+def measured_properties(problem, design):
+    """Energies and Poisson's ratios of stretches along x, y, z, Young's moduli, density and mesh facts."""
+    shell = build_shell(problem.space, design, problem.mesh)
+    sim = Homogenization(shell, problem.material, problem.options)
+    axes = np.eye(3)
+    names = "xyz"
+    out = {"relative_density": shell.relative_density(problem.material.thickness), "area": shell.area,
+           "vertices": len(shell.vertices), "triangles": len(shell.triangles),
+           "min_angle": shell.quality()["min_angle"], "connectivity": shell.connectivity["message"]}
+    try:
+        out["youngs_moduli"] = dict(zip(names, sim.youngs_modulus(axes).tolist()))
+    except np.linalg.LinAlgError as error:
+        out["youngs_moduli"] = str(error)
+    energies, ratios = {}, {}
+    for i in range(3):
+        r = sim.stretch(axes[i], PROPERTY_STRAIN)
+        energies[names[i]] = r.energy if r.converged else None
+        for j in range(3):
+            if j != i:
+                ratios[f"{names[i]}{names[j]}"] = r.poisson_ratio(axes[j]) if r.converged else None
+    out["stretch_strain"] = PROPERTY_STRAIN
+    out["energies"] = energies
+    out["poisson_ratios"] = ratios
+    return out
+
+
+def objective_figures(problem, design):
+    """The objective's report at a design; for a profile, both the nonlinear and the linear energies at the
+    objective's directions and their correlation (paper Table 4)."""
+    objective = problem.objective
+    try:
+        m = problem.measure(design, gradients=False)
+    except EvaluationError as error:
+        return {"error": str(error)}
+    out = objective.report(m.energies, m.F)
+    out["objective"] = objective.residuals(m.energies, m.F).value
+    if objective.name == "profile":
+        other = problem.measure(design, gradients=False, linear=not objective.linear).energies
+        nonlinear, linear = (m.energies, other) if not objective.linear else (other, m.energies)
+        out["nonlinear"] = objective.report(nonlinear, None)
+        out["linear"] = objective.report(linear, None)
+        out["correlation_with_youngs_modulus"] = float(np.corrcoef(nonlinear, linear)[0, 1])
+    return out
+
+
+def objective_plots(problem, designs, report, out, output):
+    """The objective-specific PNGs; returns ``{name: name}`` of the files written."""
+    objective = problem.objective
+    settings = objective.settings
+    files = {}
+    if objective.name == "profile" and settings["target"] in PROFILE_TARGETS:
+        model = output["surface_model"] or ("linear" if objective.linear else "nonlinear")
+        n_theta = output["surface_resolution"]
+        _, _, grid = plots.hemisphere_grid(n_theta)
+        flat = grid.reshape(-1, 3)
+        unique, inverse = np.unique(np.round(flat, 12), axis=0, return_inverse=True)  # the pole once
+        curves = [Curve(d, (settings["strain"],)) for d in unique]
+        target = profile_target(settings["target"], flat, settings["amplitude"], settings["axis"]).reshape(grid.shape[:2])
+        panels = []
+        for label, design in designs.items():
+            energies = measure(problem.space, design, curves, problem.material, problem.mesh,
+                               linear=model == "linear", gradients=False, options=problem.options).energies
+            fit = report[label][model]
+            points = np.asarray(fit["target"])[:, None] * np.asarray(fit["directions"])
+            panels.append({"title": f"{label} ({model}): RMS {fit['rms_deviation']:.1%}, max {fit['max_deviation']:.1%}",
+                           "surface": energies[inverse.ravel()].reshape(grid.shape[:2]) / fit["scale"],
+                           "target": target, "points": points})
+        plots.plot_profiles(out / "stiffness_profile.png", panels, n_theta)
+        files["stiffness_profile.png"] = "stiffness_profile.png"
+    elif objective.name == "stress_strain":
+        shape = STRESS_TARGETS[settings["target"]]
+
+        def target(eps):
+            return shape(eps, settings["max_strain"], settings["stiffening"], settings["plateau_strain"]) ** 2
+
+        curves = [{"label": label, "energies": np.asarray(report[label]["energies"]), "scale": report[label]["scale"]}
+                  for label in designs if "energies" in report[label]]
+        plots.plot_stress_strain(out / "stress_strain.png", np.asarray(objective.curves[0].strains), target, curves)
+        files["stress_strain.png"] = "stress_strain.png"
+    elif objective.name in ("auxetic_l1", "auxetic_l2"):
+        plots.plot_transverse(out / "transverse_strains.png",
+                              {label: report[label] for label in designs if "strain_y" in report[label]})
+        files["transverse_strains.png"] = "transverse_strains.png"
+    return files
