@@ -211,14 +211,60 @@ _THETA_INPUTS = (0, 1, 2, 4, 6)
 
 @njit(**_KERNEL)
 def membrane_constants(X, ks, nu):
-    """Rest metric ``P (3,)`` and the constant Hessian ``K (3, 3)`` of the membrane energy in the metric.
+    """Rest frame ``b (3,)`` and the constant Hessian ``K (3, 3)`` of the membrane energy in the frame metric.
 
-    The StVK energy is exactly ``U = (p - P)^T K (p - P) / 2`` in the deformed metric ``p``,
-    so ``K`` (from the jets of :func:`_membrane_energy` at rest, times ``k_s``) carries it all.
+    ``b`` maps the edges to the rest-orthonormal frame edges ``f`` (:func:`_frame_edges`),
+    whose metric ``c = (f0.f0, f0.f1, f1.f1)`` is ``(1, 0, 1)`` at rest, so the Green strain
+    is ``(c - (1, 0, 1)) / 2`` componentwise and the StVK energy is exactly
+    ``U = (c - (1, 0, 1))^T K (c - (1, 0, 1)) / 2``, ``K`` of order ``k_s A``. The same energy
+    as :func:`_membrane_energy` of the edge metric, but evaluated without the cancellation
+    that the ill-conditioned edge metric of a needle triangle brings (there its energy's
+    rounding error would dwarf the strain energy of the whole cell's equilibrium search).
+    The frame comes from the edges' cross product, not their metric, for the same reason.
     """
-    P, _ = invariants(_edge_vectors(X), MEMBRANE)
-    u = _membrane_energy(_seeded(P, 0, 3), P, nu)
-    return P, ks * u[1:, 1:]
+    w = _edge_vectors(X)
+    normal = np.empty(3)
+    _cross_into(w[0], w[1], normal)
+    r11 = np.sqrt(_dot(w[0], w[0]))
+    twice_area = np.sqrt(_dot(normal, normal))
+    r12 = _dot(w[0], w[1]) / r11
+    r22 = twice_area / r11
+    b = np.array([1.0 / r11, -r12 / (r11 * r22), 1.0 / r22])
+    unit = np.array([1.0, 0.0, 1.0])
+    u = _membrane_energy(_seeded(unit, 0, 3), unit, nu)  # the frame's triangle has area 1/2
+    return b, (ks * twice_area) * u[1:, 1:]
+
+
+@njit(**_KERNEL)
+def _frame_edges(w, b):
+    """Frame edges ``f0 = b0 w0``, ``f1 = b1 w0 + b2 w1`` (orthonormal at rest, see :func:`membrane_constants`)."""
+    f = np.empty((2, 3))
+    for c in range(3):
+        f[0, c] = b[0] * w[0, c]
+        f[1, c] = b[1] * w[0, c] + b[2] * w[1, c]
+    return f
+
+
+@njit(**_KERNEL)
+def _frame_to_edge_gradient(gf, b):
+    """Gradient over the edges ``(6,)`` from the gradient over the frame edges (the transpose of :func:`_frame_edges`)."""
+    gw = np.empty(6)
+    for c in range(3):
+        gw[c] = b[0] * gf[c] + b[1] * gf[3 + c]
+        gw[3 + c] = b[2] * gf[3 + c]
+    return gw
+
+
+@njit(**_KERNEL)
+def _frame_to_edge_matrix(hf, b):
+    """``L^T hf L`` for the linear map ``f = L w`` of :func:`_frame_edges`: ``(6, 6) -> (6, 6)``."""
+    tmp = np.empty((6, 6))
+    for j in range(6):
+        tmp[:, j] = _frame_to_edge_gradient(hf[:, j], b)
+    out = np.empty((6, 6))
+    for i in range(6):
+        out[i, :] = _frame_to_edge_gradient(tmp[i, :], b)
+    return out
 
 
 @njit(**_KERNEL)
@@ -271,24 +317,33 @@ def _edge_to_vertex_matrix(hw):
 
 
 @njit(**_KERNEL)
-def _invariant_derivatives(x, kind, constants, order):
-    """Energy and its derivatives in the element's deformed invariants.
+def _element_edges(x, kind, constants):
+    """The vectors whose invariants the Newton-time energy takes: the frame edges of a membrane, the edges of a hinge."""
+    w = _edge_vectors(x)
+    return _frame_edges(w, constants[:3]) if kind == MEMBRANE else w
 
-    ``constants`` is ``(P (3), K (3x3))`` flattened for a membrane and ``(theta_rest, weight)``
+
+@njit(**_KERNEL)
+def _invariant_derivatives(x, kind, constants, order):
+    """Energy and its derivatives in the element's deformed invariants (of :func:`_element_edges`).
+
+    ``constants`` is ``(b (3), K (3x3))`` flattened for a membrane and ``(theta_rest, weight)``
     for a hinge. Returns ``(energy, fp (ni,), fpp (ni, ni))``.
     """
-    w = _edge_vectors(x)
+    w = _element_edges(x, kind, constants)
     p, _ = invariants(w, kind)
     ni = p.shape[0]
     fp = np.zeros(ni)
     fpp = np.zeros((ni, ni))
     if kind == MEMBRANE:
+        # Twice the Green strain in the rest-orthonormal frame: c - (1, 0, 1).
+        strain = np.array([p[0] - 1.0, p[1], p[2] - 1.0])
         energy = 0.0
         for a in range(3):
             for b in range(3):
                 fpp[a, b] = constants[3 + 3 * a + b]
-                fp[a] += fpp[a, b] * (p[b] - constants[b])
-            energy += 0.5 * fp[a] * (p[a] - constants[a])
+                fp[a] += fpp[a, b] * strain[b]
+            energy += 0.5 * fp[a] * strain[a]
         return energy, fp, fpp
     if order == 0:
         theta = _dihedral(p[0], p[1], p[2], p[4], p[6])
@@ -316,7 +371,7 @@ def element_energy(x, kind, constants, order):
     kind : int
         ``MEMBRANE`` or ``HINGE``.
     constants : float array
-        The element's rest constants: ``membrane_constants`` as ``(P, K.ravel())`` (12,) or
+        The element's rest constants: ``membrane_constants`` as ``(b, K.ravel())`` (12,) or
         ``hinge_constants`` as ``(theta_rest, weight)`` (2,).
     order : int
         0: energy only; 1: and gradient; 2: and Hessian.
@@ -334,13 +389,17 @@ def element_energy(x, kind, constants, order):
     energy, fp, fpp = _invariant_derivatives(x, kind, constants, order)
     if order == 0:
         return energy, np.zeros(3 * k), np.zeros((3 * k, 3 * k))
-    w = _edge_vectors(x)
+    w = _element_edges(x, kind, constants)
     _, dp = invariants(w, kind)
     gw = _transpose_times(dp, fp)
+    if kind == MEMBRANE:
+        gw = _frame_to_edge_gradient(gw, constants[:3])
     if order == 1:
         return energy, _edge_to_vertex_gradient(gw), np.zeros((3 * k, 3 * k))
     hw = _bilinear(dp, fpp, dp)
     _add_invariant_curvature(hw, w, fp, kind)
+    if kind == MEMBRANE:
+        hw = _frame_to_edge_matrix(hw, constants[:3])
     return energy, _edge_to_vertex_gradient(gw), _edge_to_vertex_matrix(hw)
 
 
@@ -390,9 +449,9 @@ def element_rest_derivatives(x, X, kind, params):
 def element_constants(X, kind, params):
     """The rest constants :func:`element_energy` takes, as one flat array."""
     if kind == MEMBRANE:
-        P, K = membrane_constants(X, params[0], params[1])
+        b, K = membrane_constants(X, params[0], params[1])
         out = np.empty(12)
-        out[:3] = P
+        out[:3] = b
         out[3:] = K.ravel()
         return out
     theta_rest, weight = hinge_constants(X, params[0])

@@ -110,8 +110,9 @@ class StretchResult:
     converged : bool
         Residual below tolerance, reached by full Newton steps with a positive definite
         exact Hessian (factorized at the last iterate or an earlier one of the final
-        contraction, see :class:`NewtonOptions`): a stable equilibrium. Never trust the
-        other fields when False; ``message`` says what happened.
+        contraction), or a last such Newton step below tolerance (see
+        :class:`NewtonOptions`): a stable equilibrium. Never trust the other fields when
+        False; ``message`` says what happened.
     constraint : str
         ``"exact"`` or ``"penalty"``.
     penalty : float
@@ -315,9 +316,13 @@ class Homogenization:
             if order == 0:
                 return energy, None, None
             gradient = ev.gradient
-            hessian = ev.hessian.tocsr()
             if penalty:
                 gradient[t0] += 4.0 * penalty * q[t0] * c
+            if order == 1:
+                gradient[fixed] = 0.0
+                return energy, gradient, None
+            hessian = ev.hessian.tocsr()
+            if penalty:
                 curvature = penalty * (12.0 * q[t0] ** 2 - 4.0 * target)
                 position = hessian.indptr[t0] + np.searchsorted(
                     hessian.indices[hessian.indptr[t0] : hessian.indptr[t0 + 1]], t0
@@ -342,6 +347,22 @@ class Homogenization:
         y = y + anchor[top.component]
         t = np.array([T[i, j] for i, j in VOIGT])
         return np.concatenate([y.ravel(), t])
+
+    def _impose_stretch(self, q, stretch, direction):
+        """``q`` with ``T11 = stretch``, every vertex following the same extra affine map ``I + delta d d^T``.
+
+        Changing ``T11`` alone would move each periodic image by ``delta a`` relative to its
+        source and tear the elements that cross the cell boundary (a short crossing edge
+        by far more than the strain); an affine change of all positions keeps them intact.
+        """
+        t0 = 3 * self._nf
+        top = self.shell_energy.topology
+        delta = stretch - q[t0]
+        offset = self._rest_free - self._rest_free[top.gauge][top.component]  # from the component's fixed vertex
+        q = np.array(q, dtype=np.float64)
+        q[:t0] += delta * np.outer(offset @ direction, direction).ravel()
+        q[t0] = stretch
+        return q
 
     # -------------------------------------------------------------------------------- linear homogenization
 
@@ -448,7 +469,7 @@ class Homogenization:
         q0 = self._linear_guess(d, strain, basis) if initial is None else np.array(initial, dtype=np.float64)
         if q0.shape != (self.shell_energy.n_dofs,):
             raise ValueError(f"initial must have shape ({self.shell_energy.n_dofs},), got {q0.shape}")
-        q0[3 * self._nf] = 1.0 + strain
+        q0 = self._impose_stretch(q0, 1.0 + strain, d)
         fixed = self._fixed_dofs(constraint)
         objective = self._objective(pmat, fixed, penalty if constraint == "penalty" else 0.0, target)
         newton = minimize(objective, q0, self._dof_scale, self._energy_scale, self.options)

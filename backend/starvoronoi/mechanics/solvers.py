@@ -103,7 +103,12 @@ class NewtonOptions:
     ----------
     tolerance : float
         Converged when the scaled gradient's largest entry is at most this (see
-        :func:`minimize`) and the last step used a positive definite exact Hessian.
+        :func:`minimize`) and the last step used a positive definite exact Hessian, or
+        when a Newton step with a positive definite exact Hessian moves no dof by more
+        than this many dof scales and lowers the energy by at most ``tolerance^2``
+        energy scales (then that step is the last). The second test is needed on meshes
+        with needle triangles: their stiffness ``|H|`` puts a rounding floor
+        ``~ |H| ulp(q)`` under the gradient that can lie above any fixed tolerance.
     max_iterations : int
         Newton steps before giving up.
     armijo : float
@@ -163,6 +168,21 @@ class NewtonResult:
     converged: bool
     message: str
     timings: dict = field(default_factory=dict)
+
+
+def _scaled_residual(energy, gradient, dof_scale, energy_scale):
+    """``max |gradient * dof_scale| / energy_scale``, ``inf`` where the energy is not finite."""
+    return float(np.max(np.abs(gradient * dof_scale)) / energy_scale) if np.isfinite(energy) else np.inf
+
+
+def _newton_step_within(step, slope, dof_scale, energy_scale, tolerance):
+    """Whether a Newton step moves every dof by at most ``tolerance`` dof scales and its decrement is below ``tolerance^2``.
+
+    ``-slope = g^T H^-1 g`` is twice the energy above the equilibrium (the Newton
+    decrement); ``tolerance^2 energy_scale`` is what a scaled gradient of ``tolerance``
+    leaves on a Hessian of unit scaled stiffness.
+    """
+    return bool(np.max(np.abs(step) / dof_scale) <= tolerance and -slope <= tolerance**2 * energy_scale)
 
 
 def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
@@ -239,7 +259,7 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
     residual = np.inf
     while True:
         previous = residual
-        residual = float(np.max(np.abs(gradient * dof_scale)) / energy_scale) if np.isfinite(energy) else np.inf
+        residual = _scaled_residual(energy, gradient, dof_scale, energy_scale)
         if not np.isfinite(residual):
             message = "energy or gradient not finite"
             break
@@ -280,6 +300,16 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
         step = -fac.solve(gradient)
         timings["solve"] += time.perf_counter() - start
         slope = float(gradient @ step)
+        if exact and _newton_step_within(step, slope, dof_scale, energy_scale, options.tolerance):
+            # The correction to the equilibrium is below tolerance in every dof and in energy,
+            # though the gradient may not be: it cannot be resolved below ~|H| ulp(q), which
+            # stiff (sliver) elements lift above any fixed tolerance.
+            q = q + step
+            iterations += 1
+            energy, gradient, _ = objective(q, 1, False)
+            residual = _scaled_residual(energy, gradient, dof_scale, energy_scale)
+            converged, message = True, "converged (Newton correction below tolerance)"
+            break
         start = time.perf_counter()
         alpha, accepted = 1.0, False
         # Below this the energy difference drowns in rounding: a positive definite Newton step is trusted.
