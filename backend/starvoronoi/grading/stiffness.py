@@ -293,11 +293,13 @@ def plot_stiffness(coordinates, energies, moduli, path, ranges=None, range_label
     if ranges is not None and len(coordinates):
         ranges = np.clip(np.asarray(ranges, dtype=float), coordinates.min(), coordinates.max())
         labels = range_labels or [f"M{k + 1}" for k in range(len(ranges))]
-        for (lo, hi), label in zip(ranges, labels):
+        for lo, hi in ranges:
             for ax in axes:
                 ax.axvspan(lo, hi, color="0.85", zorder=0)
-            axes[0].annotate(label, ((lo + hi) / 2, 0.97), xycoords=("data", "axes fraction"),
-                             ha="center", va="top")
+        # The metric names as ticks of a top axis, clear of the data.
+        top = axes[0].secondary_xaxis("top")
+        top.set_xticks(ranges.mean(axis=1), labels=list(labels))
+        top.tick_params(length=0)
     axes[1].set_xlabel(f"site position {axis_label}")
     if title:
         figure.suptitle(title)
