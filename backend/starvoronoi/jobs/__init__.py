@@ -22,7 +22,11 @@ parameters listed on each job function in :mod:`.kinds` (unknown keys are errors
 time; a cancel request, EOF on stdin or SIGTERM makes the running job stop at its next check and report
 ``cancelled``. Lengths are in metres, energies in J, stresses in Pa.
 
-Job kinds (:data:`JOB_KINDS`): ``unit_cell``, ``stretch``, ``profile``, ``infill``.
+Job kinds (:data:`JOB_KINDS`, parameters on each function of :mod:`.kinds`): ``unit_cell`` (periodic cell
+shell, tiled), ``stretch`` (deformed positions per strain step), ``profile`` (stiffness profile over
+directions), ``infill`` (bounded or graded diagram of a mesh domain), ``grade`` (a grading configuration
+file, :mod:`starvoronoi.grading`), ``optimize`` (a design run, :mod:`starvoronoi.design`; its ``cancelled``
+event carries the best design so far and the run resumes with ``resume``).
 """
 
 from .kinds import JOB_KINDS

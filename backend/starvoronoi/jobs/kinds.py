@@ -8,11 +8,13 @@ arrays are listed in each function's docstring; the summary holds JSON scalars f
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from starvoronoi.diagram import voronoi
+from starvoronoi import design, grading
 from starvoronoi.geometry.domain import Domain
+from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
 
-from .specs import material_from_spec, metrics_from_spec, number, shell_from_spec, take, vector
+from .protocol import JobCancelled
+from .specs import flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take, vector
 
 
 def tiling(shell, k):
@@ -40,6 +42,21 @@ def _tiles(params):
     return number(params, "tiles", 1, "params", positive=True, integer=True)
 
 
+def _cell_mesh(context, cell, shell, k):
+    """``(files, summary)`` of a cell's tiled shell: the ``mesh`` file of :func:`unit_cell` and its figures."""
+    vertices, triangles, sources, shifts, labels = tiling(shell, k)
+    quality = shell.quality()
+    mesh = context.save("mesh", vertices=vertices, triangles=triangles, labels=labels, sources=sources,
+                        shifts=shifts, sites=cell.sites)
+    return {"mesh": mesh}, {
+        "sites": len(cell.sites), "size": cell.size, "tiles": k,
+        "vertices": len(vertices), "triangles": len(triangles),
+        "cell_vertices": len(shell.vertices), "cell_triangles": len(shell.triangles),
+        "area": shell.area, "connectivity": shell.connectivity["message"],
+        "spanning": shell.connectivity["spanning"], "min_angle": quality["min_angle"],
+        "slivers": quality["slivers"]}
+
+
 def unit_cell(params, inputs, context):
     """A periodic unit cell's shell, tiled ``k x k x k``.
 
@@ -54,17 +71,8 @@ def unit_cell(params, inputs, context):
     cell, shell = shell_from_spec(params.get("cell"))
     context.check()
     context.progress(0.9, f"tiling {k}x{k}x{k}")
-    vertices, triangles, sources, shifts, labels = tiling(shell, k)
-    quality = shell.quality()
-    mesh = context.save("mesh", vertices=vertices, triangles=triangles, labels=labels, sources=sources,
-                        shifts=shifts, sites=cell.sites)
-    return {"files": {"mesh": mesh}, "summary": {
-        "sites": len(cell.sites), "size": cell.size, "tiles": k,
-        "vertices": len(vertices), "triangles": len(triangles),
-        "cell_vertices": len(shell.vertices), "cell_triangles": len(shell.triangles),
-        "area": shell.area, "connectivity": shell.connectivity["message"],
-        "spanning": shell.connectivity["spanning"], "min_angle": quality["min_angle"],
-        "slivers": quality["slivers"]}}
+    files, summary = _cell_mesh(context, cell, shell, k)
+    return {"files": files, "summary": summary}
 
 
 def _strains(params):
@@ -151,9 +159,7 @@ def profile(params, inputs, context):
     count = number(params, "directions", 64, "params", positive=True, integer=True)
     if count < 4:
         raise ValueError(f"params.directions must be at least 4, got {count}")
-    linear = params.get("linear", False)
-    if not isinstance(linear, bool):
-        raise ValueError(f"params.linear must be true or false, got {linear!r}")
+    linear = flag(params, "linear", False, "params")
     target = params.get("target", "mean")
     if target != "mean":
         target = number(params, "target", None, "params", positive=True)
@@ -193,65 +199,188 @@ def _load(inputs, name, keys):
         return [archive[key] for key in keys]
 
 
-def random_sites_in(domain, n, seed, margin):
-    """``n`` uniform random points inside ``domain``, each farther than ``margin`` from its boundary.
+LAYOUT_KEYS = {"random": ("kind", "count", "seed", "min_separation", "clearance"),
+               "lattice": ("kind", "lattice", "cell_size", "origin", "rotation", "jitter", "seed", "clearance")}
 
-    Raises
-    ------
-    ValueError
-        If the domain is too thin to place them after many tries.
+
+def layout_from_spec(spec, domain):
+    """A :class:`~starvoronoi.grading.SiteLayout` in ``domain`` from a layout spec.
+
+    ``{"kind": "random", "count": 20, "seed": 0, "min_separation": null, "clearance": null}`` or
+    ``{"kind": "lattice", "lattice": "bcc", "cell_size": ..., "origin": [0, 0, 0], "rotation": [0, 0, 0],
+    "jitter": 0, "seed": 0, "clearance": null}`` (lengths in the domain's unit, angles in radians;
+    :func:`~starvoronoi.grading.random_layout`, :func:`~starvoronoi.grading.lattice_layout`).
     """
-    rng = np.random.default_rng(seed)
-    lo, hi = domain.bounds
-    found = []
-    count = 0
-    for _ in range(200):
-        points = rng.uniform(lo, hi, (max(64, 4 * n), 3))
-        points = points[domain.contains(points)]
-        if len(points):
-            points = points[domain.distance_to_boundary(points) > margin]
-        found.append(points)
-        count += len(points)
-        if count >= n:
-            return np.vstack(found)[:n]
-    raise ValueError(f"could not place {n} sites inside the domain farther than {margin:.3g} from its boundary")
+    spec = spec or {"kind": "random"}
+    kind = spec.get("kind") if isinstance(spec, dict) else None
+    if kind not in LAYOUT_KEYS:
+        raise ValueError(f"params.layout.kind must be one of {sorted(LAYOUT_KEYS)}, got {kind!r}")
+    spec = take(spec, "params.layout", LAYOUT_KEYS[kind])
+    optional = {key: number(spec, key, None, "params.layout", positive=True)
+                for key in ("min_separation", "clearance") if spec.get(key) is not None}
+    seed = number(spec, "seed", 0, "params.layout", integer=True)
+    if kind == "random":
+        count = number(spec, "count", 20, "params.layout", positive=True, integer=True)
+        return grading.random_layout(domain, count, seed, **optional)
+    return grading.lattice_layout(
+        domain, spec.get("lattice", "bcc"), number(spec, "cell_size", None, "params.layout", positive=True),
+        vector(spec.get("origin", [0.0, 0.0, 0.0]), 3, "params.layout.origin"),
+        vector(spec.get("rotation", [0.0, 0.0, 0.0]), 3, "params.layout.rotation"),
+        number(spec, "jitter", 0.0, "params.layout"), seed, **optional)
+
+
+def field_from_spec(spec, n_sites):
+    """A metric field (or one metric per site) from a field spec.
+
+    ``{"kind": "constant", "metric": spec}`` (random parts drawn per site);
+    ``{"kind": "ranges", "axis": "x", "ranges": [{"lo": null, "hi": -4, "metric": spec}, ...]}`` (paper Eq. 20,
+    null: open end); ``{"kind": "points", "power": 2, "points": [{"at": [x, y, z], "metric": spec}, ...]}``
+    (Shepard blend). Blends need metrics of one shape.
+    """
+    kind = spec.get("kind") if isinstance(spec, dict) else None
+    allowed = {"constant": ("kind", "metric"), "ranges": ("kind", "axis", "ranges"),
+               "points": ("kind", "power", "points")}
+    if kind not in allowed:
+        raise ValueError(f"params.field.kind must be one of {sorted(allowed)}, got {kind!r}")
+    spec = take(spec, "params.field", allowed[kind])
+    if kind == "constant":
+        return metrics_from_spec(spec.get("metric"), n_sites, "params.field.metric")
+    entries = spec.get(kind)
+    if not isinstance(entries, list) or not entries:
+        raise ValueError(f"params.field.{kind} must be a non-empty list")
+    keys = ("lo", "hi", "metric") if kind == "ranges" else ("at", "metric")
+    entries = [take(e, f"params.field.{kind}[{k}]", keys) for k, e in enumerate(entries)]
+    metrics = [metric_from_spec(e.get("metric"), f"params.field.{kind}[{k}].metric") for k, e in enumerate(entries)]
+    if kind == "ranges":
+        ranges = [[-np.inf if e.get("lo") is None else number(e, "lo", None, f"params.field.ranges[{k}]"),
+                   np.inf if e.get("hi") is None else number(e, "hi", None, f"params.field.ranges[{k}]")]
+                  for k, e in enumerate(entries)]
+        axis = spec.get("axis", "x")
+        return grading.AxisRanges(metrics, ranges, axis if isinstance(axis, str) else vector(axis, 3, "params.field.axis"))
+    points = [vector(e.get("at"), 3, f"params.field.points[{k}].at") for k, e in enumerate(entries)]
+    return grading.ControlPoints(points, metrics, number(spec, "power", 2.0, "params.field", positive=True))
 
 
 def infill(params, inputs, context):
-    """The bounded diagram of random sites in a mesh domain.
+    """The (graded) infill of a mesh domain: sites, a metric per site, the bounded diagram, exclusion.
 
-    Inputs: ``domain`` (``vertices (V, 3)`` m, ``faces (F, 3)``: a closed outward triangle mesh).
-    Params: ``n_sites`` (20), ``seed`` (0), ``metric`` (spec; random parts drawn per site), ``margin``
-    (smallest site distance to the boundary, relative to the domain's bounding-box diagonal, 1e-3).
+    Inputs: ``domain`` (``vertices (V, 3)``, ``faces (F, 3)``: a closed outward triangle mesh).
+    Params: ``layout`` (:func:`layout_from_spec`, default 20 random sites), ``field`` (:func:`field_from_spec`,
+    default a constant icosahedron), ``exclusion`` (``"none"``, ``"same_metric"`` or ``"lattice"``, see
+    :mod:`starvoronoi.grading.infill`), ``skin`` (keep the domain boundary, default true). With no exclusion
+    and the skin the result is every cell's closed surface: the plain bounded diagram.
 
-    Files: ``diagram``: ``vertices``, ``interfaces``, ``interface_sites``, ``boundary``, ``boundary_sites``
-    (as on :class:`~starvoronoi.Diagram`), ``sites (n, 3)``.
+    Files: ``infill``: ``vertices (V, 3)``, ``triangles (T, 3)``, ``cells (T,)`` (the first cell of each
+    triangle), ``sites (n, 3)``, ``metric_index (n,)`` (distinct-metric group of each site).
     """
-    params = take(params, "params", ("n_sites", "seed", "metric", "margin"))
-    n = number(params, "n_sites", 20, "params", positive=True, integer=True)
-    seed = number(params, "seed", 0, "params", integer=True)
+    params = take(params, "params", ("layout", "field", "exclusion", "skin"))
     vertices, faces = _load(inputs, "domain", ("vertices", "faces"))
     domain = Domain(vertices, faces)
-    diagonal = float(np.linalg.norm(domain.bounds[1] - domain.bounds[0]))
-    margin = number(params, "margin", 1e-3, "params", positive=True) * diagonal
-    context.progress(0.0, f"placing {n} sites")
-    sites = random_sites_in(domain, n, seed, margin)
-    metrics = metrics_from_spec(params.get("metric"), n, "params.metric")
+    context.progress(0.0, "placing the sites")
+    layout = layout_from_spec(params.get("layout"), domain)
+    field = field_from_spec(params.get("field") or {"kind": "constant"}, len(layout))
     context.check()
-    context.progress(0.1, f"building the diagram of {n} cells")
-    diagram = voronoi(sites, metrics, domain)
-    path = context.save("diagram", vertices=diagram.vertices, interfaces=diagram.interfaces,
-                        interface_sites=diagram.interface_sites, boundary=diagram.boundary,
-                        boundary_sites=diagram.boundary_sites, sites=sites)
-    return {"files": {"diagram": path}, "summary": {
-        "sites": n, "vertices": len(diagram.vertices), "interfaces": len(diagram.interfaces),
-        "boundary": len(diagram.boundary)}}
+    context.progress(0.1, f"building the diagram of {len(layout)} cells")
+    result = grading.graded_infill(domain, layout, field, params.get("exclusion", "none"))
+    context.check()
+    shell = result.shell(skin=flag(params, "skin", True, "params"))
+    path = context.save("infill", vertices=shell.vertices, triangles=shell.triangles,
+                        cells=shell.triangle_cells[:, 0], sites=result.sites, metric_index=result.metric_index)
+    return {"files": {"infill": path}, "summary": {
+        "sites": len(layout), "distinct_metrics": len(result.distinct), "vertices": len(shell.vertices),
+        "triangles": len(shell.triangles), "excluded": int(result.excluded.sum())}}
 
+
+def grade(params, inputs, context):
+    """A grading run from a configuration file (:func:`starvoronoi.grading.run_grading`).
+
+    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.config`). Inputs: ``domain`` (optional; as for
+    :func:`infill`), replacing the configuration's domain. The run's files stay in ``out_dir``.
+
+    Files: ``infill`` (as for :func:`infill`, from the run's ``shell.obj`` and ``sites.npz``, plus each site's
+    pointwise stiffness ``energy (n,)`` in J, NaN where not computed), ``result`` (``result.json``).
+    """
+    params = take(params, "params", ("config_file",))
+    config = grading.load_config(params.get("config_file") or "")
+    if "domain" in inputs:
+        path = context.out_dir / "domain.obj"
+        write_mesh(path, *_load(inputs, "domain", ("vertices", "faces")))
+        config["domain"] = {"mesh": str(path), "scale": 1.0, "translate": [0.0, 0.0, 0.0]}
+    if "obj" not in config["infill"]["formats"]:
+        config["infill"]["formats"].append("obj")
+    summary = grading.run_grading(config, context.out_dir, should_stop=context.should_stop,
+                                  progress=lambda step, total, message: context.progress(
+                                      step / total, message, step=step, total=total))
+    if summary["status"] == "stopped":
+        raise JobCancelled()
+    vertices, triangles, cells = read_mesh(summary["files"]["shell_obj"], return_labels=True)
+    with np.load(summary["files"]["sites"]) as sites:
+        path = context.save("infill", vertices=vertices, triangles=triangles, cells=cells, sites=sites["sites"],
+                            metric_index=sites["metric_index"], energy=sites["energy"])
+    return {"files": {"infill": path, "result": summary["files"]["result"]},
+            "summary": {"name": summary["name"], **summary["counts"], "out_dir": summary["out_dir"]}}
+
+
+def _design_cell_spec(config, final, cell):
+    """The cell spec (:mod:`.specs`) of a design run's final parameters and its built (wrapped) ``cell``."""
+    mesh = config["mesh"]
+    names = config["cell"]["metric"]
+    names = names if isinstance(names, list) else [names] * len(cell.sites)
+    size = cell.size
+    return {
+        "sites": cell.sites.tolist(),
+        "size": size,
+        "metric": [{"shape": name, "euler": e, "radii": r} for name, e, r in zip(names, final["euler"], final["radii"])],
+        "exclude_self": mesh["exclude_self"],
+        "target_edge_length": mesh["target_edge_length"] * size or None,
+        "merge_tolerance": mesh["merge_tolerance"] or None,
+    }
+
+
+def optimize(params, inputs, context):
+    """An inverse-design run (:func:`starvoronoi.design.run_optimization`) and the mesh of its best design.
+
+    Params: ``config`` (a design configuration as a dict) or ``config_file`` (TOML), ``resume`` (continue
+    the run in ``out_dir``), ``tiles`` (k of the mesh). Progress once per iteration. A cancel stops the run
+    cleanly (checkpoint kept, resumable) and the ``cancelled`` event carries the best design so far.
+
+    Files: ``mesh`` (as for :func:`unit_cell`, of the final design), ``result`` (``result.json``).
+    Summary: status, objective before and after, iterations, ``cell`` (the final design as a cell spec).
+    """
+    params = take(params, "params", ("config", "config_file", "resume", "tiles"))
+    if ("config" in params) == ("config_file" in params):
+        raise ValueError("params: give exactly one of config (a dict) or config_file (a TOML path)")
+    config = design.validate_config(params["config"]) if "config" in params else design.load_config(
+        params["config_file"])
+    k = _tiles(params)
+    iterations = config["optimizer"]["max_iterations"]
+    result = design.run_optimization(
+        config, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
+        progress=lambda iteration, objective, message: context.progress(
+            min(iteration / max(iterations, 1), 1.0), message, iteration=iteration, objective=objective))
+    if "parameters" not in result:  # stopped before the first evaluation
+        raise JobCancelled()
+    final = result["parameters"]["final"]
+    parts = design.build(config)
+    cell = parts["space"].cell(design.Design(np.array(final["sites"]), np.array(final["euler"]),
+                                             tuple(np.array(r) for r in final["radii"])))
+    shell = parts["mesh"].build(cell)
+    spec = _design_cell_spec(config, final, cell)
+    files, summary = _cell_mesh(context, cell, shell, k)
+    files["result"] = str(context.out_dir / "result.json")
+    summary.update(status=result["status"], stop_reason=result["stop_reason"], iterations=result["iterations"],
+                   objective_initial=result["objective"]["initial"], objective_final=result["objective"]["final"],
+                   cell=spec, out_dir=str(context.out_dir))
+    if result["status"] == "stopped":
+        raise JobCancelled({"files": files, "summary": summary})
+    return {"files": files, "summary": summary}
 
 JOB_KINDS = {
     "unit_cell": unit_cell,
     "stretch": stretch,
     "profile": profile,
     "infill": infill,
+    "grade": grade,
+    "optimize": optimize,
 }
 """Job kind -> function."""

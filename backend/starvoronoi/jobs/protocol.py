@@ -25,7 +25,18 @@ USER_ERRORS = (ValueError, FileNotFoundError, np.linalg.LinAlgError)
 
 
 class JobCancelled(Exception):
-    """Raised inside a job by :meth:`JobContext.check` once a stop was requested."""
+    """Raised inside a job once a stop was requested (:meth:`JobContext.check`).
+
+    Parameters
+    ----------
+    partial : dict, optional
+        ``{"files": ..., "summary": ...}`` of what the job kept (e.g. the best design so far), sent along
+        with the ``cancelled`` event.
+    """
+
+    def __init__(self, partial=None):
+        super().__init__("cancelled")
+        self.partial = partial or {}
 
 
 class JobContext:
@@ -110,10 +121,9 @@ def run(request, emit, stop):
         context = JobContext(job, out_dir, emit, stop)
         emit({"event": "started", "job": job, "kind": kind, "out_dir": str(context.out_dir)})
         result = JOB_KINDS[kind](request.get("params") or {}, request.get("inputs") or {}, context)
-        context.check()
         emit({"event": "result", "job": job, **result})
-    except JobCancelled:
-        emit({"event": "cancelled", "job": job})
+    except JobCancelled as cancelled:
+        emit({"event": "cancelled", "job": job, **cancelled.partial})
     except USER_ERRORS as error:
         emit({"event": "error", "job": job, "type": type(error).__name__, "message": str(error)})
     except Exception as error:  # a bug: the client shows the message, the traceback goes along

@@ -6,17 +6,21 @@ silently falls back to a default. Lengths are in metres, angles in radians.
 Metric spec::
 
     {"shape": "icosahedron",      # a library shape of sv.Metric
-     "euler": [0, 0, 0],          # one rotation for every site, or "random" (one per site, seeded)
-     "radii": null,               # null (all 1), a list of V radii, or {"random": [lo, hi]} (per site)
+     "euler": [0, 0, 0],          # rotation (Metric.rotated), or "random": one per site, seeded
+     "radii": null,               # null (all 1), a list of V radii, or {"random": [lo, hi]}: per site, seeded
+     "scale": [1, 1, 1],          # radius of vertex k times |diag(scale) u_k| (u_k its unit direction),
+                                  # applied before the rotation: stretches the metric along its axes
      "seed": 0}
 
 Cell spec::
 
-    {"lattice": "bcc", "n_sites": 3, "size": 0.01, "seed": 0, "min_separation": 0.05,
-     "metric": {...}, "exclude_self": true, "target_edge_length": null, "merge_tolerance": null}
+    {"lattice": "bcc",            # "sc", "bcc", "fcc" or "random"; or "sites": [[x, y, z], ...] instead
+     "n_sites": 3, "seed": 0, "min_separation": 0.05,    # random lattices only
+     "size": 0.01,
+     "metric": {...},             # one metric spec for every site, or a list of one per site
+     "exclude_self": true, "target_edge_length": null, "merge_tolerance": null}
 
-``n_sites``, ``seed`` and ``min_separation`` are read for ``lattice = "random"`` only. Material spec:
-``{"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4}`` (Pa, -, m).
+Material spec: ``{"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4}`` (Pa, -, m).
 """
 
 import numpy as np
@@ -27,10 +31,13 @@ from starvoronoi.periodic import UnitCell, lattices
 
 METRIC_SHAPES = ("tetrahedron", "octahedron", "cube", "icosahedron", "subdivided_octahedron")
 LATTICES = ("sc", "bcc", "fcc", "random")
+METRIC_KEYS = ("shape", "euler", "radii", "scale", "seed")
+CELL_KEYS = ("lattice", "sites", "n_sites", "size", "seed", "min_separation", "metric", "exclude_self",
+             "target_edge_length", "merge_tolerance")
 
 
 def take(spec, name, allowed):
-    """``spec`` as a dict after checking that it has no key outside ``allowed``.
+    """``spec`` as a dict after checking that it has no key outside ``allowed`` (None: empty).
 
     Raises
     ------
@@ -59,6 +66,14 @@ def number(spec, key, default, name, positive=False, integer=False):
     return int(value) if integer else float(value)
 
 
+def flag(spec, key, default, name):
+    """A boolean from ``spec[key]``."""
+    value = spec.get(key, default)
+    if not isinstance(value, bool):
+        raise ValueError(f"{name}.{key} must be true or false, got {value!r}")
+    return value
+
+
 def vector(value, length, name):
     """A finite float array of ``length`` entries."""
     array = np.asarray(value, dtype=float) if isinstance(value, (list, tuple)) else None
@@ -68,80 +83,96 @@ def vector(value, length, name):
 
 
 def metrics_from_spec(spec, n_sites, name="metric"):
-    """One :class:`Metric` per site from a metric spec (module docstring).
+    """``n_sites`` metrics from one metric spec (module docstring); random parts are drawn per site.
 
     Returns
     -------
     list of Metric
-        ``n_sites`` metrics (the same object repeated when nothing is random).
+        The same object repeated when nothing is random.
     """
-    spec = take(spec, name, ("shape", "euler", "radii", "seed"))
+    spec = take(spec, name, METRIC_KEYS)
     shape = spec.get("shape", "icosahedron")
     if shape not in METRIC_SHAPES:
         raise ValueError(f"{name}.shape must be one of {METRIC_SHAPES}, got {shape!r}")
     base = getattr(Metric, shape)()
     nv = len(base.vertices)
     rng = np.random.default_rng(number(spec, "seed", 0, name, integer=True))
+    stretch = np.ones(nv)
+    if "scale" in spec:  # only then: |u_k| is 1 up to rounding, and explicit radii should stay exact
+        scale = vector(spec["scale"], 3, f"{name}.scale")
+        if not np.all(scale > 0):
+            raise ValueError(f"{name}.scale must be positive, got {scale.tolist()}")
+        stretch = np.linalg.norm(base.directions * scale, axis=1)
     radii = spec.get("radii")
     euler = spec.get("euler", [0.0, 0.0, 0.0])
-    if isinstance(radii, dict):
+    random_radii, random_euler = isinstance(radii, dict), isinstance(euler, str)
+    if random_radii:
         bounds = vector(take(radii, f"{name}.radii", ("random",)).get("random"), 2, f"{name}.radii.random")
         if not 0 < bounds[0] <= bounds[1]:
             raise ValueError(f"{name}.radii.random must be [lo, hi] with 0 < lo <= hi, got {bounds.tolist()}")
-        radii_of = [rng.uniform(bounds[0], bounds[1], nv) for _ in range(n_sites)]
+        radii_of = [stretch * rng.uniform(bounds[0], bounds[1], nv) for _ in range(n_sites)]
     else:
         fixed = np.ones(nv) if radii is None else vector(radii, nv, f"{name}.radii ({shape} has {nv} vertices)")
-        radii_of = [fixed] * n_sites
-    if euler == "random":
+        radii_of = [stretch * fixed] * n_sites
+    if random_euler:
+        if euler != "random":
+            raise ValueError(f'{name}.euler must be 3 angles or "random", got {euler!r}')
         euler_of = [rng.uniform(0.0, 2.0 * np.pi, 3) for _ in range(n_sites)]
     else:
         euler_of = [vector(euler, 3, f"{name}.euler")] * n_sites
-    if not isinstance(radii, dict) and euler != "random":
+    if not (random_radii or random_euler):
         return [base.with_radii(radii_of[0]).rotated(euler_of[0])] * n_sites
     return [base.with_radii(r).rotated(e) for r, e in zip(radii_of, euler_of)]
 
 
-CELL_KEYS = ("lattice", "n_sites", "size", "seed", "min_separation", "metric", "exclude_self",
-             "target_edge_length", "merge_tolerance")
+def metric_from_spec(spec, name="metric"):
+    """One metric from a metric spec (random parts drawn once, seeded)."""
+    return metrics_from_spec(spec, 1, name)[0]
 
 
 def cell_sites(spec):
     """Site positions ``(n, 3)`` (m) and the cell size of a cell spec."""
     spec = take(spec, "cell", CELL_KEYS)
+    size = number(spec, "size", 0.01, "cell", positive=True)
+    if "sites" in spec:
+        if "lattice" in spec:
+            raise ValueError("cell: give either lattice or sites, not both")
+        sites = np.asarray(spec["sites"], dtype=float) if isinstance(spec["sites"], list) else None
+        if sites is None or sites.ndim != 2 or sites.shape[1:] != (3,):
+            raise ValueError(f"cell.sites must be a list of [x, y, z] positions, got {spec['sites']!r}")
+        return sites, size
     lattice = spec.get("lattice", "bcc")
     if lattice not in LATTICES:
         raise ValueError(f"cell.lattice must be one of {LATTICES}, got {lattice!r}")
-    size = number(spec, "size", 0.01, "cell", positive=True)
     if lattice == "random":
         n = number(spec, "n_sites", 3, "cell", positive=True, integer=True)
         separation = number(spec, "min_separation", 0.05, "cell", positive=True)
-        sites = lattices.random_sites(n, size, number(spec, "seed", 0, "cell", integer=True), separation)
-    else:
-        sites = getattr(lattices, f"{lattice}_sites")(size)
-    return sites, size
+        return lattices.random_sites(n, size, number(spec, "seed", 0, "cell", integer=True), separation), size
+    return getattr(lattices, f"{lattice}_sites")(size), size
 
 
 def cell_from_spec(spec):
     """The :class:`UnitCell` of a cell spec."""
     sites, size = cell_sites(spec)
-    return UnitCell(sites, metrics_from_spec(spec.get("metric"), len(sites), "cell.metric"), size)
+    metric = spec.get("metric")
+    if isinstance(metric, list):
+        if len(metric) != len(sites):
+            raise ValueError(f"cell.metric lists {len(metric)} metric specs for {len(sites)} sites")
+        metrics = [metric_from_spec(m, f"cell.metric[{k}]") for k, m in enumerate(metric)]
+    else:
+        metrics = metrics_from_spec(metric, len(sites), "cell.metric")
+    return UnitCell(sites, metrics, size)
 
 
 def shell_from_spec(spec):
     """``(cell, shell)``: the cell of a cell spec and its :class:`ShellMesh`."""
     spec = take(spec, "cell", CELL_KEYS)
     cell = cell_from_spec(spec)
-    edge = spec.get("target_edge_length")
-    merge = spec.get("merge_tolerance")
-    exclude = spec.get("exclude_self", True)
-    if not isinstance(exclude, bool):
-        raise ValueError(f"cell.exclude_self must be true or false, got {exclude!r}")
-    shell = cell.shell_mesh(
-        exclude_self=exclude,
-        target_edge_length=None if edge is None else number(spec, "target_edge_length", None, "cell", positive=True),
-        merge_tolerance=None if merge is None else number(spec, "merge_tolerance", None, "cell", positive=True),
-    )
-    return cell, shell
+    options = {}
+    for key in ("target_edge_length", "merge_tolerance"):
+        if spec.get(key) is not None:
+            options[key] = number(spec, key, None, "cell", positive=True)
+    return cell, cell.shell_mesh(exclude_self=flag(spec, "exclude_self", True, "cell"), **options)
 
 
 def material_from_spec(spec):
