@@ -45,13 +45,19 @@ EQ20_KNOTS = np.array([-4.0, -0.5, 0.5, 4.0])
 """Eq. 20's range ends on the beam x in [-6, 6]; mapped linearly onto other parts."""
 
 
-def best_of(repeats, function):
-    """``(best time, last result)`` of ``repeats`` calls."""
-    best, result = np.inf, None
+def best_of(repeats, function, cpu=None):
+    """``(best wall time, last result)`` of ``repeats`` calls; the best call's CPU time (all threads of
+    the process) is appended to the list ``cpu`` if given (the machine is shared: wall time includes
+    waiting for a core)."""
+    best, best_cpu, result = np.inf, np.inf, None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = function()
-        best = min(best, time.perf_counter() - start)
+        wall = time.perf_counter() - start
+        if wall < best:
+            best, best_cpu = wall, time.process_time() - start_cpu
+    if cpu is not None:
+        cpu.append(best_cpu)
     return best, result
 
 
@@ -67,7 +73,9 @@ def beam(repeats, with_stiffness):
     t["layout"], layout = best_of(repeats, lambda: build_layout(config["layout"], box))
     field = build_field(config["field"], metrics)
     t["metric field"], site_metrics = best_of(repeats, lambda: field.metrics_at(layout.sites))
-    t["graded diagram"], infill = best_of(repeats, lambda: grading.graded_infill(box, layout, site_metrics))
+    exclusion, cpu = config["infill"]["exclusion"], []
+    t["graded diagram"], infill = best_of(
+        repeats, lambda: grading.graded_infill(box, layout, site_metrics, exclusion), cpu)
     t["ungraded diagram (reference)"], _ = best_of(repeats, lambda: sv.voronoi(layout.sites, metrics["M1"], box))
     t["exclusion + shell"], shell = best_of(repeats, lambda: infill.shell(skin=False))
     sizes = {}
@@ -87,6 +95,7 @@ def beam(repeats, with_stiffness):
         "shell triangles": len(shell.triangles), **sizes, "times (s)": t,
         "graded / ungraded": t["graded diagram"] / t["ungraded diagram (reference)"],
         "graded diagram per cell (ms)": 1e3 * t["graded diagram"] / len(layout),
+        "graded diagram cpu (s)": cpu[0],
     }
     if with_stiffness:
         settings = build_stiffness_settings(config["stiffness"], layout, config["infill"]["exclusion"])
@@ -113,10 +122,12 @@ def part_case(cells, metrics):
 
 def run_part(cells, metrics, repeats):
     part, layout, field = part_case(cells, metrics)
-    seconds, infill = best_of(repeats, lambda: grading.graded_infill(part, layout, field))
+    cpu = []
+    seconds, infill = best_of(repeats, lambda: grading.graded_infill(part, layout, field), cpu)
     shell = infill.shell(skin=True)
     return {"cells": len(layout), "distinct metrics": len(infill.distinct), "time (s)": seconds,
-            "per cell (ms)": 1e3 * seconds / len(layout), "diagram vertices": len(infill.diagram.vertices),
+            "cpu (s)": cpu[0], "per cell (ms)": 1e3 * seconds / len(layout),
+            "diagram vertices": len(infill.diagram.vertices),
             "shell triangles (with skin)": len(shell.triangles)}
 
 
@@ -163,10 +174,11 @@ def main():
         exponent = float(np.polyfit(np.log(n), np.log(seconds), 1)[0])
         figures["scaling"] = {"rows": rows, "exponent": exponent}
         print("\nScaling (holed box, graded along x): time ~ cells^p")
-        print(f"  {'cells':>7s} {'distinct':>9s} {'time (s)':>10s} {'ms/cell':>9s} {'ratio vs first':>15s}")
+        print(f"  {'cells':>7s} {'distinct':>9s} {'time (s)':>10s} {'cpu (s)':>9s} {'ms/cell':>9s} "
+              f"{'ratio vs first':>15s}")
         for r in rows:
-            print(f"  {r['cells']:7d} {r['distinct metrics']:9d} {r['time (s)']:10.3f} {r['per cell (ms)']:9.2f} "
-                  f"{r['per cell (ms)'] / rows[0]['per cell (ms)']:15.2f}")
+            print(f"  {r['cells']:7d} {r['distinct metrics']:9d} {r['time (s)']:10.3f} {r['cpu (s)']:9.3f} "
+                  f"{r['per cell (ms)']:9.2f} {r['per cell (ms)'] / rows[0]['per cell (ms)']:15.2f}")
         print(f"  exponent p = {exponent:.3f}")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1))

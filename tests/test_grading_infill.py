@@ -8,7 +8,7 @@ import pytest
 
 import starvoronoi as sv
 from starvoronoi import grading
-from starvoronoi.geometry.shapes import holed_box_domain, l_shape_domain
+from starvoronoi.geometry.shapes import l_shape_domain
 from starvoronoi.io import read_mesh
 
 sys.path.insert(0, os.path.dirname(__file__))

@@ -21,10 +21,12 @@ diagram, exclusion, shell), :mod:`.stiffness` (pointwise homogenized stiffness, 
 
 from .config import build_metric, load_config
 from .fields import AxisRanges, CallableField, ControlPlanes, ControlPoints, blend_metrics, shepard_weights
-from .infill import EXCLUSION_MODES, GradedInfill, ShellSurface, distinct_metrics, excluded_interfaces, graded_infill
+from .infill import (EXCLUSION_MODES, GradedInfill, ShellSurface, distinct_metrics, excluded_interfaces,
+                     graded_infill)
 from .layouts import LATTICE_BASES, SiteLayout, lattice_layout, random_layout
 from .run import run_grading
-from .stiffness import CellStiffness, StiffnessCache, StiffnessSettings, cell_stiffness, plot_stiffness, pointwise_stiffness
+from .stiffness import (CellStiffness, StiffnessCache, StiffnessSettings, cell_stiffness, plot_stiffness,
+                        pointwise_stiffness)
 
 __all__ = [
     "EXCLUSION_MODES",

@@ -2,8 +2,9 @@
 
 The stiffness "at" a site is that of the periodic material made of its metric alone: the unit cell of
 the layout's lattice (:mod:`starvoronoi.periodic.lattices`) with every site carrying the site's metric,
-its shell (with interface exclusion when the infill uses it), and its homogenization (:mod:`starvoronoi.mechanics`). Two numbers
-per metric, both along the direction ``d`` (default the grading axis):
+its shell (with interface exclusion when the infill uses it), and its homogenization
+(:mod:`starvoronoi.mechanics`). Two numbers per metric, both along the direction ``d`` (default the
+grading axis):
 
 - ``energy`` — ``U(d, eps)``: elastic energy per unit cell (J) of the stretch test at strain ``eps``
   (paper Fig. 1 plots it at ``eps = 0.01`` along the horizontal axis);
