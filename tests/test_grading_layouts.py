@@ -137,6 +137,7 @@ def test_random_layout_count_separation_clearance_and_seed():
         ({"rotation": np.diag([1.0, 1.0, -1.0])}, "not orthonormal with determinant"),
         ({"cell_size": 5.0}, "no bcc lattice site"),
         ({"clearance": -1.0}, "clearance must be a positive"),
+        ({"cell_size": 1e-4}, "MAX_LATTICE_POINTS"),
     ],
 )
 def test_bad_lattice_arguments_raise(kwargs, message):
@@ -148,5 +149,6 @@ def test_bad_lattice_arguments_raise(kwargs, message):
 def test_layouts_need_a_domain_object():
     with pytest.raises(ValueError, match="domain must be"):
         grading.lattice_layout(([0, 0, 0], [1, 1, 1]), "sc", 0.5)
-    with pytest.raises(ValueError, match="count must be a positive integer"):
-        grading.random_layout(sv.Box([0, 0, 0], [1, 1, 1]), 0)
+    for count in (0, 2.5, 10**9):
+        with pytest.raises(ValueError, match="count must be an integer in"):
+            grading.random_layout(sv.Box([0, 0, 0], [1, 1, 1]), count)

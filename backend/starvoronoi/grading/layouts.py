@@ -38,6 +38,13 @@ MAX_JITTER = 0.25
 """Largest jitter radius, relative to the cell size: two jittered sites then stay at least
 ``(nearest-neighbour distance - 0.5) * cell size >= 0.2 * cell size`` apart."""
 
+MAX_LATTICE_POINTS = 20_000_000
+"""Largest number of lattice points a layout may enumerate over the domain's bounding box (memory bound:
+a cell size far too small for the part is an error, not a hang)."""
+
+MAX_RANDOM_SITES = 1_000_000
+"""Largest count of a random layout (far beyond what a diagram is built for)."""
+
 MAX_RANDOM_BATCHES = 1000
 """Batches of random candidates drawn before a random layout gives up."""
 
@@ -188,8 +195,8 @@ def lattice_layout(domain, lattice="bcc", cell_size=1.0, origin=(0.0, 0.0, 0.0),
     Raises
     ------
     ValueError
-        Unknown lattice, non-positive cell size, jitter out of range, bad origin/rotation, or no lattice
-        site inside the domain.
+        Unknown lattice, non-positive cell size, jitter out of range, bad origin/rotation, more than
+        ``MAX_LATTICE_POINTS`` lattice points to enumerate, or no lattice site inside the domain.
     """
     _check_domain(domain)
     if lattice not in LATTICE_BASES:
@@ -208,6 +215,12 @@ def lattice_layout(domain, lattice="bcc", cell_size=1.0, origin=(0.0, 0.0, 0.0),
     local = (corners - origin) @ rotation / a
     first = np.floor(local.min(axis=0)).astype(np.int64) - 1
     last = np.ceil(local.max(axis=0)).astype(np.int64) + 1
+    n_points = int(np.prod(last - first + 1)) * len(basis)
+    if n_points > MAX_LATTICE_POINTS:
+        raise ValueError(
+            f"cell_size {a:g} needs {n_points:.3g} lattice points over the domain's bounding box, more than "
+            f"MAX_LATTICE_POINTS = {MAX_LATTICE_POINTS:.3g}: use a larger cell size"
+        )
     ranges = [np.arange(first[k], last[k] + 1) for k in range(3)]
     cells = np.stack(np.meshgrid(*ranges, indexing="ij"), axis=-1).reshape(-1, 1, 3)
     cell_index = np.broadcast_to(cells, (len(cells), len(basis), 3)).reshape(-1, 3)
@@ -269,8 +282,8 @@ def random_layout(domain, count, seed=None, min_separation=None, clearance=None)
         (separation too large for the domain).
     """
     _check_domain(domain)
-    if isinstance(count, bool) or int(count) != count or count < 1:
-        raise ValueError(f"count must be a positive integer, got {count!r}")
+    if isinstance(count, bool) or int(count) != count or not 1 <= count <= MAX_RANDOM_SITES:
+        raise ValueError(f"count must be an integer in [1, {MAX_RANDOM_SITES}], got {count!r}")
     count = int(count)
     spacing = float(np.cbrt(domain.volume / count))
     separation = 0.25 * spacing if min_separation is None else _positive(min_separation, "min_separation")
