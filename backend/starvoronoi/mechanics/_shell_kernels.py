@@ -324,14 +324,12 @@ def _element_edges(x, kind, constants):
 
 
 @njit(**_KERNEL)
-def _invariant_derivatives(x, kind, constants, order):
-    """Energy and its derivatives in the element's deformed invariants (of :func:`_element_edges`).
+def _invariant_derivatives(p, kind, constants, order):
+    """Energy and its derivatives in the element's deformed invariants ``p`` (of :func:`_element_edges`).
 
     ``constants`` is ``(b (3), K (3x3))`` flattened for a membrane and ``(theta_rest, weight)``
     for a hinge. Returns ``(energy, fp (ni,), fpp (ni, ni))``.
     """
-    w = _element_edges(x, kind, constants)
-    p, _ = invariants(w, kind)
     ni = p.shape[0]
     fp = np.zeros(ni)
     fpp = np.zeros((ni, ni))
@@ -386,11 +384,11 @@ def element_energy(x, kind, constants, order):
         ``d^2U/dx^2`` in N/m; zeros for ``order < 2``.
     """
     k = x.shape[0]
-    energy, fp, fpp = _invariant_derivatives(x, kind, constants, order)
+    w = _element_edges(x, kind, constants)
+    p, dp = invariants(w, kind)
+    energy, fp, fpp = _invariant_derivatives(p, kind, constants, order)
     if order == 0:
         return energy, np.zeros(3 * k), np.zeros((3 * k, 3 * k))
-    w = _element_edges(x, kind, constants)
-    _, dp = invariants(w, kind)
     gw = _transpose_times(dp, fp)
     if kind == MEMBRANE:
         gw = _frame_to_edge_gradient(gw, constants[:3])
@@ -558,7 +556,7 @@ def assemble(kind, source, shift, constants, y, F, a, pmat, order, project, bloc
         if order == 0:
             continue
         shifted = _is_shifted(shift[e])
-        B = _lattice_jacobian(shift[e], a, pmat)
+        B = _lattice_jacobian(shift[e], a, pmat) if shifted else np.empty((0, 6))
         for j in range(k):
             for i in range(3):
                 gradient[3 * source[e, j] + i] += g[3 * j + i]

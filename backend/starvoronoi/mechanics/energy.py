@@ -5,7 +5,8 @@ vertices (m) and six strain parameters with ``vec(F) = pmat @ t`` (``pmat`` choo
 ``F`` is parametrized, see :mod:`.homogenization`). The Hessian is a block sparse
 (3x3 blocks) matrix over ``nf + 2`` block nodes, the last two holding ``t``; its
 pattern is fixed once (from the elements' block pairs, sorted and deduplicated: the
-COO-to-CSR step done a single time), and each assembly only adds into the blocks.
+COO-to-CSR step done a single time), and each assembly only adds into the blocks and
+gathers them into the CSR data of that pattern.
 """
 
 from dataclasses import dataclass
@@ -27,14 +28,14 @@ class Evaluation:
         Membrane and bending energies, J.
     gradient : (n_dofs,) float array or None
         ``dU/dq`` (N for positions, J for ``t``).
-    hessian : (n_dofs, n_dofs) scipy.sparse.bsr_matrix or None
-        ``d^2U/dq^2``.
+    hessian : (n_dofs, n_dofs) scipy.sparse.csr_matrix or None
+        ``d^2U/dq^2``, with its fixed pattern (explicit zeros included).
     """
 
     stretch: float
     bend: float
     gradient: np.ndarray = None
-    hessian: sp.bsr_matrix = None
+    hessian: sp.csr_matrix = None
 
     @property
     def energy(self):
@@ -96,10 +97,20 @@ class ShellEnergy:
             pair_codes[kind] = pc
             codes.append(pc[valid])
         unique = np.unique(np.concatenate(codes))
-        rows = unique // nb
-        self._indices = (unique % nb).astype(np.int64)
-        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=nb))]).astype(np.int64)
+        block_row = unique // nb
+        block_col = unique % nb
         self._n_blocks = unique.size
+        # The scalar CSR pattern: row 3 R + i holds, block by block in column order, 3 C + (0, 1, 2).
+        blocks_in_row = np.bincount(block_row, minlength=nb)
+        row_lengths = np.repeat(3 * blocks_in_row, 3)
+        self._indptr = np.concatenate([[0], np.cumsum(row_lengths)]).astype(np.int64)
+        first_block = np.concatenate([[0], np.cumsum(blocks_in_row)])[block_row]
+        blk, i, c = np.meshgrid(np.arange(unique.size), np.arange(3), np.arange(3), indexing="ij")
+        position = self._indptr[3 * block_row[blk] + i] + 3 * (blk - first_block[blk]) + c
+        self._indices = np.empty(9 * unique.size, dtype=np.int64)
+        self._indices[position.ravel()] = (3 * block_col[blk] + c).ravel()
+        # csr data = block data (raveled) gathered in this order.
+        self._gather = np.argsort(position.ravel())
         self._block_map = {}
         for kind, pc in pair_codes.items():
             bm = np.searchsorted(unique, pc)
@@ -145,8 +156,8 @@ class ShellEnergy:
             )
         hessian = None
         if order >= 2:
-            nb = self.n_free + 2
-            hessian = sp.bsr_matrix((data, self._indices, self._indptr), shape=(3 * nb, 3 * nb))
+            n = 3 * (self.n_free + 2)
+            hessian = sp.csr_matrix((data.reshape(-1)[self._gather], self._indices, self._indptr), shape=(n, n))
         return Evaluation(
             stretch=energies[kernels.MEMBRANE],
             bend=energies[kernels.HINGE],
