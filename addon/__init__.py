@@ -1,0 +1,30 @@
+"""starvoronoi for Blender: star-shaped Voronoi metamaterials in the 3D View sidebar (N panel > starvoronoi).
+
+Unit cells, infills of mesh objects (bounded or graded), stretch-test animations and stiffness profiles,
+and inverse design. The computing runs in the starvoronoi backend, in a separate Python process (the
+interpreter is set in the add-on preferences) through the job protocol of ``starvoronoi.jobs``, so
+Blender stays responsive; small jobs may run in Blender's own Python when starvoronoi imports there.
+
+Modules: :mod:`.client` (job protocol client), :mod:`.meshdata` (array work), :mod:`.properties`
+(settings -> job parameters), :mod:`.scene_objects` (results -> Blender data), :mod:`.operators`,
+:mod:`.panels`, :mod:`.preferences`, :mod:`.build` (the extension .zip).
+"""
+
+import bpy
+
+from . import operators, panels, preferences, properties
+
+_CLASSES = preferences.classes + properties.classes + operators.classes + panels.classes
+
+
+def register():
+    for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    properties.register_properties()
+
+
+def unregister():
+    operators.stop_all()
+    properties.unregister_properties()
+    for cls in reversed(_CLASSES):
+        bpy.utils.unregister_class(cls)

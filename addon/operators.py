@@ -1,0 +1,412 @@
+"""Operators ``bpy.ops.starvoronoi.*``.
+
+Every compute operator is a :class:`JobOperator`: ``prepare`` turns the panel settings into a job request,
+the job runs in the backend (:mod:`.client`), and ``apply`` turns its result files into Blender data. From
+the UI (``invoke``) the operator is modal: a window-manager timer polls the job, progress shows in the
+status bar and the panel, Esc or the Cancel button stops it. From scripts and in background mode
+(``execute``) it waits for the job, printing progress. Whatever fails — bad settings, a backend error, a
+vanished backend process — ends as an operator report, never as a traceback only.
+"""
+
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, StringProperty
+
+from . import client, preferences, properties, scene_objects
+
+ACTIVE_JOBS = []
+"""The running jobs, for the panel and the Cancel operator."""
+
+POLL_INTERVAL = 0.1
+"""Seconds between polls of a running job."""
+
+
+def cancel_jobs(job_id=""):
+    """Ask the running jobs (or the one with ``job_id``) to stop; returns how many were asked."""
+    chosen = [job for job in ACTIVE_JOBS if not job_id or job.id == job_id]
+    for job in chosen:
+        job.cancel()
+    return len(chosen)
+
+
+def _redraw(context):
+    for window in context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type in ("VIEW_3D", "STATUSBAR"):
+                area.tag_redraw()
+
+
+class JobOperator:
+    """Mixin of the compute operators (module notes). Subclasses define ``prepare`` and ``apply``."""
+
+    bl_options = {"REGISTER", "UNDO"}
+
+    def prepare(self, context):
+        """``(kind, params, inputs)`` of the job, or raise ``ValueError`` saying what is missing."""
+        raise NotImplementedError
+
+    def apply(self, context, result):
+        """Build Blender data from ``result`` (``files``, ``summary``); return a one-line report."""
+        raise NotImplementedError
+
+    def apply_partial(self, context, result):
+        """What to do with the partial result of a cancelled job (default: nothing); a report or None."""
+        return None
+
+    def out_dir(self, context):
+        """Where the job writes its files; None: a temporary folder removed afterwards."""
+        return None
+
+    # ------------------------------------------------------------------ running
+
+    def _start(self, context):
+        self._work = Path(tempfile.mkdtemp(prefix="starvoronoi-blender-"))
+        try:
+            kind, params, inputs = self.prepare(context)
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            shutil.rmtree(self._work, ignore_errors=True)
+            return False
+        chosen = self.out_dir(context)
+        params = properties.tidy(params)
+        self._job = preferences.start_job(kind, params, inputs, str(chosen or self._work / "out"), context)
+        ACTIVE_JOBS.append(self._job)
+        return True
+
+    def _finish(self, context):
+        job = self._job
+        if job in ACTIVE_JOBS:
+            ACTIVE_JOBS.remove(job)
+        job.close()
+        try:
+            if job.state == client.DONE:
+                try:
+                    message = self.apply(context, job.result)
+                except (ValueError, KeyError, OSError) as error:
+                    self.report({"ERROR"}, f"starvoronoi {job.kind}: could not use the result: {error}")
+                    return {"CANCELLED"}
+                self.report({"INFO"}, f"starvoronoi {job.kind}: {message}")
+                return {"FINISHED"}
+            if job.state == client.CANCELLED:
+                message = self.apply_partial(context, job.result) if job.result.get("files") else None
+                self.report({"WARNING"}, f"starvoronoi {job.kind}: cancelled" + (f"; {message}" if message else ""))
+                return {"FINISHED"} if message else {"CANCELLED"}
+            self.report({"ERROR"}, f"starvoronoi {job.kind}: {job.error}")
+            return {"CANCELLED"}
+        finally:
+            shutil.rmtree(self._work, ignore_errors=True)
+
+    def execute(self, context):
+        if not self._start(context):
+            return {"CANCELLED"}
+        shown = None
+        while self._job.poll() == client.RUNNING:
+            if self._job.message != shown:
+                shown = self._job.message
+                fraction = self._job.fraction
+                print(f"starvoronoi {self._job.kind}: " + (f"{fraction:4.0%} " if fraction is not None else "") + shown)
+            time.sleep(POLL_INTERVAL / 2)
+        return self._finish(context)
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        if not self._start(context):
+            return {"CANCELLED"}
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(POLL_INTERVAL, window=context.window)
+        wm.progress_begin(0.0, 1.0)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self._job.cancel()
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        state = self._job.poll()
+        job = self._job
+        if state == client.RUNNING:
+            context.window_manager.progress_update(job.fraction or 0.0)
+            percent = f"{job.fraction:.0%} " if job.fraction is not None else ""
+            context.workspace.status_text_set(f"starvoronoi {job.kind}: {percent}{job.message}  (Esc: cancel)")
+            _redraw(context)
+            return {"PASS_THROUGH"}
+        self._stop_modal(context)
+        return self._finish(context)
+
+    def cancel(self, context):
+        """Blender cancels the modal operator (e.g. a file is loaded): stop the job."""
+        self._job.cancel()
+        self._stop_modal(context)
+        self._job.close()
+        if self._job in ACTIVE_JOBS:
+            ACTIVE_JOBS.remove(self._job)
+        shutil.rmtree(self._work, ignore_errors=True)
+
+    def _stop_modal(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+        _redraw(context)
+
+
+def _active_cell(context):
+    """The active object and its cell spec; ``ValueError`` if it is not a starvoronoi unit cell."""
+    obj = context.active_object
+    spec = scene_objects.cell_spec_of(obj)
+    if spec is None:
+        raise ValueError("the active object is not a starvoronoi unit cell: build one in the Unit cell panel")
+    return obj, spec
+
+
+class STARVORONOI_OT_unit_cell(JobOperator, bpy.types.Operator):
+    """Build a periodic unit cell's shell and show a k x k x k tiling of it"""
+
+    bl_idname = "starvoronoi.unit_cell"
+    bl_label = "Build unit cell"
+
+    replace: BoolProperty(name="Replace active cell", default=False,
+                          description="Put the new mesh into the active cell object")
+
+    def prepare(self, context):
+        settings = context.scene.starvoronoi.cell
+        self._spec, self._tiles = properties.tidy(settings.spec()), settings.tiles
+        return "unit_cell", {"cell": self._spec, "tiles": self._tiles}, {}
+
+    def apply(self, context, result):
+        settings = context.scene.starvoronoi.cell
+        arrays = scene_objects.load_arrays(result["files"]["mesh"])
+        target = None
+        if self.replace and scene_objects.cell_spec_of(context.active_object) is not None:
+            target = context.active_object
+        name = f"SV cell {settings.lattice} {settings.metric.shape}"
+        scene_objects.cell_object(context, name, arrays, self._spec, self._tiles, settings.display_scale, target)
+        s = result["summary"]
+        return f"{s['vertices']} vertices, {s['triangles']} triangles ({s['sites']} sites); {s['connectivity']}"
+
+
+class STARVORONOI_OT_infill(JobOperator, bpy.types.Operator):
+    """Fill the active mesh object with a bounded Voronoi diagram or a graded infill, baked as a new object"""
+
+    bl_idname = "starvoronoi.infill"
+    bl_label = "Bake infill"
+
+    def prepare(self, context):
+        settings = context.scene.starvoronoi.infill
+        domain = context.active_object
+        use_domain = settings.source == "PANEL" or settings.config_domain == "ACTIVE"
+        inputs = {}
+        if use_domain:
+            if domain is None or domain.type != "MESH":
+                raise ValueError("make the (closed) mesh object to fill the active object")
+            vertices, triangles = scene_objects.domain_arrays(context, domain)
+            inputs["domain"] = str(self._work / "domain.npz")
+            np.savez(inputs["domain"], vertices=vertices, faces=triangles)
+        self._domain_name = domain.name if use_domain else None
+        if settings.source == "CONFIG":
+            if not settings.config_file:
+                raise ValueError("choose a grading config file (TOML)")
+            self._graded = True
+            return "grade", {"config_file": bpy.path.abspath(settings.config_file)}, inputs
+        self._graded = settings.mode == "GRADED"
+        return "infill", properties.infill_params(context.scene), inputs
+
+    def apply(self, context, result):
+        arrays = scene_objects.load_arrays(result["files"]["infill"])
+        name = f"{self._domain_name or result['summary'].get('name', 'part')} infill"
+        scene_objects.infill_object(context, name, arrays, by_metric=self._graded)
+        domain = bpy.data.objects.get(self._domain_name) if self._domain_name else None
+        if domain is not None:
+            domain.display_type = "WIRE"
+        s = result["summary"]
+        cells = s.get("sites")
+        return f"{cells} cells, {len(arrays['vertices'])} vertices, {len(arrays['triangles'])} triangles"
+
+
+class STARVORONOI_OT_stretch_test(JobOperator, bpy.types.Operator):
+    """Stretch test of the active unit cell: one shape key per strain step, keyframed as an animation"""
+
+    bl_idname = "starvoronoi.stretch_test"
+    bl_label = "Stretch test"
+
+    def prepare(self, context):
+        obj, spec = _active_cell(context)
+        self._object_name = obj.name
+        tiles = int(obj.get(scene_objects.TILES_PROPERTY, 1))
+        return "stretch", properties.stretch_params(context.scene.starvoronoi.mechanics, spec, tiles), {}
+
+    def apply(self, context, result):
+        obj = bpy.data.objects.get(self._object_name)
+        if obj is None:
+            raise ValueError(f"the object {self._object_name!r} is gone")
+        arrays = scene_objects.load_arrays(result["files"]["deformation"])
+        positions = arrays["positions"]
+        count = len(obj.data.vertices)
+        if positions.shape[1] != count:
+            raise ValueError(f"{obj.name} has {count} vertices, the backend's cell {positions.shape[1]}: "
+                             "rebuild the cell")
+        rest = np.empty(3 * count, dtype=np.float32)
+        obj.data.vertices.foreach_get("co", rest)
+        gap = float(np.abs(rest.reshape(-1, 3) - arrays["rest"]).max())
+        if gap > 1e-5 * float(np.ptp(arrays["rest"])):
+            raise ValueError(f"{obj.name}'s vertices moved (by up to {gap:.3g} m) since the cell was built: rebuild it")
+        scene = context.scene
+        mechanics = scene.starvoronoi.mechanics
+        keys = scene_objects.add_strain_shape_keys(obj, arrays["strains"], positions, scene.frame_start,
+                                                   mechanics.frame_step)
+        scene.frame_end = scene.frame_start + mechanics.frame_step * len(keys)
+        s = result["summary"]
+        return f"{len(keys)} strain steps up to {arrays['strains'][-1]:.4g}, frames {scene.frame_start}-{scene.frame_end}; {s['message']}"
+
+
+class STARVORONOI_OT_stiffness_profile(JobOperator, bpy.types.Operator):
+    """Stiffness profile of the active unit cell as a sphere mesh scaled by the energy U(d), coloured by
+    the deviation from the target"""
+
+    bl_idname = "starvoronoi.stiffness_profile"
+    bl_label = "Stiffness profile"
+
+    def prepare(self, context):
+        obj, spec = _active_cell(context)
+        self._object_name = obj.name
+        self._location = tuple(obj.matrix_world.translation)
+        self._offset = max(obj.dimensions) if obj.dimensions.length > 0 else 0.0
+        return "profile", properties.profile_params(context.scene.starvoronoi.mechanics, spec), {}
+
+    def apply(self, context, result):
+        mechanics = context.scene.starvoronoi.mechanics
+        arrays = scene_objects.load_arrays(result["files"]["profile"])
+        x, y, z = self._location
+        location = (x + self._offset + 1.5 * mechanics.profile_radius, y, z)
+        scene_objects.profile_object(context, f"{self._object_name} profile", arrays, mechanics.profile_radius,
+                                     location)
+        s = result["summary"]
+        warn = f", {s['not_converged']} directions did not converge" if s["not_converged"] else ""
+        return (f"{s['directions']} directions, U {s['min_energy']:.4g}-{s['max_energy']:.4g} J, deviation from "
+                f"the target rms {s['rms_deviation']:.3g}, max {s['max_deviation']:.3g}{warn}")
+
+
+class STARVORONOI_OT_optimize(JobOperator, bpy.types.Operator):
+    """Run an inverse-design job; the best design becomes a cell object"""
+
+    bl_idname = "starvoronoi.optimize"
+    bl_label = "Optimize"
+
+    def prepare(self, context):
+        settings = context.scene.starvoronoi.optimize
+        if settings.source == "CONFIG":
+            if not settings.config_file:
+                raise ValueError("choose a design config file (TOML)")
+            params = {"config_file": bpy.path.abspath(settings.config_file)}
+        else:
+            params = {"config": settings.config()}
+        params.update(resume=settings.resume, tiles=context.scene.starvoronoi.cell.tiles)
+        return "optimize", params, {}
+
+    def out_dir(self, context):
+        folder = context.scene.starvoronoi.optimize.out_dir
+        return Path(bpy.path.abspath(folder)) if folder else None
+
+    def _cell(self, context, result, what):
+        settings = context.scene.starvoronoi
+        arrays = scene_objects.load_arrays(result["files"]["mesh"])
+        s = result["summary"]
+        target = None
+        if settings.optimize.replace and scene_objects.cell_spec_of(context.active_object) is not None:
+            target = context.active_object
+        scene_objects.cell_object(context, f"SV {settings.optimize.name or 'design'}", arrays, s["cell"], s["tiles"],
+                                  settings.cell.display_scale, target)
+        return (f"{what}: objective {s['objective_initial']:.4g} -> {s['objective_final']:.4g} after "
+                f"{s['iterations']} iterations ({s['stop_reason']})")
+
+    def apply(self, context, result):
+        return self._cell(context, result, "done")
+
+    def apply_partial(self, context, result):
+        return self._cell(context, result, "best design so far")
+
+
+class STARVORONOI_OT_cancel_job(bpy.types.Operator):
+    """Stop the running starvoronoi job(s)"""
+
+    bl_idname = "starvoronoi.cancel_job"
+    bl_label = "Cancel job"
+
+    job_id: StringProperty(name="Job", default="", description="Empty: every running job")
+
+    def execute(self, context):
+        count = cancel_jobs(self.job_id)
+        self.report({"INFO"}, f"asked {count} job(s) to stop" if count else "no job is running")
+        return {"FINISHED"}
+
+
+class STARVORONOI_OT_add_control_point(bpy.types.Operator):
+    """Add an empty at the 3D cursor that controls the graded infill's metric (its rotation and scale
+    turn and stretch the metric there)"""
+
+    bl_idname = "starvoronoi.add_control_point"
+    bl_label = "Add control point"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        empty = scene_objects.new_object(context, "SV control", None)
+        empty.empty_display_type = "SPHERE"
+        empty.empty_display_size = 0.2
+        empty.location = context.scene.cursor.location
+        empty.starvoronoi_control.enabled = True
+        settings = context.scene.starvoronoi.infill
+        settings.mode, settings.field = "GRADED", "EMPTIES"
+        return {"FINISHED"}
+
+
+class STARVORONOI_OT_range_add(bpy.types.Operator):
+    """Add a range to the graded field"""
+
+    bl_idname = "starvoronoi.range_add"
+    bl_label = "Add range"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        settings = context.scene.starvoronoi.infill
+        item = settings.ranges.add()
+        if len(settings.ranges) > 1:
+            previous = settings.ranges[-2]
+            item.lo = (previous.lo if previous.open_hi else previous.hi) + 1.0
+            item.hi = item.lo
+        settings.range_index = len(settings.ranges) - 1
+        return {"FINISHED"}
+
+
+class STARVORONOI_OT_range_remove(bpy.types.Operator):
+    """Remove the selected range"""
+
+    bl_idname = "starvoronoi.range_remove"
+    bl_label = "Remove range"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        settings = context.scene.starvoronoi.infill
+        if 0 <= settings.range_index < len(settings.ranges):
+            settings.ranges.remove(settings.range_index)
+            settings.range_index = max(0, settings.range_index - 1)
+        return {"FINISHED"}
+
+
+classes = (STARVORONOI_OT_unit_cell, STARVORONOI_OT_infill, STARVORONOI_OT_stretch_test,
+           STARVORONOI_OT_stiffness_profile, STARVORONOI_OT_optimize, STARVORONOI_OT_cancel_job,
+           STARVORONOI_OT_add_control_point, STARVORONOI_OT_range_add, STARVORONOI_OT_range_remove)
+
+
+def stop_all():
+    """Cancel and release every running job (on unregister)."""
+    for job in list(ACTIVE_JOBS):
+        job.cancel()
+        job.close()
+    ACTIVE_JOBS.clear()

@@ -1,0 +1,211 @@
+"""The sidebar panels: 3D View > N panel > starvoronoi."""
+
+import bpy
+
+from . import operators, properties, scene_objects
+
+
+class SidebarPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "starvoronoi"
+
+
+def draw_jobs(layout):
+    """A progress bar and a cancel button per running job."""
+    for job in operators.ACTIVE_JOBS:
+        row = layout.row(align=True)
+        percent = f"{job.fraction:.0%} " if job.fraction is not None else ""
+        row.progress(factor=job.fraction or 0.0, type="BAR", text=f"{job.kind}: {percent}{job.message}")
+        row.operator("starvoronoi.cancel_job", text="", icon="CANCEL").job_id = job.id
+
+
+class STARVORONOI_PT_main(SidebarPanel, bpy.types.Panel):
+    bl_label = "starvoronoi"
+
+    def draw(self, context):
+        layout = self.layout
+        if operators.ACTIVE_JOBS:
+            draw_jobs(layout)
+        else:
+            layout.label(text="No job running", icon="CHECKMARK")
+
+
+class STARVORONOI_PT_unit_cell(SidebarPanel, bpy.types.Panel):
+    bl_label = "Unit cell"
+    bl_parent_id = "STARVORONOI_PT_main"
+
+    def draw(self, context):
+        layout = self.layout
+        cell = context.scene.starvoronoi.cell
+        layout.prop(cell, "lattice")
+        if cell.lattice == "random":
+            layout.prop(cell, "n_sites")
+            layout.prop(cell, "seed")
+        layout.prop(cell, "size")
+        box = layout.box()
+        box.label(text="Metric")
+        cell.metric.draw(box)
+        layout.prop(cell, "exclude_self")
+        row = layout.row(align=True)
+        row.prop(cell, "refine")
+        sub = row.row(align=True)
+        sub.active = cell.refine
+        sub.prop(cell, "edge_length")
+        layout.prop(cell, "tiles")
+        layout.prop(cell, "display_scale")
+        row = layout.row(align=True)
+        row.operator("starvoronoi.unit_cell", icon="MESH_ICOSPHERE")
+        if scene_objects.cell_spec_of(context.active_object) is not None:
+            row.operator("starvoronoi.unit_cell", text="Replace", icon="FILE_REFRESH").replace = True
+
+
+class STARVORONOI_UL_ranges(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        lo = "-inf" if item.open_lo else f"{item.lo:g}"
+        hi = "+inf" if item.open_hi else f"{item.hi:g}"
+        layout.label(text=f"M{index + 1}: [{lo}, {hi}]")
+
+
+class STARVORONOI_PT_infill(SidebarPanel, bpy.types.Panel):
+    bl_label = "Infill"
+    bl_parent_id = "STARVORONOI_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        infill = context.scene.starvoronoi.infill
+        active = context.active_object
+        layout.prop(infill, "source", expand=True)
+        if infill.source == "CONFIG":
+            layout.prop(infill, "config_file")
+            layout.prop(infill, "config_domain")
+        else:
+            layout.prop(infill, "mode")
+            layout.prop(infill, "layout_kind")
+            if infill.layout_kind == "random":
+                layout.prop(infill, "count")
+            else:
+                layout.prop(infill, "lattice")
+                layout.prop(infill, "cell_size")
+            layout.prop(infill, "seed")
+            box = layout.box()
+            if infill.mode == "BOUNDED":
+                box.label(text="Metric")
+                infill.metric.draw(box)
+            else:
+                self.draw_field(context, box, infill)
+                layout.prop(infill, "exclusion")
+                layout.prop(infill, "skin")
+        if active is not None and active.type == "EMPTY":
+            box = layout.box()
+            control = active.starvoronoi_control
+            box.prop(control, "enabled", text=f"{active.name}: control point")
+            if control.enabled:
+                row = box.row(align=True)
+                row.prop(control, "random_radii", text="")
+                row.prop(control, "radius_min")
+                row.prop(control, "radius_max")
+                box.prop(control, "seed")
+        target = active.name if active is not None and active.type == "MESH" else "select a closed mesh"
+        layout.label(text=f"Part: {target}")
+        layout.operator("starvoronoi.infill", icon="MOD_REMESH")
+
+    @staticmethod
+    def draw_field(context, box, infill):
+        box.prop(infill.metric, "shape", text="Metric shape")
+        box.prop(infill, "field")
+        if infill.field == "RANGES":
+            box.prop(infill, "axis", expand=True)
+            row = box.row()
+            row.template_list("STARVORONOI_UL_ranges", "", infill, "ranges", infill, "range_index", rows=3)
+            column = row.column(align=True)
+            column.operator("starvoronoi.range_add", text="", icon="ADD")
+            column.operator("starvoronoi.range_remove", text="", icon="REMOVE")
+            if 0 <= infill.range_index < len(infill.ranges):
+                item = infill.ranges[infill.range_index]
+                for bound, flag in (("lo", "open_lo"), ("hi", "open_hi")):
+                    row = box.row(align=True)
+                    row.prop(item, flag, text="", icon="UNLINKED")
+                    sub = row.row(align=True)
+                    sub.active = not getattr(item, flag)
+                    sub.prop(item, bound)
+                item.metric.draw(box, shape=False, random_rotation=False)
+        else:
+            box.prop(infill, "power")
+            box.label(text=f"{len(properties.control_points(context.scene))} control empties")
+            box.operator("starvoronoi.add_control_point", icon="EMPTY_AXIS")
+
+
+class STARVORONOI_PT_mechanics(SidebarPanel, bpy.types.Panel):
+    bl_label = "Mechanics"
+    bl_parent_id = "STARVORONOI_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        mechanics = context.scene.starvoronoi.mechanics
+        cell = context.active_object if scene_objects.cell_spec_of(context.active_object) is not None else None
+        layout.label(text=f"Cell: {cell.name}" if cell else "Make a unit cell the active object",
+                     icon="MESH_ICOSPHERE" if cell else "INFO")
+        box = layout.box()
+        box.label(text="Material")
+        for name in ("youngs_modulus", "poisson_ratio", "thickness"):
+            box.prop(mechanics.material, name)
+        box = layout.box()
+        box.label(text="Stretch test")
+        box.prop(mechanics, "direction")
+        box.prop(mechanics, "max_strain")
+        box.prop(mechanics, "steps")
+        box.prop(mechanics, "frame_step")
+        box.operator("starvoronoi.stretch_test", icon="SHAPEKEY_DATA")
+        box = layout.box()
+        box.label(text="Stiffness profile")
+        box.prop(mechanics, "profile_directions")
+        box.prop(mechanics, "profile_strain")
+        box.prop(mechanics, "profile_linear")
+        box.prop(mechanics, "target")
+        if mechanics.target == "VALUE":
+            box.prop(mechanics, "target_energy")
+        box.prop(mechanics, "profile_radius")
+        box.operator("starvoronoi.stiffness_profile", icon="SPHERE")
+
+
+class STARVORONOI_PT_optimize(SidebarPanel, bpy.types.Panel):
+    bl_label = "Optimize"
+    bl_parent_id = "STARVORONOI_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        optimize = context.scene.starvoronoi.optimize
+        layout.prop(optimize, "source", expand=True)
+        if optimize.source == "CONFIG":
+            layout.prop(optimize, "config_file")
+        else:
+            layout.prop(optimize, "name")
+            layout.prop(optimize, "objective")
+            if optimize.objective == "profile":
+                layout.prop(optimize, "target")
+                if optimize.target != "isotropic":
+                    layout.prop(optimize, "amplitude")
+                layout.prop(optimize, "directions")
+                layout.prop(optimize, "model")
+            else:
+                layout.prop(optimize, "poisson_ratio")
+            layout.prop(optimize, "strain")
+            layout.prop(optimize, "sites")
+            layout.prop(optimize, "shape")
+            layout.prop(optimize, "seed")
+            layout.prop(optimize, "size")
+            layout.prop(optimize, "max_iterations")
+        layout.prop(optimize, "out_dir")
+        layout.prop(optimize, "resume")
+        layout.prop(optimize, "replace")
+        layout.operator("starvoronoi.optimize", icon="PLAY")
+        if operators.ACTIVE_JOBS:
+            draw_jobs(layout)
+
+
+classes = (STARVORONOI_PT_main, STARVORONOI_PT_unit_cell, STARVORONOI_UL_ranges, STARVORONOI_PT_infill,
+           STARVORONOI_PT_mechanics, STARVORONOI_PT_optimize)

@@ -1,0 +1,210 @@
+"""Blender data from job results: mesh objects, attributes, colour material, shape keys and keyframes."""
+
+import json
+
+import bpy
+import numpy as np
+
+from . import meshdata
+
+COLOR_ATTRIBUTE = "sv_color"
+MATERIAL_NAME = "starvoronoi colours"
+CELL_PROPERTY = "starvoronoi_cell"  # JSON cell spec on unit-cell objects, read by the Mechanics operators
+TILES_PROPERTY = "starvoronoi_tiles"
+
+
+def fill_mesh(mesh, vertices, triangles):
+    """Replace ``mesh``'s geometry by ``vertices (n, 3)`` and ``triangles (t, 3)``, exactly (no merging,
+    no clean-up), so its counts equal the backend's."""
+    vertices = np.ascontiguousarray(vertices, dtype=np.float32)
+    triangles = np.ascontiguousarray(triangles, dtype=np.int32)
+    mesh.clear_geometry()
+    mesh.vertices.add(len(vertices))
+    mesh.vertices.foreach_set("co", vertices.ravel())
+    mesh.loops.add(3 * len(triangles))
+    mesh.loops.foreach_set("vertex_index", triangles.ravel())
+    mesh.polygons.add(len(triangles))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(triangles), 3, dtype=np.int32))
+    mesh.update(calc_edges=True)
+    return mesh
+
+
+def set_face_labels(mesh, name, labels):
+    """An integer face attribute."""
+    attribute = mesh.attributes.get(name) or mesh.attributes.new(name, "INT", "FACE")
+    attribute.data.foreach_set("value", np.ascontiguousarray(labels, dtype=np.int32))
+
+
+def set_point_values(mesh, name, values):
+    """A float point attribute."""
+    attribute = mesh.attributes.get(name) or mesh.attributes.new(name, "FLOAT", "POINT")
+    attribute.data.foreach_set("value", np.ascontiguousarray(values, dtype=np.float32))
+
+
+def set_colors(mesh, colors, domain):
+    """The colour attribute (``CORNER`` or ``POINT`` RGBA), made active for display and rendering."""
+    existing = mesh.color_attributes.get(COLOR_ATTRIBUTE)
+    if existing is not None and existing.domain != domain:
+        mesh.color_attributes.remove(existing)
+        existing = None
+    attribute = existing or mesh.color_attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", domain)
+    attribute.data.foreach_set("color", np.ascontiguousarray(colors, dtype=np.float32).ravel())
+    mesh.color_attributes.active_color_name = COLOR_ATTRIBUTE
+    mesh.attributes.default_color_name = COLOR_ATTRIBUTE
+
+
+def color_material():
+    """One shared material showing the colour attribute (Attribute node into the base colour)."""
+    material = bpy.data.materials.get(MATERIAL_NAME)
+    if material is not None:
+        return material
+    material = bpy.data.materials.new(MATERIAL_NAME)
+    material.use_nodes = True
+    nodes = material.node_tree.nodes
+    shader = nodes.get("Principled BSDF") or nodes.new("ShaderNodeBsdfPrincipled")
+    attribute = nodes.new("ShaderNodeAttribute")
+    attribute.attribute_name = COLOR_ATTRIBUTE
+    attribute.location = (shader.location.x - 300, shader.location.y)
+    material.node_tree.links.new(attribute.outputs["Color"], shader.inputs["Base Color"])
+    material.use_backface_culling = False
+    return material
+
+
+def new_object(context, name, mesh):
+    """A new object of ``mesh`` in the active collection, selected and active."""
+    obj = bpy.data.objects.new(name, mesh)
+    context.collection.objects.link(obj)
+    for other in context.selected_objects:
+        other.select_set(False)
+    obj.select_set(True)
+    context.view_layer.objects.active = obj
+    return obj
+
+
+def colored_mesh(name, vertices, triangles, color_labels):
+    """A mesh whose faces get the palette colour of their label, with the shared colour material."""
+    mesh = fill_mesh(bpy.data.meshes.new(name), vertices, triangles)
+    set_colors(mesh, meshdata.corner_colors(meshdata.label_colors(color_labels)), "CORNER")
+    mesh.materials.append(color_material())
+    return mesh
+
+
+def cell_object(context, name, arrays, cell_spec, tiles, scale, target=None):
+    """The object of a ``unit_cell`` result (``mesh`` archive arrays): new, or ``target``'s mesh replaced.
+
+    Faces carry ``sv_site`` (the lower site they separate) and its colour; the object keeps the cell spec
+    so that Mechanics can rebuild the same cell.
+    """
+    mesh = colored_mesh(name, arrays["vertices"], arrays["triangles"], arrays["labels"])
+    set_face_labels(mesh, "sv_site", arrays["labels"])
+    if target is None:
+        obj = new_object(context, name, mesh)
+    else:
+        old = target.data
+        if target.data.shape_keys is not None:
+            target.shape_key_clear()
+        target.data = mesh
+        if old.users == 0:
+            bpy.data.meshes.remove(old)
+        obj = target
+    obj.scale = (scale, scale, scale)
+    obj[CELL_PROPERTY] = json.dumps(cell_spec)
+    obj[TILES_PROPERTY] = int(tiles)
+    return obj
+
+
+def cell_spec_of(obj):
+    """The cell spec stored on a unit-cell object, or None."""
+    text = obj.get(CELL_PROPERTY) if obj is not None else None
+    return json.loads(text) if text else None
+
+
+def add_strain_shape_keys(obj, strains, positions, frame_start, frame_step):
+    """One shape key per strain step, keyframed so that the animation runs through the steps.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        Its mesh has the rest positions; ``positions (s, nv, 3)`` must have its vertex count.
+    strains : (s,) array
+    positions : (s, nv, 3) array
+        Deformed vertex positions, mesh coordinates.
+    frame_start, frame_step : int
+        The rest shape at ``frame_start``, step ``i`` at ``frame_start + (i + 1) frame_step``.
+
+    Returns
+    -------
+    list of bpy.types.ShapeKey
+    """
+    if obj.data.shape_keys is not None:
+        obj.shape_key_clear()
+    obj.shape_key_add(name="Basis", from_mix=False)
+    keys = []
+    for strain, co in zip(strains, positions):
+        key = obj.shape_key_add(name=f"strain {strain:.4g}", from_mix=False)
+        key.data.foreach_set("co", np.ascontiguousarray(co, dtype=np.float32).ravel())
+        key.slider_min, key.slider_max = 0.0, 1.0
+        keys.append(key)
+    frames = [frame_start] + meshdata.strain_frames(len(keys), frame_start, frame_step)
+    for key, weights in zip(keys, meshdata.shape_key_weights(len(keys))):
+        for frame, value in zip(frames, weights):
+            key.value = value
+            key.keyframe_insert("value", frame=frame)
+    for fcurve in action_fcurves(obj.data.shape_keys.animation_data.action):
+        for point in fcurve.keyframe_points:
+            point.interpolation = "LINEAR"
+    return keys
+
+
+def action_fcurves(action):
+    """The F-curves of an action (slotted actions of Blender 4.4+, or the older flat list)."""
+    layers = getattr(action, "layers", None)
+    if layers:
+        return [fc for layer in layers for strip in layer.strips for bag in strip.channelbags for fc in bag.fcurves]
+    return list(action.fcurves)
+
+
+def profile_object(context, name, arrays, radius, location):
+    """The stiffness-profile mesh: unit directions scaled by ``radius U / max U``, coloured by deviation
+    from the target (blue softer, red stiffer), with ``sv_energy`` (J) and ``sv_deviation`` point attributes."""
+    vertices = meshdata.profile_vertices(arrays["directions"], arrays["energy"], radius)
+    mesh = fill_mesh(bpy.data.meshes.new(name), vertices, arrays["triangles"])
+    set_point_values(mesh, "sv_energy", arrays["energy"])
+    set_point_values(mesh, "sv_deviation", arrays["deviation"])
+    set_colors(mesh, meshdata.diverging_colors(arrays["deviation"]), "POINT")
+    mesh.materials.append(color_material())
+    obj = new_object(context, name, mesh)
+    obj.location = location
+    return obj
+
+
+def infill_object(context, name, arrays, by_metric):
+    """The object of an ``infill``/``grade`` result: faces labelled ``sv_cell`` and ``sv_metric`` (the
+    distinct metric of the face's cell), coloured by cell or, for graded infills, by metric."""
+    cells = arrays["cells"]
+    metric = arrays["metric_index"][cells]
+    mesh = colored_mesh(name, arrays["vertices"], arrays["triangles"], metric if by_metric else cells)
+    set_face_labels(mesh, "sv_cell", cells)
+    set_face_labels(mesh, "sv_metric", metric)
+    return new_object(context, name, mesh)
+
+
+def domain_arrays(context, obj):
+    """World-space ``(vertices, triangles)`` of a mesh object as evaluated (modifiers applied), triangulated."""
+    evaluated = obj.evaluated_get(context.evaluated_depsgraph_get())
+    mesh = evaluated.to_mesh()
+    try:
+        mesh.calc_loop_triangles()
+        vertices = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+        mesh.vertices.foreach_get("co", vertices)
+        triangles = np.empty(3 * len(mesh.loop_triangles), dtype=np.int32)
+        mesh.loop_triangles.foreach_get("vertices", triangles)
+    finally:
+        evaluated.to_mesh_clear()
+    return meshdata.world_triangles(vertices.reshape(-1, 3), triangles.reshape(-1, 3), np.array(obj.matrix_world))
+
+
+def load_arrays(path):
+    """All arrays of an ``.npz`` file, read into memory."""
+    with np.load(path) as archive:
+        return {key: archive[key] for key in archive.files}
