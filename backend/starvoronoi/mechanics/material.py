@@ -48,6 +48,20 @@ class Material:
         return self.youngs_modulus * self.thickness / (2.0 * (1.0 - self.poisson_ratio**2))
 
     @property
+    def flexural_rigidity(self):
+        """The Kirchhoff plate's ``D = E h^3 / (12 (1 - nu^2))`` in J (cylindrical bending: ``D kappa^2 / 2`` per area)."""
+        return self.youngs_modulus * self.thickness**3 / (12.0 * (1.0 - self.poisson_ratio**2))
+
+    @property
     def bending_stiffness(self):
-        """``k_b = E h^3 / (24 (1 - nu^2))`` in J (paper Eq. 7)."""
-        return self.youngs_modulus * self.thickness**3 / (24.0 * (1.0 - self.poisson_ratio**2))
+        """``k_b = E h^3 / (24 (1 - nu^2)) = D / 2`` in J (paper Eq. 7), the hinge energy's coefficient.
+
+        As the paper (and Grinspun et al. 2003, whose ``|e| / h_e`` is the ``3 L^2 / A`` weight)
+        has it. The hinge sum then tends to ``k_b (12 H^2 - 8 K)`` per area on an inscribed
+        equilateral mesh in any orientation: ``D (2H)^2 / 2`` on a sphere, but ``3 D kappa^2 / 2``,
+        three times the plate, on a cylinder (so does a ruled grid bent across its rulings;
+        ``tests/test_mechanics_bending.py``).
+        Kept so that results reproduce the paper's; walls are stiffer in bending than a
+        Kirchhoff plate of thickness ``h``.
+        """
+        return 0.5 * self.flexural_rigidity
