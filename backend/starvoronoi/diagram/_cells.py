@@ -16,16 +16,16 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
-from ._polytope import box_polytope, clip
+from ._polytope import box_polytope, clip, clip_workspace
 
 @njit(cache=True)
-def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol):
+def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol, workspace):
     """Clip to the inside (or the outside) of one cone separator of a site."""
     n = sep_normal
     off = n[0] * site[0] + n[1] * site[1] + n[2] * site[2]
     if keep_inside:  # inside: n . (x - c) >= 0
-        return clip(poly, -n, off, sep_id, tol)
-    return clip(poly, n, -off, sep_id, tol)
+        return clip(poly, -n, off, sep_id, tol, workspace)
+    return clip(poly, n, -off, sep_id, tol, workspace)
 
 
 @njit(cache=True)
@@ -50,13 +50,15 @@ def _piece_extent(pos, site, grad):
 
 
 @njit(cache=True)
-def _outside_cone(pos, site, sep_normal, tol):
-    """Whether all vertices lie outside (or on) one separator of a cone: then the piece misses the cone."""
+def _outside_cone(pos, sites, k, cone_sep_normal, h, tol):
+    """Whether all vertices lie outside (or on) one separator of cone ``h`` of site ``k``: then the piece
+    misses the cone."""
     for e in range(3):
-        n = sep_normal[e]
         outside = True
         for v in range(pos.shape[0]):
-            if n[0] * (pos[v, 0] - site[0]) + n[1] * (pos[v, 1] - site[1]) + n[2] * (pos[v, 2] - site[2]) > tol:
+            if cone_sep_normal[h, e, 0] * (pos[v, 0] - sites[k, 0]) \
+                    + cone_sep_normal[h, e, 1] * (pos[v, 1] - sites[k, 1]) \
+                    + cone_sep_normal[h, e, 2] * (pos[v, 2] - sites[k, 2]) > tol:
                 outside = False
                 break
         if outside:
@@ -65,7 +67,8 @@ def _outside_cone(pos, site, sep_normal, tol):
 
 
 @njit(cache=True)
-def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h):
+def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h,
+              workspace):
     """Remove from a piece the convex region ``R = {normals[s] . x + offsets[s] >= 0 for s < n}``.
 
     What remains is cut into convex parts, one per face of ``R`` that lies inside the piece (faces of
@@ -82,9 +85,10 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
                     + offsets[c] < -tol:
                 outside[c] += 1
     region = poly
+    inward = -normals[:n]
     for c in np.argsort(-outside):
         # tag R's planes with negative ids to recognise them among the region's faces
-        st, region = clip(region, -normals[c], -offsets[c], -(c + 2), tol)
+        st, region = clip(region, inward[c], -offsets[c], -(c + 2), tol, workspace)
         if st == 2:
             return 0
         if st < 0:
@@ -97,7 +101,7 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
     for c in range(n):
         if not bounding[c]:
             continue
-        st, part = clip(rest, normals[c], offsets[c], plane_ids[c], tol)
+        st, part = clip(rest, normals[c], offsets[c], plane_ids[c], tol, workspace)
         if st < 0:
             return -1
         if st != 2:
@@ -105,7 +109,7 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
             out_cone.append(f)
             out_q.append(resume_q)
             out_h.append(resume_h)
-        st, rest = clip(rest, -normals[c], -offsets[c], plane_ids[c], tol)
+        st, rest = clip(rest, inward[c], -offsets[c], plane_ids[c], tol, workspace)
         if st < 0:
             return -1
         if st == 2:
@@ -114,34 +118,43 @@ def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, 
 
 
 @njit(cache=True)
-def _bisector(site_i, grad_i, site_k, grad_k, normal):
-    """``d_i^f(x) - d_k^h(x) = normal . x + offset`` (not normalised): writes ``normal``, returns the offset
-    and the normal's length. (Scalar work into a given buffer: this runs for every cone pair met.)"""
-    normal[0] = grad_i[0] - grad_k[0]
-    normal[1] = grad_i[1] - grad_k[1]
-    normal[2] = grad_i[2] - grad_k[2]
-    offset = -(grad_i[0] * site_i[0] + grad_i[1] * site_i[1] + grad_i[2] * site_i[2]) \
-        + (grad_k[0] * site_k[0] + grad_k[1] * site_k[1] + grad_k[2] * site_k[2])
-    return offset, np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+def _bisector(sites, i, f, k, h, cone_grad, normals, row):
+    """``d_i^f(x) - d_k^h(x) = normal . x + offset`` (not normalised): writes the normal into
+    ``normals[row]``, returns the offset and the normal's length.
+
+    Hot loops here index arrays by integers instead of taking row views: every view of a shared array
+    costs an atomic reference-count update, and with one thread per core those updates contend.
+    """
+    normals[row, 0] = cone_grad[f, 0] - cone_grad[h, 0]
+    normals[row, 1] = cone_grad[f, 1] - cone_grad[h, 1]
+    normals[row, 2] = cone_grad[f, 2] - cone_grad[h, 2]
+    offset = -(cone_grad[f, 0] * sites[i, 0] + cone_grad[f, 1] * sites[i, 1] + cone_grad[f, 2] * sites[i, 2]) \
+        + (cone_grad[h, 0] * sites[k, 0] + cone_grad[h, 1] * sites[k, 1] + cone_grad[h, 2] * sites[k, 2])
+    return offset, np.sqrt(normals[row, 0] ** 2 + normals[row, 1] ** 2 + normals[row, 2] ** 2)
 
 
 @njit(cache=True)
-def _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
-    """Whether ``d_i^f > d_k^h`` (k wins, cone function ``h`` extended) at some vertex of a piece."""
+def _k_wins_somewhere(pos, normals, row, offset, length, k, i, tol):
+    """Whether ``d_i^f > d_k^h`` (k wins, cone function ``h`` extended) at some vertex of a piece; the
+    bisector is ``normals[row] . x + offset``."""
     if length <= 1e-12:
         # parallel cone functions differ by a constant; exact ties go to the lower index
         return offset > tol or (abs(offset) <= tol and k < i)
+    bound = tol * length
     for v in range(pos.shape[0]):
-        if (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2] + offset) / length > tol:
+        if normals[row, 0] * pos[v, 0] + normals[row, 1] * pos[v, 1] + normals[row, 2] * pos[v, 2] \
+                + offset > bound:
             return True
     return False
 
 
 @njit(cache=True)
-def _i_wins_somewhere(pos, normal, offset, length, tol):
+def _i_wins_somewhere(pos, normals, row, offset, length, tol):
     """Whether ``d_i^f < d_k^h`` at some vertex of a piece (non-parallel cone functions)."""
+    bound = -tol * length
     for v in range(pos.shape[0]):
-        if (normal[0] * pos[v, 0] + normal[1] * pos[v, 1] + normal[2] * pos[v, 2] + offset) / length < -tol:
+        if normals[row, 0] * pos[v, 0] + normals[row, 1] * pos[v, 1] + normals[row, 2] * pos[v, 2] \
+                + offset < bound:
             return True
     return False
 
@@ -149,7 +162,7 @@ def _i_wins_somewhere(pos, normal, offset, length, tol):
 @njit(cache=True)
 def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
                         cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
-                        out_q, out_h):
+                        out_q, out_h, workspace):
     """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins.
 
     For a convex metric, ``k`` wins exactly on the convex set ``{d_i^f > d_k^h for every h}`` (its distance
@@ -160,8 +173,6 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
     Returns 0 if ``k`` wins nowhere in the piece, 1 if it cut (remaining parts appended to ``out``),
     -1 on a numerically inconsistent clip.
     """
-    site = sites[i]
-    grad_i = cone_grad[f]
     pos = poly[0]
     h0 = cone_offset[k]
     m = cone_offset[k + 1] - h0
@@ -171,42 +182,45 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
         ids = np.empty(m, dtype=np.int64)
         n = 0
         for c in range(m):
-            normal = normals[n]
-            offset, length = _bisector(site, grad_i, sites[k], cone_grad[h0 + c], normal)
-            if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol):
+            offset, length = _bisector(sites, i, f, k, h0 + c, cone_grad, normals, n)
+            if not _k_wins_somewhere(pos, normals, n, offset, length, k, i, tol):
                 return 0  # the piece lies where i beats this cone function, hence k
-            if length <= 1e-12 or not _i_wins_somewhere(pos, normal, offset, length, tol):
+            if length <= 1e-12 or not _i_wins_somewhere(pos, normals, n, offset, length, tol):
                 continue  # k beats this cone function on the whole piece: no constraint here
-            normal /= length
+            for d in range(3):
+                normals[n, d] /= length
             offsets[n] = offset / length
             ids[n] = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
             n += 1
         if n == 0:
             return 1  # k wins in the whole piece
-        return _subtract(poly, f, normals, offsets, ids, n, tol, q + 1, 0, out, out_cone, out_q, out_h)
+        return _subtract(poly, f, normals, offsets, ids, n, tol, q + 1, 0, out, out_cone, out_q, out_h,
+                         workspace)
     normals = np.empty((4, 3))
     offsets = np.empty(4)
     ids = np.empty(4, dtype=np.int64)
-    normal = np.empty(3)
     for h in range(h0 + h_start, h0 + m):
-        offset, length = _bisector(site, grad_i, sites[k], cone_grad[h], normal)
-        if not _k_wins_somewhere(pos, normal, offset, length, k, i, tol) \
-                or _outside_cone(pos, sites[k], cone_sep_normal[h], tol):
+        # the bisector goes to row 3, after R's three cone separators
+        offset, length = _bisector(sites, i, f, k, h, cone_grad, normals, 3)
+        if not _k_wins_somewhere(pos, normals, 3, offset, length, k, i, tol) \
+                or _outside_cone(pos, sites, k, cone_sep_normal, h, tol):
             continue
         # R = cone h of k, beyond the bisector
         for e in range(3):
-            sep = cone_sep_normal[h, e]
-            normals[e] = sep
-            offsets[e] = -(sep[0] * sites[k, 0] + sep[1] * sites[k, 1] + sep[2] * sites[k, 2])
+            for d in range(3):
+                normals[e, d] = cone_sep_normal[h, e, d]
+            offsets[e] = -(cone_sep_normal[h, e, 0] * sites[k, 0] + cone_sep_normal[h, e, 1] * sites[k, 1]
+                           + cone_sep_normal[h, e, 2] * sites[k, 2])
             ids[e] = n_boundary + cone_sep_id[h, e]
         n = 3
         if length > 1e-12:
-            normals[3] = normal / length
+            for d in range(3):
+                normals[3, d] /= length
             offsets[3] = offset / length
             ids[3] = bisector_base + min(f, h) * n_cones + max(f, h)
             n = 4
         status = _subtract(poly, f, normals, offsets, ids, n, tol, q, h - h0 + 1, out, out_cone, out_q,
-                           out_h)
+                           out_h, workspace)
         if status != 0:
             return status
     return 0
@@ -263,6 +277,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces.
     """
     site = sites[i]
+    workspace = clip_workspace(256)
     pieces = List()
     piece_cone = List()
     work = List()
@@ -274,7 +289,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
         empty = False
         for e in range(3):
             status, poly = _cone_clip(poly, site, cone_sep_normal[f, e], n_boundary + cone_sep_id[f, e],
-                                      True, tol)
+                                      True, tol, workspace)
             if status == 2:
                 empty = True
                 break
@@ -332,7 +347,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
                 status = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset,
                                              cone_grad,
                                              cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones,
-                                             tol, work, work_cone, work_q, work_h)
+                                             tol, work, work_cone, work_q, work_h, workspace)
                 if status < 0:
                     return pieces, piece_cone, 2
                 if status == 1:
@@ -351,6 +366,7 @@ def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, lea
     """Intersect every piece with every convex leaf of the domain it overlaps."""
     out = List()
     out_cone = List()
+    workspace = clip_workspace(256)
     for p in range(len(pieces)):
         poly = pieces[p]
         pos = poly[0]
@@ -365,7 +381,7 @@ def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, lea
             part = poly
             alive = True
             for q in range(leaf_start[leaf], leaf_start[leaf + 1]):
-                st, part = clip(part, leaf_normal[q], leaf_offset[q], leaf_id[q], tol)
+                st, part = clip(part, leaf_normal[q], leaf_offset[q], leaf_id[q], tol, workspace)
                 if st == 2 or st < 0:
                     alive = False
                     break

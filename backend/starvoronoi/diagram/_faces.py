@@ -14,7 +14,6 @@ plane ``face_plane``.
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 from ._polytope import _find_face_with_edge, face_normal
 
@@ -70,67 +69,88 @@ def piece_faces(pieces, piece_cone, tol):
 
 
 @njit(cache=True)
-def _clip_polygon(pts, vpl, epl, normal, offset, plane_id, face_plane, tol):
-    """The part of a convex planar polygon where ``normal . x + offset <= 0`` (empty arrays if none
-    strictly inside); the new edge along the cut gets ``plane_id``."""
-    m = pts.shape[0]
-    side = np.empty(m)
+def _clip_polygon(src_p, src_v, src_e, m, normal, offset, plane_id, face_plane, tol, dst_p, dst_v, dst_e):
+    """The part of a convex planar polygon (the first ``m`` rows of ``src_*``) where
+    ``normal . x + offset <= 0``, written into ``dst_*``; the new edge along the cut gets ``plane_id``.
+
+    Returns the vertex count written, 0 if nothing lies strictly inside, or -1 if the polygon is unchanged
+    (then nothing is written). The buffers hold at least ``m + 1`` rows (a convex cut adds one vertex).
+    """
     any_out = False
     any_in = False
     for k in range(m):
-        side[k] = normal[0] * pts[k, 0] + normal[1] * pts[k, 1] + normal[2] * pts[k, 2] + offset
-        any_out = any_out or side[k] > tol
-        any_in = any_in or side[k] < -tol
+        side = normal[0] * src_p[k, 0] + normal[1] * src_p[k, 1] + normal[2] * src_p[k, 2] + offset
+        any_out = any_out or side > tol
+        any_in = any_in or side < -tol
     if not any_out:
-        return pts, vpl, epl
+        return -1
     if not any_in:
-        return pts[:0], vpl[:0], epl[:0]
-    out_p = np.empty((2 * m, 3))
-    out_v = np.empty((2 * m, 3), dtype=np.int64)
-    out_e = np.empty(2 * m, dtype=np.int64)
+        return 0
     n = 0
     for k in range(m):
-        a = side[k]
-        b = side[(k + 1) % m]
+        nxt = k + 1 if k + 1 < m else 0
+        a = normal[0] * src_p[k, 0] + normal[1] * src_p[k, 1] + normal[2] * src_p[k, 2] + offset
+        b = normal[0] * src_p[nxt, 0] + normal[1] * src_p[nxt, 1] + normal[2] * src_p[nxt, 2] + offset
         if a <= tol:
-            out_p[n] = pts[k]
-            out_v[n] = vpl[k]
+            for d in range(3):
+                dst_p[n, d] = src_p[k, d]
+                dst_v[n, d] = src_v[k, d]
             # the edge leaving a kept vertex runs along edge k, unless the vertex is on the cut and edge k
             # leaves the kept side: then it runs along the cut
-            out_e[n] = plane_id if (a >= -tol and b > tol) else epl[k]
+            dst_e[n] = plane_id if (a >= -tol and b > tol) else src_e[k]
             n += 1
         if (a < -tol and b > tol) or (a > tol and b < -tol):
             t = a / (a - b)
-            out_p[n] = pts[k] + t * (pts[(k + 1) % m] - pts[k])
-            out_v[n, 0] = face_plane
-            out_v[n, 1] = epl[k]
-            out_v[n, 2] = plane_id
-            out_e[n] = epl[k] if a > tol else plane_id
+            for d in range(3):
+                dst_p[n, d] = src_p[k, d] + t * (src_p[nxt, d] - src_p[k, d])
+            dst_v[n, 0] = face_plane
+            dst_v[n, 1] = src_e[k]
+            dst_v[n, 2] = plane_id
+            dst_e[n] = src_e[k] if a > tol else plane_id
             n += 1
-    if n < 3:
-        return pts[:0], vpl[:0], epl[:0]
-    return out_p[:n].copy(), out_v[:n].copy(), out_e[:n].copy()
+    return n if n >= 3 else 0
 
 
 @njit(cache=True)
-def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol):
+def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p, buf_v, buf_e):
     """``A ∩ B`` for coplanar convex polygons; ``b_normal`` is B's own normal (B is counter-clockwise
-    around it). Vertices and edges keep their planes."""
-    pts, vpl, epl = a_pts, a_vpl, a_epl
-    m = b_pts.shape[0]
-    for k in range(m):
-        q = b_pts[k]
-        edge = b_pts[(k + 1) % m] - q
+    around it). Vertices and edges keep their planes.
+
+    Works in the two ping-pong slots of ``buf_*`` (first axis 2, rows at least ``len(A) + len(B)``).
+    Returns ``(count, slot)``: the result is the first ``count`` rows of slot ``slot``; ``slot == -1``
+    means ``A`` itself (no edge of B cut it). ``count < 3`` means empty.
+    """
+    m = a_pts.shape[0]
+    slot = -1
+    normal = np.empty(3)
+    mb = b_pts.shape[0]
+    for k in range(mb):
+        nxt = k + 1 if k + 1 < mb else 0
+        ex = b_pts[nxt, 0] - b_pts[k, 0]
+        ey = b_pts[nxt, 1] - b_pts[k, 1]
+        ez = b_pts[nxt, 2] - b_pts[k, 2]
         # inside B is to the left of its edges seen from b_normal: (b_normal x edge) . (x - q) >= 0
-        inward = np.cross(b_normal, edge)
-        length = np.sqrt(np.sum(inward ** 2))
+        ix = b_normal[1] * ez - b_normal[2] * ey
+        iy = b_normal[2] * ex - b_normal[0] * ez
+        iz = b_normal[0] * ey - b_normal[1] * ex
+        length = np.sqrt(ix * ix + iy * iy + iz * iz)
         if length == 0.0:
             continue
-        inward /= length
-        pts, vpl, epl = _clip_polygon(pts, vpl, epl, -inward, np.sum(inward * q), b_epl[k], a_plane, tol)
-        if pts.shape[0] == 0:
-            break
-    return pts, vpl, epl
+        normal[0], normal[1], normal[2] = -ix / length, -iy / length, -iz / length
+        offset = (ix * b_pts[k, 0] + iy * b_pts[k, 1] + iz * b_pts[k, 2]) / length
+        dst = 0 if slot != 0 else 1
+        if slot < 0:
+            n = _clip_polygon(a_pts, a_vpl, a_epl, m, normal, offset, b_epl[k], a_plane, tol,
+                              buf_p[dst], buf_v[dst], buf_e[dst])
+        else:
+            n = _clip_polygon(buf_p[slot], buf_v[slot], buf_e[slot], m, normal, offset, b_epl[k], a_plane,
+                              tol, buf_p[dst], buf_v[dst], buf_e[dst])
+        if n == 0:
+            return 0, dst
+        if n > 0:
+            m = n
+            slot = dst
+    return m, slot
 
 
 @njit(cache=True)
@@ -162,13 +182,20 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
         for d in range(3):
             lo[f, d] = pts[start[f]:start[f + 1], d].min()
             hi[f, d] = pts[start[f]:start[f + 1], d].max()
+    max_m = 0
+    for f in range(nf):
+        max_m = max(max_m, start[f + 1] - start[f])
+    buf_p = np.empty((2, 2 * max_m + 2, 3))
+    buf_v = np.empty((2, 2 * max_m + 2, 3), dtype=np.int64)
+    buf_e = np.empty((2, 2 * max_m + 2), dtype=np.int64)
     order = np.argsort(face_cluster)
-    out_start = List()
-    out_start.append(0)
-    out_pts = List()
-    out_vpl = List()
-    out_labels = List()
+    # outputs grow by doubling
+    poly_pts = np.empty((max(16, pts.shape[0] // 2), 3))
+    poly_vpl = np.empty((poly_pts.shape[0], 3), dtype=np.int64)
+    poly_start = np.zeros(max(16, nf // 2), dtype=np.int64)
+    labels = np.empty((poly_start.shape[0], 6), dtype=np.int64)
     n_rows = 0
+    n_poly = 0
     c0 = 0
     while c0 < nf:
         c1 = c0
@@ -200,31 +227,38 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
                     lower, upper = (a, b) if ca >= 0 else (b, a)
                 s_l, e_l = start[lower], start[lower + 1]
                 s_u, e_u = start[upper], start[upper + 1]
-                ipts, ivpl, iepl = _intersect(pts[s_l:e_l], vpl[s_l:e_l], epl[s_l:e_l], face_plane[lower],
-                                              pts[s_u:e_u], epl[s_u:e_u], normal[upper], tol)
-                if ipts.shape[0] < 3:
+                count, slot = _intersect(pts[s_l:e_l], vpl[s_l:e_l], epl[s_l:e_l], face_plane[lower],
+                                         pts[s_u:e_u], epl[s_u:e_u], normal[upper], tol, buf_p, buf_v, buf_e)
+                if count < 3:
                     continue
-                for k in range(ipts.shape[0]):
-                    out_pts.append(ipts[k])
-                    out_vpl.append(ivpl[k])
-                n_rows += ipts.shape[0]
-                out_start.append(n_rows)
+                if n_rows + count > poly_pts.shape[0]:
+                    poly_pts = np.concatenate((poly_pts, np.empty_like(poly_pts)))
+                    poly_vpl = np.concatenate((poly_vpl, np.empty_like(poly_vpl)))
+                if n_poly + 2 > poly_start.shape[0]:
+                    poly_start = np.concatenate((poly_start, np.empty_like(poly_start)))
+                    labels = np.concatenate((labels, np.empty_like(labels)))
+                for k in range(count):
+                    for d in range(3):
+                        if slot < 0:
+                            poly_pts[n_rows + k, d] = pts[s_l + k, d]
+                            poly_vpl[n_rows + k, d] = vpl[s_l + k, d]
+                        else:
+                            poly_pts[n_rows + k, d] = buf_p[slot, k, d]
+                            poly_vpl[n_rows + k, d] = buf_v[slot, k, d]
+                n_rows += count
                 other = face_cell[upper] if kind == KIND_INTERFACE else face_cell[lower]
                 other_cone = face_cone[upper] if kind == KIND_INTERFACE else face_cone[lower]
-                out_labels.append((kind, face_cell[lower], other, face_cone[lower], other_cone,
-                                   face_plane[lower]))
+                labels[n_poly, 0] = kind
+                labels[n_poly, 1] = face_cell[lower]
+                labels[n_poly, 2] = other
+                labels[n_poly, 3] = face_cone[lower]
+                labels[n_poly, 4] = other_cone
+                labels[n_poly, 5] = face_plane[lower]
+                n_poly += 1
+                poly_start[n_poly] = n_rows
         c0 = c1
-    n_poly = len(out_labels)
-    poly_pts = np.empty((n_rows, 3))
-    poly_vpl = np.empty((n_rows, 3), dtype=np.int64)
-    for k in range(n_rows):
-        poly_pts[k] = out_pts[k]
-        poly_vpl[k] = out_vpl[k]
-    poly_start = np.empty(n_poly + 1, dtype=np.int64)
-    for k in range(n_poly + 1):
-        poly_start[k] = out_start[k]
-    labels = np.empty((n_poly, 6), dtype=np.int64)
-    for k in range(n_poly):
-        for c in range(6):
-            labels[k, c] = out_labels[k][c]
+    poly_pts = poly_pts[:n_rows].copy()
+    poly_vpl = poly_vpl[:n_rows].copy()
+    poly_start = poly_start[:n_poly + 1].copy()
+    labels = labels[:n_poly].copy()
     return poly_start, poly_pts, poly_vpl, labels

@@ -54,15 +54,32 @@ def _find_face_with_edge(face_start, face_vertices, a, b):
 
 
 @njit(cache=True)
-def clip(poly, normal, offset, plane_id, tol):
+def clip_workspace(rows):
+    """Scratch arrays for :func:`clip`, reused across calls: a clip runs thousands of times per cell, and
+    allocating its temporaries each time would cost more than its arithmetic. ``rows`` bounds the vertex
+    and half-edge counts of the polytopes clipped (a larger one gets a temporary workspace)."""
+    index = np.empty((12, rows), dtype=np.int64)
+    flags = np.empty((3, rows), dtype=np.bool_)
+    return np.empty(rows), np.empty((rows, 3)), np.empty((rows, 3), dtype=np.int64), index, flags
+
+
+@njit(cache=True)
+def clip(poly, normal, offset, plane_id, tol, workspace):
     """Keep the part of ``poly`` where ``normal . x + offset <= 0``.
 
-    Returns ``(status, polytope)`` with status 0 = unchanged (the input is returned), 1 = cut,
-    2 = empty (nothing strictly inside), -1 = the cap could not be closed (numerically inconsistent input).
+    ``workspace`` comes from :func:`clip_workspace`. Returns ``(status, polytope)`` with status
+    0 = unchanged (the input is returned), 1 = cut, 2 = empty (nothing strictly inside), -1 = the cap could
+    not be closed (numerically inconsistent input).
     """
     pos, vertex_planes, face_plane, face_start, face_vertices = poly
     nv = pos.shape[0]
-    side = np.empty(nv)
+    nf = face_plane.shape[0]
+    n_fv = face_vertices.shape[0]
+    # at most one new vertex per edge; face loops gain at most two vertices each, the cap one per edge
+    rows = max(nv + n_fv, 2 * n_fv + 2 * nf, nf + 2)
+    if rows > workspace[0].shape[0]:
+        workspace = clip_workspace(rows)
+    side, new_pos, new_planes, index, flags = workspace
     n_out = 0
     n_in = 0
     for v in range(nv):
@@ -76,28 +93,26 @@ def clip(poly, normal, offset, plane_id, tol):
         return 0, poly
     if n_in == 0:
         return 2, poly
+    # rows of the index scratch (plain integers, not views: views cost reference counting)
+    REMAP, CROSS_A, CROSS_B, CROSS_ID, OUT_PLANE, OUT_START, OUT_VERTS = 0, 1, 2, 3, 4, 5, 6
+    CAND_A, CAND_B, CAP_FROM, CAP_TO, FINAL = 7, 8, 9, 10, 11
+    ON_PLANE, USED_V, USED = 0, 1, 2
 
-    nf = face_plane.shape[0]
-    max_new = face_vertices.shape[0]  # at most one new vertex per edge
-    new_pos = np.empty((nv + max_new, 3))
-    new_planes = np.empty((nv + max_new, 3), dtype=np.int64)
-    remap = -np.ones(nv + max_new, dtype=np.int64)
     count = 0
     for v in range(nv):
+        index[REMAP, v] = -1
         if side[v] <= tol:
-            new_pos[count] = pos[v]
-            new_planes[count] = vertex_planes[v]
-            remap[v] = count
+            new_pos[count, 0] = pos[v, 0]
+            new_pos[count, 1] = pos[v, 1]
+            new_pos[count, 2] = pos[v, 2]
+            new_planes[count, 0] = vertex_planes[v, 0]
+            new_planes[count, 1] = vertex_planes[v, 1]
+            new_planes[count, 2] = vertex_planes[v, 2]
+            index[REMAP, v] = count
             count += 1
-    # crossing edges: (lower, higher) original vertex pair -> new vertex index
-    cross_a = np.empty(max_new, dtype=np.int64)
-    cross_b = np.empty(max_new, dtype=np.int64)
-    cross_id = np.empty(max_new, dtype=np.int64)
     n_cross = 0
 
-    out_plane = np.empty(nf + 1, dtype=np.int64)
-    out_start = np.zeros(nf + 2, dtype=np.int64)
-    out_verts = np.empty(face_vertices.shape[0] + 2 * nf + max_new, dtype=np.int64)
+    index[OUT_START, 0] = 0
     n_faces = 0
     n_loop = 0
     for f in range(nf):
@@ -107,14 +122,14 @@ def clip(poly, normal, offset, plane_id, tol):
             u = face_vertices[k]
             w = face_vertices[k + 1 if k + 1 < e else s]
             if side[u] <= tol:
-                out_verts[n_loop] = remap[u]
+                index[OUT_VERTS, n_loop] = index[REMAP, u]
                 n_loop += 1
             if (side[u] < -tol and side[w] > tol) or (side[u] > tol and side[w] < -tol):
                 lo_v, hi_v = (u, w) if u < w else (w, u)
                 found = -1
                 for c in range(n_cross):
-                    if cross_a[c] == lo_v and cross_b[c] == hi_v:
-                        found = cross_id[c]
+                    if index[CROSS_A, c] == lo_v and index[CROSS_B, c] == hi_v:
+                        found = index[CROSS_ID, c]
                         break
                 if found < 0:
                     t = side[u] / (side[u] - side[w])
@@ -124,68 +139,66 @@ def clip(poly, normal, offset, plane_id, tol):
                     new_planes[count, 0] = face_plane[f]
                     new_planes[count, 1] = face_plane[other] if other >= 0 else face_plane[f]
                     new_planes[count, 2] = plane_id
-                    cross_a[n_cross] = lo_v
-                    cross_b[n_cross] = hi_v
-                    cross_id[n_cross] = count
+                    index[CROSS_A, n_cross] = lo_v
+                    index[CROSS_B, n_cross] = hi_v
+                    index[CROSS_ID, n_cross] = count
                     n_cross += 1
                     found = count
                     count += 1
-                out_verts[n_loop] = found
+                index[OUT_VERTS, n_loop] = found
                 n_loop += 1
         if n_loop - begin >= 3:
-            out_plane[n_faces] = face_plane[f]
+            index[OUT_PLANE, n_faces] = face_plane[f]
             n_faces += 1
-            out_start[n_faces] = n_loop
+            index[OUT_START, n_faces] = n_loop
         else:
             n_loop = begin
 
     # The cap: half-edges lying in the cutting plane whose twin no kept face has, reversed.
-    on_plane = np.zeros(count, dtype=np.bool_)
+    for v in range(count):
+        flags[ON_PLANE, v] = False
     for v in range(nv):
-        if remap[v] >= 0 and side[v] >= -tol:
-            on_plane[remap[v]] = True
+        if index[REMAP, v] >= 0 and side[v] >= -tol:
+            flags[ON_PLANE, index[REMAP, v]] = True
     for c in range(n_cross):
-        on_plane[cross_id[c]] = True
-    cand_a = np.empty(n_loop, dtype=np.int64)
-    cand_b = np.empty(n_loop, dtype=np.int64)
+        flags[ON_PLANE, index[CROSS_ID, c]] = True
     n_cand = 0
     for f in range(n_faces):
-        s, e = out_start[f], out_start[f + 1]
+        s, e = index[OUT_START, f], index[OUT_START, f + 1]
         for k in range(s, e):
-            a = out_verts[k]
-            b = out_verts[k + 1 if k + 1 < e else s]
-            if on_plane[a] and on_plane[b]:
-                cand_a[n_cand] = a
-                cand_b[n_cand] = b
+            a = index[OUT_VERTS, k]
+            b = index[OUT_VERTS, k + 1 if k + 1 < e else s]
+            if flags[ON_PLANE, a] and flags[ON_PLANE, b]:
+                index[CAND_A, n_cand] = a
+                index[CAND_B, n_cand] = b
                 n_cand += 1
-    cap_from = np.empty(n_cand, dtype=np.int64)
-    cap_to = np.empty(n_cand, dtype=np.int64)
     n_cap = 0
     for c in range(n_cand):
         twin = False
         for d in range(n_cand):
-            if cand_a[d] == cand_b[c] and cand_b[d] == cand_a[c]:
+            if index[CAND_A, d] == index[CAND_B, c] and index[CAND_B, d] == index[CAND_A, c]:
                 twin = True
                 break
         if not twin:
-            cap_from[n_cap] = cand_b[c]
-            cap_to[n_cap] = cand_a[c]
+            index[CAP_FROM, n_cap] = index[CAND_B, c]
+            index[CAP_TO, n_cap] = index[CAND_A, c]
             n_cap += 1
     if n_cap < 3:
         return -1, poly
-    used = np.zeros(n_cap, dtype=np.bool_)
+    for c in range(n_cap):
+        flags[USED, c] = False
     begin = n_loop
     current = 0
     for step in range(n_cap):
-        used[current] = True
-        out_verts[n_loop] = cap_from[current]
+        flags[USED, current] = True
+        index[OUT_VERTS, n_loop] = index[CAP_FROM, current]
         n_loop += 1
-        target = cap_to[current]
-        if target == cap_from[0]:
+        target = index[CAP_TO, current]
+        if target == index[CAP_FROM, 0]:
             break
         nxt = -1
         for c in range(n_cap):
-            if not used[c] and cap_from[c] == target:
+            if not flags[USED, c] and index[CAP_FROM, c] == target:
                 nxt = c
                 break
         if nxt < 0:
@@ -193,31 +206,40 @@ def clip(poly, normal, offset, plane_id, tol):
         current = nxt
     if n_loop - begin != n_cap:
         return -1, poly  # more than one cap loop: inconsistent classification
-    out_plane[n_faces] = plane_id
+    index[OUT_PLANE, n_faces] = plane_id
     n_faces += 1
-    out_start[n_faces] = n_loop
+    index[OUT_START, n_faces] = n_loop
 
     # drop vertices no face uses any more (on-plane vertices of removed faces)
-    used_v = np.zeros(count, dtype=np.bool_)
+    for v in range(count):
+        flags[USED_V, v] = False
     for k in range(n_loop):
-        used_v[out_verts[k]] = True
-    final = -np.ones(count, dtype=np.int64)
+        flags[USED_V, index[OUT_VERTS, k]] = True
     m = 0
     for v in range(count):
-        if used_v[v]:
-            final[v] = m
+        index[FINAL, v] = -1
+        if flags[USED_V, v]:
+            index[FINAL, v] = m
             m += 1
     res_pos = np.empty((m, 3))
-    res_planes = np.empty((m, 3), dtype=np.int64)
+    # the result's integer arrays share one allocation
+    res_int = np.empty(3 * m + n_faces + (n_faces + 1) + n_loop, dtype=np.int64)
+    res_planes = res_int[:3 * m].reshape((m, 3))
+    res_face_plane = res_int[3 * m:3 * m + n_faces]
+    res_start = res_int[3 * m + n_faces:3 * m + 2 * n_faces + 1]
+    res_verts = res_int[3 * m + 2 * n_faces + 1:]
     for v in range(count):
-        if final[v] >= 0:
-            res_pos[final[v]] = new_pos[v]
-            res_planes[final[v]] = new_planes[v]
-    res_verts = np.empty(n_loop, dtype=np.int64)
+        if index[FINAL, v] >= 0:
+            for d in range(3):
+                res_pos[index[FINAL, v], d] = new_pos[v, d]
+                res_planes[index[FINAL, v], d] = new_planes[v, d]
+    for f in range(n_faces):
+        res_face_plane[f] = index[OUT_PLANE, f]
+    for f in range(n_faces + 1):
+        res_start[f] = index[OUT_START, f]
     for k in range(n_loop):
-        res_verts[k] = final[out_verts[k]]
-    return 1, (res_pos, res_planes, out_plane[:n_faces].copy(),
-               out_start[:n_faces + 1].copy(), res_verts)
+        res_verts[k] = index[FINAL, index[OUT_VERTS, k]]
+    return 1, (res_pos, res_planes, res_face_plane, res_start, res_verts)
 
 
 @njit(cache=True)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._polytope import box_polytope, clip
+from ._polytope import box_polytope, clip, clip_workspace
 
 
 @dataclass
@@ -70,6 +70,7 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
     plane_table_b = np.concatenate([box_leaves(lo, hi).offset, offsets])
     start_poly = box_polytope(lo, hi, np.arange(6, dtype=np.int64))
     stack = [(start_poly, [], np.arange(len(domain.faces)))]
+    workspace = clip_workspace(256)
     leaves = []
     n_leaves = 0
     while stack:
@@ -93,7 +94,7 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
         rest = np.array([t for t in crossing if domain.face_plane[t] != plane], dtype=np.int64)
         pid = first_plane_id + plane
         for sign in (1.0, -1.0):
-            status, part = clip(poly, sign * n, sign * b, pid, tol)
+            status, part = clip(poly, sign * n, sign * b, pid, tol, workspace)
             if status == 2:
                 continue
             if status < 0:
