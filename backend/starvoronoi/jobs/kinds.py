@@ -3,12 +3,14 @@
 ``params`` are JSON values (specs in :mod:`.specs`), ``inputs`` map names to ``.npz`` files the client
 wrote, ``context`` is a :class:`~.protocol.JobContext`. Files in the result are ``.npz`` archives whose
 arrays are listed in each function's docstring; the summary holds JSON scalars for the user.
+
+``starvoronoi.design`` and ``starvoronoi.grading`` are imported by the jobs that use them: they pull in
+matplotlib, which would add a second to every job's start.
 """
 
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from starvoronoi import design, grading
 from starvoronoi.geometry.domain import Domain
 from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
@@ -211,6 +213,8 @@ def layout_from_spec(spec, domain):
     "jitter": 0, "seed": 0, "clearance": null}`` (lengths in the domain's unit, angles in radians;
     :func:`~starvoronoi.grading.random_layout`, :func:`~starvoronoi.grading.lattice_layout`).
     """
+    from starvoronoi import grading
+
     spec = spec or {"kind": "random"}
     kind = spec.get("kind") if isinstance(spec, dict) else None
     if kind not in LAYOUT_KEYS:
@@ -237,6 +241,8 @@ def field_from_spec(spec, n_sites):
     null: open end); ``{"kind": "points", "power": 2, "points": [{"at": [x, y, z], "metric": spec}, ...]}``
     (Shepard blend). Blends need metrics of one shape.
     """
+    from starvoronoi import grading
+
     kind = spec.get("kind") if isinstance(spec, dict) else None
     allowed = {"constant": ("kind", "metric"), "ranges": ("kind", "axis", "ranges"),
                "points": ("kind", "power", "points")}
@@ -273,6 +279,8 @@ def infill(params, inputs, context):
     Files: ``infill``: ``vertices (V, 3)``, ``triangles (T, 3)``, ``cells (T,)`` (the first cell of each
     triangle), ``sites (n, 3)``, ``metric_index (n,)`` (distinct-metric group of each site).
     """
+    from starvoronoi import grading
+
     params = take(params, "params", ("layout", "field", "exclusion", "skin"))
     vertices, faces = _load(inputs, "domain", ("vertices", "faces"))
     domain = Domain(vertices, faces)
@@ -300,6 +308,8 @@ def grade(params, inputs, context):
     Files: ``infill`` (as for :func:`infill`, from the run's ``shell.obj`` and ``sites.npz``, plus each site's
     pointwise stiffness ``energy (n,)`` in J, NaN where not computed), ``result`` (``result.json``).
     """
+    from starvoronoi import grading
+
     params = take(params, "params", ("config_file",))
     config = grading.load_config(params.get("config_file") or "")
     if "domain" in inputs:
@@ -347,6 +357,8 @@ def optimize(params, inputs, context):
     Files: ``mesh`` (as for :func:`unit_cell`, of the final design), ``result`` (``result.json``).
     Summary: status, objective before and after, iterations, ``cell`` (the final design as a cell spec).
     """
+    from starvoronoi import design
+
     params = take(params, "params", ("config", "config_file", "resume", "tiles"))
     if ("config" in params) == ("config_file" in params):
         raise ValueError("params: give exactly one of config (a dict) or config_file (a TOML path)")
