@@ -87,7 +87,7 @@ def build_stiffness_settings(spec, layout, exclusion):
 
 def _write_json(path, data):
     temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(data, indent=1, default=float))
+    temporary.write_text(json.dumps(data, indent=1, default=float, allow_nan=False))
     temporary.replace(path)
 
 
@@ -98,6 +98,43 @@ def _site_arrays(infill, energies, moduli):
         arrays["metric_vertices"] = np.stack([m.vertices for m in infill.distinct])
         arrays["metric_faces"] = infill.distinct[0].faces
     return arrays
+
+
+def _write_meshes(infill, shell, formats, out):
+    """Write ``cells.<fmt>`` and ``shell.<fmt>`` for every format; ``{"cells_obj": path, ...}``."""
+    files = {}
+    for fmt in formats:
+        for name, save in (("cells", infill.save_cells), ("shell", shell.save)):
+            path = out / f"{name}.{fmt}"
+            save(path)
+            files[f"{name}_{fmt}"] = str(path.resolve())
+    return files
+
+
+def _finite_or_none(value):
+    """JSON has no NaN: a failed value is null."""
+    return float(value) if np.isfinite(value) else None
+
+
+def _stiffness_entry(k, result, positions):
+    """The ``result.json`` record of distinct metric ``k`` carried by sites at ``positions`` (plot axis)."""
+    return {"metric": k, "sites": int(positions.size), "position_min": float(positions.min()),
+            "position_max": float(positions.max()), "energy": _finite_or_none(result.energy),
+            "youngs_modulus": _finite_or_none(result.youngs_modulus), "converged": result.converged,
+            "shell_triangles": result.n_triangles, "seconds": result.seconds, "message": result.message}
+
+
+def _plot(path, cfg, field, axis, coordinate, energies, moduli, settings):
+    """Save the stiffness plot (Eq. 20's ranges shaded when the plot runs along the field's axis)."""
+    plot_axis = cfg["stiffness"]["plot_axis"]
+    along_field = isinstance(field, AxisRanges) and np.allclose(field.direction, axis)
+    plot_stiffness(coordinate, energies, moduli, path,
+                   ranges=field.ranges if along_field else None,
+                   range_labels=[e["metric"] for e in cfg["field"]["ranges"]] if along_field else None,
+                   axis_label=plot_axis if isinstance(plot_axis, str) else "along the plot axis",
+                   title=f"{cfg['name']}: U and E(d) at strain {settings.strain:g} along "
+                         f"{np.round(settings.direction, 3).tolist()}")
+    return str(path.resolve())
 
 
 def run_grading(config, out_dir, progress=None, should_stop=None):
@@ -175,11 +212,7 @@ def run_grading(config, out_dir, progress=None, should_stop=None):
     start = time.perf_counter()
     shell = infill.shell(skin=cfg["infill"]["skin"])
     summary["counts"].update(shell_vertices=len(shell.vertices), shell_triangles=len(shell.triangles))
-    for fmt in cfg["infill"]["formats"]:
-        for name, save in (("cells", infill.save_cells), ("shell", shell.save)):
-            path = out / f"{name}.{fmt}"
-            save(path)
-            files[f"{name}_{fmt}"] = str(path.resolve())
+    files.update(_write_meshes(infill, shell, cfg["infill"]["formats"], out))
     energies = np.full(len(infill.distinct), np.nan)
     moduli = np.full(len(infill.distinct), np.nan)
     np.savez(out / "sites.npz", **_site_arrays(infill, energies, moduli))
@@ -197,29 +230,15 @@ def run_grading(config, out_dir, progress=None, should_stop=None):
     for k, metric in enumerate(infill.distinct):
         result = cache.get(metric, settings)
         energies[k], moduli[k] = result.energy, result.youngs_modulus
-        members = coordinate[infill.metric_index == k]
-        summary["stiffness"].append({
-            "metric": k, "sites": int(members.size), "position_min": float(members.min()),
-            "position_max": float(members.max()), "energy": result.energy, "youngs_modulus": result.youngs_modulus,
-            "converged": result.converged, "shell_triangles": result.n_triangles, "seconds": result.seconds,
-            "message": result.message})
+        summary["stiffness"].append(_stiffness_entry(k, result, coordinate[infill.metric_index == k]))
         report(3 + k, total, f"stiffness {k + 1}/{len(infill.distinct)}: U = {result.energy:.4g} J")
         if stop():
             timings["stiffness"] = time.perf_counter() - start
             return finish("stopped")
     timings["stiffness"] = time.perf_counter() - start
     np.savez(out / "sites.npz", **_site_arrays(infill, energies, moduli))
-    plot_path = out / "stiffness.png"
-    axis_label = stiffness["plot_axis"] if isinstance(stiffness["plot_axis"], str) else "along the plot axis"
-    # Shade Eq. 20's ranges when the plot runs along the field's own axis.
-    along_field = isinstance(field, AxisRanges) and np.allclose(field.direction, axis)
-    plot_stiffness(coordinate, energies[infill.metric_index], moduli[infill.metric_index], plot_path,
-                   ranges=field.ranges if along_field else None,
-                   range_labels=[e["metric"] for e in cfg["field"]["ranges"]] if along_field else None,
-                   axis_label=axis_label,
-                   title=f"{cfg['name']}: U and E(d) at strain {settings.strain:g} along "
-                         f"{np.round(settings.direction, 3).tolist()}")
-    files["plot"] = str(plot_path.resolve())
+    files["plot"] = _plot(out / "stiffness.png", cfg, field, axis, coordinate, energies[infill.metric_index],
+                          moduli[infill.metric_index], settings)
     summary["counts"]["stiffness_failures"] = int(np.sum(~np.isfinite(energies)))
     report(total, total, "done")
     return finish("done")
