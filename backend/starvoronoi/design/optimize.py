@@ -8,9 +8,11 @@ One *iteration* is one step of the current kind, tried inside the trust box ``|z
   bounded linear least squares; ``D^2 = diag(J^T J)``, Marquardt's scaling). A step that does not lower the
   objective is retried with ten times the damping (``lm_tries`` times); success divides the damping by ten.
 - **MMA**: a fresh nlopt ``LD_MMA`` run (Svanberg's globally convergent MMA with conservative inner
-  iterations) or ``LD_CCSAQ``, limited to ``mma_evaluations`` evaluations, on ``L(z) / L(z_k)`` (MMA's
-  conservativeness parameters are absolute, so the objective is scaled to one). nlopt keeps no state worth
-  resuming between runs, so restarting it each iteration makes a checkpoint exact.
+  iterations) or ``LD_CCSAQ``, limited to ``mma_evaluations`` evaluations, on the trust box. nlopt starts the
+  conservativeness parameter ``rho`` at 1 in objective units (its ``rho_init`` parameter is ignored in 2.7),
+  so the objective is divided by Svanberg's initial ``rho``, ``0.1 / n sum_j |dL/dz_j| (hi_j - lo_j)``.
+  nlopt keeps no state worth resuming between runs, so restarting it each iteration makes a checkpoint
+  exact.
 
 Iterations alternate GN and MMA as in the paper. A step is accepted only if it lowers the objective, so the
 current design is always the best one found. An accepted step grows the trust box by 1.5 (up to
@@ -50,7 +52,7 @@ class OptimizerSettings:
     lm_tries: int = 2
     objective_tolerance: float = 0.0
     relative_tolerance: float = 1e-4
-    patience: int = 4
+    patience: int = 6
 
     def __post_init__(self):
         if self.algorithm not in ALGORITHMS:
@@ -219,13 +221,20 @@ def mma_step(evaluate, state, settings):
     better, or None."""
     n = len(state.z)
     lo, hi = _trust_box(state.z, state.move)
-    reference = state.objective if state.objective > 0 else 1.0
+    # nlopt starts MMA's conservativeness parameter rho at 1 in objective units; scaling the objective by
+    # Svanberg's (2002) initial rho, 0.1 / n sum_j |df/dz_j| (hi_j - lo_j), gives his choice for any scale
+    reference = 0.1 * np.sum(np.abs(evaluate(state.z).gradient) * (hi - lo)) / n
+    if not reference > 0:
+        return None  # a stationary point: nothing to gain from a first-order step
     best = [None, state.objective]
 
     def f(x, grad):
         evaluation = evaluate(x)
         if evaluation is None:
-            raise nlopt.ForcedStop()
+            # a failed point is one where the approximation was not conservative: MMA's inner iteration
+            # then raises rho and tries a shorter step (its gradient is never used)
+            grad[:] = 0.0
+            return np.inf
         if evaluation.objective < best[1]:
             best[0], best[1] = np.array(x), evaluation.objective
         if grad.size:
@@ -239,8 +248,8 @@ def mma_step(evaluate, state, settings):
     opt.set_maxeval(settings.mma_evaluations + 1)  # the first evaluation is the (cached) current point
     try:
         opt.optimize(state.z.copy())
-    except (nlopt.ForcedStop, nlopt.RoundoffLimited):
-        pass  # keep the best point seen; a failed point ends this run
+    except nlopt.RoundoffLimited:
+        pass  # keep the best point seen
     if best[0] is None:
         return None
     return best[0], best[1]

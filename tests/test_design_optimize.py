@@ -1,0 +1,180 @@
+"""The MMA + Levenberg-Marquardt optimizer on closed-form least-squares problems in the unit box."""
+
+import json
+
+import numpy as np
+import pytest
+
+from starvoronoi.design.measure import EvaluationError
+from starvoronoi.design.optimize import Evaluation, Evaluator, OptimizerSettings, OptimizerState, optimize
+
+OPTIMUM = np.array([0.6, 0.36])
+
+
+def rosenbrock(z):
+    """Residuals ``(10 (y - x^2), 0.6 - x)``: a curved valley with its minimum 0 at (0.6, 0.36)."""
+    x, y = z
+    r = np.array([10.0 * (y - x * x), 0.6 - x])
+    J = np.array([[-20.0 * x, 10.0], [-1.0, 0.0]])
+    return Evaluation(objective=float(r @ r), gradient=2.0 * r @ J, residuals=r, jacobian=J)
+
+
+def run(evaluate, z0=(0.1, 0.9), **settings):
+    return optimize(Evaluator(evaluate), np.array(z0), OptimizerSettings(**settings))
+
+
+def coupled_quadratic(z):
+    """Residuals ``A (z - (0.3, 0.7))`` with a non-diagonal ``A``: minimum 0 inside the box."""
+    A = np.array([[2.0, 0.5], [0.0, 1.0]])
+    r = A @ (z - np.array([0.3, 0.7]))
+    return Evaluation(float(r @ r), 2.0 * r @ A, r, A)
+
+
+def check_descent(state, problem, minimum, tolerance=1e-4):
+    assert state.stop_reason == "objective_tolerance"
+    np.testing.assert_allclose(state.z, minimum, atol=tolerance)
+    objectives = [h["objective"] for h in state.history]
+    assert np.all(np.diff(objectives) <= 0)
+    assert state.objective == pytest.approx(problem(state.z).objective)
+    assert state.evaluations == sum(h["evaluations"] for h in state.history)
+
+
+@pytest.mark.parametrize("algorithm", ["mma", "ccsaq"])
+def test_first_order_steps_alone_reach_the_minimum(algorithm):
+    state = run(coupled_quadratic, algorithm=algorithm, gauss_newton=False, max_iterations=100,
+                objective_tolerance=1e-8)
+    check_descent(state, coupled_quadratic, [0.3, 0.7], tolerance=1e-3)
+    assert {h["step"] for h in state.history[1:]} == {"mma"}
+
+
+@pytest.mark.parametrize("algorithm", ["mma", "ccsaq"])
+def test_alternating_with_gauss_newton_follows_a_curved_valley(algorithm):
+    """Rosenbrock's valley: separable MMA approximations crawl along it (hundreds of evaluations), the
+    alternation with Levenberg-Marquardt steps converges in a handful of iterations."""
+    state = run(rosenbrock, algorithm=algorithm, max_iterations=30, objective_tolerance=1e-10, max_move=0.5)
+    check_descent(state, rosenbrock, OPTIMUM)
+    assert "gn" in {h["step"] for h in state.history[1:]}
+    assert state.iteration <= 15
+
+
+def test_steps_stay_in_the_box_and_the_trust_region():
+    starts = []  # (z, move) each iteration starts from
+    points = []  # (iteration, z) of every evaluation
+
+    def recording(z):
+        points.append((len(starts), np.array(z)))
+        return rosenbrock(z)
+
+    optimize(Evaluator(recording), np.array([0.1, 0.9]), OptimizerSettings(max_iterations=20),
+             on_iteration=lambda s: starts.append((s.z.copy(), s.move)))
+    assert len(starts) > 5
+    for k, z in points[1:]:
+        centre, move = starts[k - 1]
+        assert np.all((z >= 0) & (z <= 1))
+        assert np.all(np.abs(z - centre) <= move * (1 + 1e-12))
+
+
+def test_a_minimum_on_the_bound_is_reached():
+    def pulled(z):  # minimum at z = (1.2, 0.5): outside the box in x, so (1, 0.5) on the bound
+        r = np.array([z[0] - 1.2, z[1] - 0.5])
+        return Evaluation(float(r @ r), 2.0 * r, r, np.eye(2))
+
+    state = run(pulled, z0=(0.2, 0.2), max_iterations=60)
+    np.testing.assert_allclose(state.z, [1.0, 0.5], atol=1e-6)
+
+
+def test_failed_evaluations_are_rejected_points():
+    """Points with x > 0.45 cannot be evaluated (say, no valid shell there) and the minimum lies beyond:
+    failed points are never accepted, the run still descends and ends cleanly."""
+    calls = {"failed": 0}
+
+    def fragile(z):
+        if z[0] > 0.45:
+            calls["failed"] += 1
+            raise EvaluationError("no shell")
+        return rosenbrock(z)
+
+    state = run(fragile, max_iterations=40)
+    assert calls["failed"] > 0
+    assert state.z[0] <= 0.45
+    assert state.objective < 0.2 * rosenbrock(np.array([0.1, 0.9])).objective
+    assert state.objective == pytest.approx(rosenbrock(state.z).objective)
+    assert state.stop_reason in ("no_progress", "converged", "max_iterations")
+
+
+def test_an_unevaluable_start_raises():
+    def broken(z):
+        raise EvaluationError("no shell")
+
+    with pytest.raises(EvaluationError):
+        run(broken)
+
+
+def test_starting_at_the_minimum_stops_without_moving():
+    state = run(rosenbrock, z0=OPTIMUM, max_iterations=50)
+    assert state.stop_reason in ("objective_tolerance", "converged", "no_progress")
+    np.testing.assert_array_equal(state.z, OPTIMUM)
+
+
+def test_max_iterations_and_stagnation():
+    state = run(rosenbrock, max_iterations=3)
+    assert (state.iteration, state.stop_reason) == (3, "max_iterations")
+    assert len(state.history) == 4  # the start and three iterations
+
+    def flat(z):  # a constant objective: nothing is ever accepted, the trust box collapses
+        return Evaluation(1.0, np.zeros(2), np.array([1.0]), np.zeros((1, 2)))
+
+    state = run(flat, max_iterations=100, patience=200)
+    assert state.stop_reason == "no_progress"
+    assert state.move < OptimizerSettings().min_move
+
+
+def test_stop_and_resume_gives_the_same_continuation():
+    """Stop in the middle of an iteration (like a kill), round-trip the state through JSON, continue:
+    the same iterates as one uninterrupted run."""
+    settings = OptimizerSettings(max_iterations=12)
+    iterates = []
+    straight = optimize(Evaluator(rosenbrock), np.array([0.1, 0.9]), settings,
+                        on_iteration=lambda s: iterates.append(s.z.copy()))
+
+    count = {"n": 0}
+
+    def stop_after_eleven():
+        count["n"] += 1
+        return count["n"] > 11
+
+    stopped = optimize(Evaluator(rosenbrock, stop_after_eleven), np.array([0.1, 0.9]), settings)
+    assert stopped.stop_reason == "stopped"
+    assert 0 < stopped.iteration < 12
+    # the state is exactly the checkpoint of its last completed iteration
+    np.testing.assert_array_equal(stopped.z, iterates[stopped.iteration])
+    saved = json.loads(json.dumps(stopped.to_dict()))
+    resumed = optimize(Evaluator(rosenbrock), settings=settings, state=OptimizerState.from_dict(saved))
+    assert resumed.stop_reason == "max_iterations"
+    np.testing.assert_array_equal(resumed.z, straight.z)
+    for a, b in zip(resumed.history, straight.history, strict=True):
+        same = ("iteration", "objective", "step", "accepted", "move")
+        assert {k: a[k] for k in same} == {k: b[k] for k in same}
+        # the resumed process evaluates its start point once more (the cache died with the old one)
+        assert a["evaluations"] == b["evaluations"] + (a["iteration"] == stopped.iteration + 1)
+
+
+def test_on_iteration_sees_every_iteration():
+    seen = []
+    optimize(Evaluator(rosenbrock), np.array([0.1, 0.9]), OptimizerSettings(max_iterations=5),
+             on_iteration=lambda s: seen.append(s.iteration))
+    assert seen == [0, 1, 2, 3, 4, 5]
+
+
+@pytest.mark.parametrize("bad, message", [
+    ({"algorithm": "slsqp"}, "algorithm"),
+    ({"max_iterations": -1}, "max_iterations"),
+    ({"mma_evaluations": 0}, "mma_evaluations"),
+    ({"initial_move": 2.0}, "moves"),
+    ({"min_move": 0.5}, "moves"),
+    ({"damping": -1.0}, "damping"),
+    ({"relative_tolerance": float("nan")}, "relative_tolerance"),
+])
+def test_bad_settings_are_named(bad, message):
+    with pytest.raises(ValueError, match=message):
+        OptimizerSettings(**bad)
