@@ -172,14 +172,15 @@ def main():
         n = np.array([r["cells"] for r in rows], dtype=float)
         seconds = np.array([r["time (s)"] for r in rows])
         exponent = float(np.polyfit(np.log(n), np.log(seconds), 1)[0])
-        figures["scaling"] = {"rows": rows, "exponent": exponent}
+        cpu_exponent = float(np.polyfit(np.log(n), np.log([r["cpu (s)"] for r in rows]), 1)[0])
+        figures["scaling"] = {"rows": rows, "exponent": exponent, "cpu exponent": cpu_exponent}
         print("\nScaling (holed box, graded along x): time ~ cells^p")
         print(f"  {'cells':>7s} {'distinct':>9s} {'time (s)':>10s} {'cpu (s)':>9s} {'ms/cell':>9s} "
               f"{'ratio vs first':>15s}")
         for r in rows:
             print(f"  {r['cells']:7d} {r['distinct metrics']:9d} {r['time (s)']:10.3f} {r['cpu (s)']:9.3f} "
                   f"{r['per cell (ms)']:9.2f} {r['per cell (ms)'] / rows[0]['per cell (ms)']:15.2f}")
-        print(f"  exponent p = {exponent:.3f}")
+        print(f"  exponent p = {exponent:.3f} (wall time), {cpu_exponent:.3f} (CPU time)")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1))
 
