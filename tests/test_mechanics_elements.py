@@ -153,14 +153,3 @@ def test_collapsed_hinge_has_no_energy():
     collapsed = rest.copy()
     collapsed[2] = [1.0, 0.0, 0.0]
     assert np.isnan(_energy(collapsed, rest, HINGE, 0)[0])
-
-
-def test_psd_projection_keeps_the_positive_part():
-    rng = np.random.default_rng(2)
-    a = rng.normal(size=(9, 9))
-    h = a + a.T
-    projected = kernels.project_psd(h)
-    values, vectors = np.linalg.eigh(h)
-    expected = (vectors * np.maximum(values, 0)) @ vectors.T
-    np.testing.assert_allclose(projected, expected, atol=1e-12)
-    assert np.any(values < 0)

@@ -456,15 +456,6 @@ def element_constants(X, kind, params):
     return np.array([theta_rest, weight])
 
 
-@njit(**_KERNEL)
-def project_psd(h):
-    """The nearest positive semidefinite matrix to the symmetric ``h`` (negative eigenvalues set to 0)."""
-    values, vectors = np.linalg.eigh(0.5 * (h + h.T))
-    for i in range(values.shape[0]):
-        values[i] = max(values[i], 0.0)
-    return (vectors * values) @ vectors.T
-
-
 # ----------------------------------------------------------------------------- assembly over a periodic cell
 
 
@@ -507,7 +498,7 @@ def _is_shifted(shift):
 
 
 @njit(**_KERNEL)
-def assemble(kind, source, shift, constants, y, F, a, pmat, order, project, block_map, data, gradient):
+def assemble(kind, source, shift, constants, y, F, a, pmat, order, block_map, data, gradient):
     """Add the energy, gradient and Hessian of all elements of one kind over the cell's degrees of freedom.
 
     Degrees of freedom: the free vertex positions ``y (nf, 3)`` (dofs ``3 v + c``) and the
@@ -531,8 +522,6 @@ def assemble(kind, source, shift, constants, y, F, a, pmat, order, project, bloc
     pmat : (9, 6) float array
     order : int
         0 energy, 1 and gradient, 2 and Hessian.
-    project : bool
-        Replace each element Hessian by its positive semidefinite projection.
     block_map : (ne, k + 2, k + 2) int array
         Index in ``data`` of the 3x3 block coupling element nodes ``A`` and ``B`` (nodes
         ``0..k-1`` the slots, ``k, k+1`` the two blocks of ``t``); -1 for absent blocks.
@@ -568,8 +557,6 @@ def assemble(kind, source, shift, constants, y, F, a, pmat, order, project, bloc
                 gradient[3 * nf + m] += s
         if order < 2:
             continue
-        if project:
-            H = project_psd(H)
         for j in range(k):
             for l in range(k):
                 blk = block_map[e, j, l]

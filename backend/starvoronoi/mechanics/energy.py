@@ -124,7 +124,7 @@ class ShellEnergy:
         top = self.topology
         return y[top.vertex_free] + self.shell.size * self.shell.periodic_shift @ np.asarray(F).T
 
-    def evaluate(self, y, F, pmat, order=2, project=False):
+    def evaluate(self, y, F, pmat, order=2):
         """Energy and, for ``order`` 1 and 2, gradient and Hessian at ``(y, F)``.
 
         Parameters
@@ -136,8 +136,6 @@ class ShellEnergy:
             the derivatives are taken with respect to.
         pmat : (9, 6) float array
         order : int
-        project : bool
-            Project every element Hessian onto the positive semidefinite cone.
 
         Returns
         -------
@@ -152,7 +150,7 @@ class ShellEnergy:
         for kind, el in self._elements.items():
             energies[kind] = kernels.assemble(
                 kind, el.source, el.shift, self._constants[kind], y, F, self.shell.size, pmat,
-                order, project, self._block_map[kind], data, gradient,
+                order, self._block_map[kind], data, gradient,
             )
         hessian = None
         if order >= 2:

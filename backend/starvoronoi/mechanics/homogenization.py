@@ -303,12 +303,12 @@ class Homogenization:
         return y, F
 
     def _objective(self, pmat, fixed, penalty, target):
-        """``objective(q, order, project)`` for :func:`minimize`; ``penalty`` (J) adds ``k (T11^2 - target)^2``."""
+        """``objective(q, order)`` for :func:`minimize`; ``penalty`` (J) adds ``k (T11^2 - target)^2``."""
         t0 = 3 * self._nf
 
-        def objective(q, order, project):
+        def objective(q, order):
             y, F = self._split(q, pmat)
-            ev = self.shell_energy.evaluate(y, F, pmat, order, project)
+            ev = self.shell_energy.evaluate(y, F, pmat, order)
             energy = ev.energy
             if penalty:
                 c = q[t0] ** 2 - target
@@ -327,7 +327,7 @@ class Homogenization:
                 position = hessian.indptr[t0] + np.searchsorted(
                     hessian.indices[hessian.indptr[t0] : hessian.indptr[t0 + 1]], t0
                 )
-                hessian.data[position] += max(curvature, 0.0) if project else curvature
+                hessian.data[position] += curvature
             hessian, is_fixed = self._mask(hessian, fixed)
             gradient[is_fixed] = 0.0
             return energy, gradient, hessian
@@ -604,7 +604,7 @@ class Homogenization:
         """
         pmat, fixed = self._state(result)
         target = (1.0 + result.strain) ** 2
-        _, _, hessian = self._objective(pmat, fixed, result.penalty, target)(result.dofs, 2, False)
+        _, _, hessian = self._objective(pmat, fixed, result.penalty, target)(result.dofs, 2)
         return hessian
 
     def _rest_terms(self, result):

@@ -116,8 +116,8 @@ class NewtonOptions:
     max_backtracks : int
         Step halvings before the line search gives up.
     initial_shift : float
-        First diagonal shift (relative to the dof scales) tried when even the projected
-        Hessian is not positive definite; multiplied by 100 until it is.
+        Smallest diagonal shift, relative to the Hessian's own diagonal, tried when the
+        exact Hessian is not positive definite (see :func:`minimize`).
     max_saddle_escapes : int
         Times a stationary point whose Hessian is indefinite (e.g. a flat wall past its
         buckling load) may be left along a direction of negative curvature.
@@ -137,6 +137,10 @@ class NewtonOptions:
     max_saddle_escapes: int = 5
     saddle_step: float = 0.05
     reuse_contraction: float = 0.1
+
+
+MAX_SHIFT = 1e4
+"""Largest relative diagonal shift: ``H + 1e4 |diag H|`` not positive definite means a broken Hessian."""
 
 
 @dataclass
@@ -188,18 +192,23 @@ def _newton_step_within(step, slope, dof_scale, energy_scale, tolerance):
 def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
     """Minimize a smooth function by Newton's method with a backtracking line search.
 
-    Each step uses the exact Hessian if its factorization is positive definite; otherwise
-    the Hessian with every element contribution projected to be positive semidefinite,
-    with a growing diagonal shift if that is still not positive definite. A positive
-    definite exact factorization is reused while it keeps contracting the residual (see
-    ``NewtonOptions.reuse_contraction``). A stationary point whose Hessian is indefinite
-    is left along the lowest mode (:func:`lowest_mode`).
+    Each step uses the exact Hessian if its factorization is positive definite. Otherwise
+    it uses the exact Hessian plus ``mu diag(|H_ii|)`` for the smallest
+    ``mu = initial_shift * 10^k`` that is positive definite, starting a decade below the
+    last shift that worked (a Levenberg-Marquardt step): unlike a per-element
+    positive semidefinite projection, this keeps the negative curvature of a buckling
+    mode, so the step follows that mode instead of creeping along it, and scaling by the
+    diagonal shifts a stiff needle triangle's dofs as much as a soft wall's, relative to
+    their stiffness. A positive definite exact factorization is reused while it keeps
+    contracting the residual (``NewtonOptions.reuse_contraction``). A stationary point
+    whose Hessian is indefinite is left along the lowest mode (:func:`lowest_mode`).
 
     Parameters
     ----------
     objective : callable
-        ``objective(q, order, project) -> (energy, gradient, hessian)``; ``order`` 0 needs
-        only the energy, 2 all three (gradient zero and Hessian identity on fixed dofs).
+        ``objective(q, order) -> (energy, gradient, hessian)``; ``order`` 0 needs only
+        the energy, 1 also the gradient, 2 all three (gradient zero and Hessian identity
+        on fixed dofs).
     q0 : (n,) float array
         Start.
     dof_scale : (n,) float array
@@ -214,12 +223,12 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
     NewtonResult
     """
     timings = dict(assembly=0.0, factorization=0.0, solve=0.0, line_search=0.0, factorizations=0)
-    # Diagonal shift in the units of the Hessian: energy_scale / dof_scale^2.
+    # Diagonal scale in the units of the Hessian: energy_scale / dof_scale^2.
     shift_diagonal = energy_scale / dof_scale**2
 
-    def evaluate(q, project=False):
+    def evaluate(q):
         start = time.perf_counter()
-        out = objective(q, 2, project)
+        out = objective(q, 2)
         timings["assembly"] += time.perf_counter() - start
         return out
 
@@ -229,6 +238,16 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
         timings["factorization"] += time.perf_counter() - start
         timings["factorizations"] += 1
         return fac
+
+    def shifted(hessian, mu):
+        """``(factorization, mu)`` of ``H + mu diag(|H_ii|)`` for the smallest positive definite ``mu >= mu`` tried."""
+        metric = sp.diags(np.maximum(np.abs(hessian.diagonal()), options.initial_shift * shift_diagonal))
+        while mu <= MAX_SHIFT:
+            fac = factorize(hessian + mu * metric)
+            if fac.positive_definite:
+                return fac, mu
+            mu *= 10.0
+        return None, mu
 
     def escape(q, energy, hessian):
         """A lower point along the Hessian's lowest (negative-curvature) mode, or None."""
@@ -241,7 +260,7 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
         alpha = options.saddle_step
         for _ in range(options.max_backtracks):
             trials = [q + alpha * direction, q - alpha * direction]
-            values = [objective(trial, 0, False)[0] for trial in trials]
+            values = [objective(trial, 0)[0] for trial in trials]
             best = int(np.nanargmin(values)) if np.any(np.isfinite(values)) else 0
             if np.isfinite(values[best]) and values[best] < energy - 1e-12 * (abs(energy) + energy_scale):
                 return trials[best]
@@ -252,6 +271,7 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
     energy, gradient, hessian = evaluate(q)
     certified = False  # whether the last step was a full one with a positive definite exact Hessian
     kept = None  # a positive definite exact factorization still worth reusing
+    shift = 0.0  # the last relative diagonal shift that made the Hessian positive definite
     message = "maximum number of iterations reached"
     converged = False
     iterations = 0
@@ -287,15 +307,10 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
         exact = fac.positive_definite
         kept = fac if exact and options.reuse_contraction > 0 else None
         if not exact:
-            _, _, projected = evaluate(q, project=True)
-            fac = factorize(projected)
-            mu = options.initial_shift
-            while not fac.positive_definite and mu < 1e4:
-                fac = factorize(projected + sp.diags(mu * shift_diagonal))
-                mu *= 100.0
-            if not fac.positive_definite:
-                message = "could not make the Hessian positive definite"
-                break
+            fac, shift = shifted(hessian, max(options.initial_shift, 0.1 * shift))
+        if fac is None:
+            message = "could not make the Hessian positive definite"
+            break
         start = time.perf_counter()
         step = -fac.solve(gradient)
         timings["solve"] += time.perf_counter() - start
@@ -303,10 +318,10 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
         if exact and _newton_step_within(step, slope, dof_scale, energy_scale, options.tolerance):
             # The correction to the equilibrium is below tolerance in every dof and in energy,
             # though the gradient may not be: it cannot be resolved below ~|H| ulp(q), which
-            # stiff (sliver) elements lift above any fixed tolerance.
+            # stiff (needle) elements lift above any fixed tolerance.
             q = q + step
             iterations += 1
-            energy, gradient, _ = objective(q, 1, False)
+            energy, gradient, _ = objective(q, 1)
             residual = _scaled_residual(energy, gradient, dof_scale, energy_scale)
             converged, message = True, "converged (Newton correction below tolerance)"
             break
@@ -315,11 +330,19 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
         # Below this the energy difference drowns in rounding: a positive definite Newton step is trusted.
         negligible = -slope < 1e-13 * (abs(energy) + energy_scale)
         for _ in range(options.max_backtracks):
-            trial, _, _ = objective(q + alpha * step, 0, False)
+            trial, _, _ = objective(q + alpha * step, 0)
             if np.isfinite(trial) and (trial <= energy + options.armijo * alpha * slope or (negligible and alpha == 1.0)):
                 accepted = True
                 break
             alpha *= 0.5
+        if accepted and not exact and alpha == 1.0:
+            # A shifted step along negative curvature is too short by (mu - |lambda|) / mu:
+            # go on doubling while the energy keeps dropping (the mode grows geometrically).
+            for _ in range(options.max_backtracks):
+                longer, _, _ = objective(q + 2.0 * alpha * step, 0)
+                if not (np.isfinite(longer) and longer < trial):
+                    break
+                alpha, trial = 2.0 * alpha, longer
         timings["line_search"] += time.perf_counter() - start
         if not accepted:
             message = "line search failed"
