@@ -1,0 +1,195 @@
+"""Design jobs: configuration checks, a short run that lowers the objective, result files, stop and resume,
+and the ``starvoronoi optimize`` command."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from starvoronoi.design import load_config, run_optimization, validate_config
+
+SMALL = {
+    "name": "small",
+    "cell": {"sites": 2, "metric": "octahedron", "seed": 3},
+    "objective": {"type": "auxetic_l1"},
+    "optimizer": {"max_iterations": 3},
+    "output": {"plots": False},
+}
+"""Two sites with octahedra: ~240 shell vertices, a fraction of a second per evaluation."""
+
+
+def with_changes(base, **tables):
+    config = json.loads(json.dumps(base))
+    for table, values in tables.items():
+        config.setdefault(table, {}).update(values)
+    return config
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A 3-iteration run (with plots) and its progress calls."""
+    out = tmp_path_factory.mktemp("run")
+    calls = []
+    result = run_optimization(with_changes(SMALL, output={"plots": True}), out,
+                              progress=lambda i, f, m: calls.append((i, f, m)))
+    return out, result, calls
+
+
+def test_a_short_run_lowers_the_objective(finished):
+    out, result, calls = finished
+    assert result["status"] == "finished" and result["stop_reason"] == "max_iterations"
+    objectives = [h["objective"] for h in result["history"]]
+    assert objectives[-1] < objectives[0]
+    assert result["objective"]["final"] == objectives[-1] < result["objective"]["initial"]
+    # the reported final design really has that objective (measured afresh)
+    assert result["report"]["final"]["objective"] == pytest.approx(result["objective"]["final"], rel=1e-6)
+    assert result["report"]["initial"]["objective"] == pytest.approx(result["objective"]["initial"], rel=1e-6)
+
+
+def test_progress_once_per_iteration(finished):
+    _, result, calls = finished
+    assert [c[0] for c in calls] == [0, 1, 2, 3]
+    assert [c[1] for c in calls] == [h["objective"] for h in result["history"]]
+    assert all(isinstance(c[2], str) and c[2] for c in calls)
+
+
+def test_result_file_and_outputs(finished):
+    out, result, _ = finished
+    assert json.loads((out / "result.json").read_text()) == result
+    for name in ("initial.obj", "final.obj", "initial_2x2x2.obj", "final_2x2x2.obj", "objective_history.png",
+                 "transverse_strains.png", "checkpoint.json", "progress.log"):
+        assert (out / name).stat().st_size > 0, name
+    assert len((out / "progress.log").read_text().splitlines()) == 4
+    final = result["properties"]["final"]
+    assert 0 < final["relative_density"] < 1
+    assert set(final["poisson_ratios"]) == {"xy", "xz", "yx", "yz", "zx", "zy"}
+    # the objective's own measurement and the property stretch along x are the same test
+    assert final["poisson_ratios"]["xy"] == pytest.approx(result["report"]["final"]["poisson_xy"], rel=1e-6)
+    assert len(result["parameters"]["final"]["sites"]) == 2
+    assert len(result["parameters"]["final"]["radii"][0]) == 6
+
+
+def test_an_existing_run_is_not_overwritten(finished):
+    out, _, _ = finished
+    with pytest.raises(ValueError, match="already holds a run"):
+        run_optimization(SMALL, out)
+
+
+def test_resume_refuses_another_configuration(finished):
+    out, _, _ = finished
+    with pytest.raises(ValueError, match=r"\[cell\]"):
+        run_optimization(with_changes(SMALL, cell={"seed": 4}), out, resume=True)
+
+
+def test_stop_and_resume_continue_like_one_run(tmp_path):
+    """Stop after the second iteration's checkpoint (should_stop, the in-progress iteration is discarded as by
+    a kill), resume in a fresh call: the same iterates and final design as one uninterrupted run."""
+    config = with_changes(SMALL, optimizer={"max_iterations": 4})
+    straight = run_optimization(config, tmp_path / "straight")
+    seen = []
+    stopped = run_optimization(config, tmp_path / "split", progress=lambda i, f, m: seen.append(i),
+                               should_stop=lambda: len(seen) > 2)
+    assert stopped["status"] == "stopped" and stopped["iterations"] == 2
+    assert "properties" not in stopped and (tmp_path / "split" / "final.obj").exists()
+    resumed = run_optimization(config, tmp_path / "split", resume=True)
+    assert resumed["status"] == "finished" and resumed["iterations"] == 4
+    assert [h["objective"] for h in resumed["history"]] == [h["objective"] for h in straight["history"]]
+    assert resumed["z"] == straight["z"]
+    assert resumed["parameters"]["final"] == straight["parameters"]["final"]
+
+
+def test_resume_can_extend_the_iteration_limit(finished, tmp_path):
+    done, result, _ = finished
+    out = tmp_path / "extended"
+    shutil.copytree(done, out)
+    extended = run_optimization(with_changes(SMALL, optimizer={"max_iterations": 4}, output={"plots": True}),
+                                out, resume=True)
+    assert extended["iterations"] == 4
+    assert extended["history"][:4] == result["history"]
+
+
+def test_profile_and_stress_strain_runs_write_their_plots(tmp_path):
+    profile = with_changes(SMALL, optimizer={"max_iterations": 1}, output={"plots": True, "surface_resolution": 4})
+    profile["objective"] = {"type": "profile", "target": "axial", "directions": 6, "model": "linear"}
+    result = run_optimization(profile, tmp_path / "profile")
+    assert (tmp_path / "profile" / "stiffness_profile.png").stat().st_size > 0
+    report = result["report"]["final"]
+    assert set(report) >= {"nonlinear", "linear", "correlation_with_youngs_modulus", "rms_deviation"}
+    # at 1 % strain the nonlinear profile follows V E(d) eps^2 / 2 closely (paper Table 4)
+    assert report["correlation_with_youngs_modulus"] > 0.95
+    curve = with_changes(SMALL, optimizer={"max_iterations": 1}, output={"plots": True})
+    curve["objective"] = {"type": "stress_strain", "target": "plateau", "strains": 3, "max_strain": 0.06,
+                          "plateau_strain": 0.03}
+    result = run_optimization(curve, tmp_path / "curve")
+    assert (tmp_path / "curve" / "stress_strain.png").stat().st_size > 0
+    assert len(result["report"]["final"]["energies"]) == 3
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"cell": {"colour": 1}}, "cell.colour"),
+    ({"cell": {"metric": "sphere"}}, "cell.metric"),
+    ({"cell": {"sites": "three"}}, "cell.sites"),
+    ({"cell": {"lattice": "hcp"}}, "cell.lattice"),
+    ({"mesh": {"exclude_self": 1}}, "mesh.exclude_self"),
+    ({"parameters": {"site_move": 3.0}}, "site_move"),
+    ({"parameters": {"sites": False, "euler": False, "radii": False}}, "no parameter group"),
+    ({"optimizer": {"algorithm": "bfgs"}}, "optimizer.algorithm"),
+    ({"objective": {"type": "auxetic_l3"}}, "objective.type"),
+    ({"objective": {"type": "profile", "target": "round"}}, "objective.target"),
+    ({"objective": {"type": "profile", "directions": 0}}, "directions"),
+    ({"objective": {"type": "auxetic_l1", "strain": 0.5, "wobble": 2}}, "objective.wobble"),
+    ({"material": {"poisson_ratio": 0.7}}, "poisson_ratio"),
+    ({"output": {"surface_model": "cubic"}}, "surface_model"),
+    ({"extra": {}}, "extra"),
+])
+def test_bad_configurations_name_the_key(change, message):
+    config = json.loads(json.dumps(SMALL))
+    for table, values in change.items():
+        if table == "objective":
+            config["objective"] = values
+        else:
+            config.setdefault(table, {}).update(values)
+    with pytest.raises(ValueError, match=message):
+        validate_config(config)
+
+
+def test_every_sample_configuration_loads():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).parents[1] / "sample_files" / "design").glob("*.toml"))
+    assert len(files) == 8
+    for path in files:
+        config = load_config(path)
+        assert config["name"] == path.stem
+
+
+def test_load_config_errors(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        load_config(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[cell\nsites = 3\n")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        load_config(bad)
+    bad.write_text("[cell]\nsites = 3\n")
+    with pytest.raises(ValueError, match="objective.type"):
+        load_config(bad)
+
+
+def test_the_command_line(tmp_path):
+    config = tmp_path / "small.toml"
+    config.write_text('name = "cli"\n[cell]\nsites = 2\nmetric = "octahedron"\nseed = 3\n'
+                      '[objective]\ntype = "auxetic_l2"\n[optimizer]\nmax_iterations = 1\n[output]\nplots = false\n')
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "starvoronoi.cli", "optimize", str(config), "--out", str(out)]
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith("start: objective") and lines[1].startswith("iteration 1:")
+    assert "finished (max_iterations)" in lines[-1]
+    assert json.loads((out / "result.json").read_text())["iterations"] == 1
+    again = subprocess.run(command, capture_output=True, text=True)
+    assert again.returncode == 2 and "already holds a run" in again.stderr
+    resumed = subprocess.run(command + ["--resume"], capture_output=True, text=True)
+    assert resumed.returncode == 0 and "finished (max_iterations)" in resumed.stdout
