@@ -1,6 +1,6 @@
 """Derivatives of the periodic shell: ``shell.jacobian()`` and ``shell.parameter_jacobian()`` against
 central finite differences of rebuilt shells (the cell is built again from perturbed inputs, vertices
-matched by position), with refinement on."""
+matched by position), with refinement and the default merging on."""
 
 import numpy as np
 import pytest
@@ -61,8 +61,11 @@ def test_shapes_and_periodic_rows(shell, metrics):
         moved = dense @ t
         assert np.allclose(moved[inside], np.eye(3)[k], atol=1e-9)
         assert np.allclose(moved[on_plane[:, k], k], 0.0, atol=1e-12)
-    assert shell.quality()["max_edge"] <= 1.0 / 3 + 1e-12
+    q = shell.quality()
+    assert q["max_edge"] <= 1.0 / 3 + 1e-12
     assert np.sum(shell.vertex_kind == -1) >= 20  # refinement is on
+    # default merging is on: means of merged points, points moved onto cell planes, a cap removed
+    assert q["merged_vertices"] > 0 and q["snapped_to_plane"] > 0 and q["caps_removed"] > 0
 
 
 def test_jacobian_matches_finite_differences(shell, metrics):

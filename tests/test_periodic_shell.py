@@ -3,13 +3,17 @@ degenerate lattices, the mechanics contract."""
 
 import numpy as np
 import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.mechanics import PeriodicShell
-from starvoronoi.periodic import UnitCell
+from starvoronoi.periodic import MERGE_TOLERANCE, UnitCell
+from starvoronoi.periodic._quotient import CAP_ANGLE, triangle_angles
 
 M = sv.Metric
+EXACT = dict(merge_tolerance=0.0)  # the exact diagram, for the oracles that compare to 1e-10
 
 
 # --------------------------------------------------------------------------- independent helpers
@@ -74,6 +78,15 @@ def tiled_block(cell, lo, hi):
     return sv.voronoi(sites, metrics, sv.Box(dom_lo, dom_hi)), base
 
 
+def total_edge_length(shell):
+    """Summed length of the shell's distinct triangle edges (an edge in a cell plane counts on both
+    faces), m: moving every vertex by at most ``r`` changes the area by about ``r`` times this, at most."""
+    e = np.sort(np.vstack([shell.triangles[:, [0, 1]], shell.triangles[:, [1, 2]], shell.triangles[:, [2, 0]]]),
+                axis=1)
+    e = np.unique(e, axis=0)
+    return float(np.linalg.norm(shell.vertices[e[:, 1]] - shell.vertices[e[:, 0]], axis=1).sum())
+
+
 def free_edges(triangles):
     """Undirected edges used by a single triangle."""
     e = np.sort(np.vstack([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
@@ -130,9 +143,10 @@ def test_single_site_exclusion_leaves_nothing():
 @pytest.mark.parametrize("which", ["random_cell", "bcc_icosahedra"])
 @pytest.mark.parametrize("exclude", [False, True])
 def test_tiling_equals_a_larger_bounded_diagram(which, exclude, request):
+    """Exact shells (``merge_tolerance=0``): the 2x2x2 tiling is the block's diagram to 1e-10."""
     cell = request.getfixturevalue(which)
     a = cell.size
-    shell = cell.shell_mesh(exclude_self=exclude)
+    shell = cell.shell_mesh(exclude_self=exclude, **EXACT)
     vertices, triangles, source = shell.tiled(2, return_sources=True)
     lo, hi = np.full(3, -0.5 * a), np.full(3, 1.5 * a)
     d, base = tiled_block(cell, lo, hi)
@@ -195,9 +209,10 @@ def test_too_few_copies_are_detected(random_cell):
 
 
 def test_exclusion_removes_exactly_the_self_faces(random_cell):
+    """Exact shells (``merge_tolerance=0``) against the tiled diagram's faces."""
     a = random_cell.size
-    full = random_cell.shell_mesh(exclude_self=False)
-    open_ = random_cell.shell_mesh(exclude_self=True)
+    full = random_cell.shell_mesh(exclude_self=False, **EXACT)
+    open_ = random_cell.shell_mesh(exclude_self=True, **EXACT)
     assert np.all(open_.face_sites[:, 0] != open_.face_sites[:, 1])
     self_faces = full.face_sites[:, 0] == full.face_sites[:, 1]
     assert np.any(self_faces)
@@ -308,13 +323,100 @@ def test_export_of_a_tiling(tmp_path, bcc_icosahedra):
     assert np.all(v >= -0.5 - 1e-12) and np.all(v <= 2.5 + 1e-12)
 
 
-def test_merge_tolerance_collapses_short_edges(random_cell):
-    fine = random_cell.shell_mesh()
-    coarse = random_cell.shell_mesh(merge_tolerance=1e-2)
-    assert coarse.quality()["merged_vertices"] > 0
-    assert coarse.quality()["min_edge"] >= 1e-2 * (1 - 1e-9)
-    assert len(coarse.triangles) < len(fine.triangles)
-    assert coarse.area == pytest.approx(fine.area, rel=1e-2)
+# --------------------------------------------------------------------------- merging and triangle quality
+
+MIN_ANGLE = 0.5
+"""Degrees. Default shells have no smaller angle: merging leaves no edge much shorter than ``δ a`` and no
+cap flatter than ``δ a``; what remains thin are needles across faces narrower than they are long (but
+wider than ``δ a``), observed >= 0.8 degrees on 100 random cells (``MERGE_TOLERANCE`` notes)."""
+
+
+def _quality_case(lattice, shape, seed):
+    """A lattice (or random sites) with one randomly rotated library metric per site."""
+    rng = np.random.default_rng(seed)
+    base = getattr(M, shape)()
+    n = {"random": {"icosahedron": 3, "subdivided_octahedron": 2, "tetrahedron": 4}[shape],
+         "sc": 1, "bcc": 2, "fcc": 4}[lattice]
+    metrics = [base.rotated(rng.uniform(0, 2 * np.pi, 3)) for _ in range(n)]
+    if lattice == "random":
+        return UnitCell.random(n, metrics, 1.0, seed=rng)
+    return getattr(UnitCell, lattice)(metrics, 1.0)
+
+
+QUALITY_CASES = ([("random", shape, seed) for shape in ("icosahedron", "subdivided_octahedron", "tetrahedron")
+                  for seed in (0, 1, 2)]
+                 + [(lattice, shape, 5) for lattice in ("sc", "bcc", "fcc")
+                    for shape in ("icosahedron", "subdivided_octahedron", "tetrahedron")])
+
+
+@pytest.mark.parametrize("lattice, shape, seed", QUALITY_CASES)
+def test_default_shells_have_no_slivers(lattice, shape, seed):
+    cell = _quality_case(lattice, shape, seed)
+    a, delta = cell.size, MERGE_TOLERANCE * cell.size
+    exclude = lattice != "sc"  # one site: exclusion would leave nothing
+    exact = cell.shell_mesh(exclude_self=exclude, **EXACT)
+    for target in (None, 0.125):
+        shell = cell.shell_mesh(exclude_self=exclude, target_edge_length=target)
+        PeriodicShell.from_mesh(shell)
+        src, shift = shell.periodic_source, shell.periodic_shift
+        assert np.array_equal(shell.vertices, shell.vertices[src] + a * shift)  # twins exact
+        free = src == np.arange(len(src))
+        assert np.all((shell.vertices[free] >= -0.5 * a) & (shell.vertices[free] < 0.5 * a))
+        q = shell.quality()
+        assert q["min_angle"] >= MIN_ANGLE
+        # what is under a degree is a needle across a thin face: no short edge, no cap
+        t = shell.vertices[shell.triangles]
+        angles = np.degrees(triangle_angles(t))
+        thin = angles.min(axis=1) < 1.0
+        edges = np.linalg.norm(t[:, [1, 2, 0]] - t, axis=2)
+        assert np.all(edges[thin].min(axis=1) >= 0.5 * delta)
+        assert np.all(angles[thin].max(axis=1) < CAP_ANGLE)
+        # the surface moved by about delta a: area within delta a x the wire length
+        assert abs(shell.area - exact.area) <= delta * total_edge_length(exact)
+        if target is not None:
+            assert q["max_edge"] <= target + 1e-12
+    if lattice == "random":
+        assert exact.quality()["slivers"] > 0  # there was something to merge
+        assert shell.quality()["merged_vertices"] > 0
+
+
+def test_merged_vertices_are_means_of_the_exact_ones(random_cell):
+    """Brute force: snap the exact shell's vertices within delta a of a cell plane onto it, join those
+    within delta a of each other (periodic distances, transitively), average each group (on the planes
+    its members are on): these are the default shell's vertices."""
+    cell = random_cell
+    a, delta = cell.size, MERGE_TOLERANCE * cell.size
+    exact = cell.shell_mesh(exclude_self=False, **EXACT)
+    merged = cell.shell_mesh(exclude_self=False)
+    x = exact.vertices[exact.periodic_source == np.arange(len(exact.vertices))].copy()
+    on = (np.abs(x + 0.5 * a) <= delta) | (np.abs(x - 0.5 * a) <= delta)
+    x[on] = -0.5 * a
+    diff = x[None, :, :] - x[:, None, :]
+    diff -= a * np.round(diff / a)
+    n_groups, group = connected_components(csr_matrix(np.linalg.norm(diff, axis=2) <= delta), directed=False)
+    assert n_groups < len(x)  # something merged
+    means = np.empty((n_groups, 3))
+    for g in range(n_groups):
+        members = np.flatnonzero(group == g)
+        mean = x[members[0]] + diff[members[0], members].mean(axis=0)
+        planes = np.any(on[members], axis=0)
+        mean[planes] = -0.5 * a
+        means[g] = mean - a * np.floor((mean + 0.5 * a) / a)
+    free = merged.vertices[merged.periodic_source == np.arange(len(merged.vertices))]
+    dist, _ = cKDTree(np.mod(means + 0.5 * a, a), boxsize=a).query(np.mod(free + 0.5 * a, a))
+    assert dist.max() < 1e-12 * a
+    assert len(free) == n_groups
+
+
+def test_merge_tolerance_zero_is_exact_and_larger_merges_more(random_cell):
+    exact = random_cell.shell_mesh(**EXACT)
+    assert exact.quality()["merged_vertices"] == 0 and exact.quality()["max_merge_displacement"] < 1e-12
+    assert np.all(exact.vertex_kind >= 0)
+    default = random_cell.shell_mesh()
+    coarse = random_cell.shell_mesh(merge_tolerance=3e-2)
+    assert 0 < default.quality()["merged_vertices"] < coarse.quality()["merged_vertices"]
+    assert coarse.quality()["min_edge"] > default.quality()["min_edge"] > exact.quality()["min_edge"]
+    assert abs(coarse.area - exact.area) <= 3e-2 * total_edge_length(exact)
     PeriodicShell.from_mesh(coarse)
 
 
@@ -359,16 +461,17 @@ def _sweep_case(seed):
 @pytest.mark.parametrize("seed", [15, 180, 252, 298, 523, 526])
 def test_sweep_regressions(seed):
     """Configurations that once failed (in-plane pieces at cell edges, self-image edges, tie-labelled
-    non-coplanar pieces, zero-area slivers at a cell plane)."""
+    non-coplanar pieces, zero-area slivers at a cell plane): exact shells match the tiled diagram's
+    clipped area, default (merged) ones are valid and within the merge's area bound."""
     cell = _sweep_case(seed)
     for exclude in (False, True):
         try:
-            shell = cell.shell_mesh(exclude_self=exclude)
+            shell = cell.shell_mesh(exclude_self=exclude, **EXACT)
         except ValueError as error:
             assert "removes every face" in str(error)
             continue
         PeriodicShell.from_mesh(shell)
-        refined = cell.shell_mesh(exclude_self=exclude, target_edge_length=0.2)
+        refined = cell.shell_mesh(exclude_self=exclude, target_edge_length=0.2, **EXACT)
         PeriodicShell.from_mesh(refined)
         assert refined.area == pytest.approx(shell.area, rel=1e-9)
         d, base = cell.periodic_diagram, cell.copies[1]
@@ -377,3 +480,6 @@ def test_sweep_regressions(seed):
             keep = base[d.interface_sites[:, 0]] != base[d.interface_sites[:, 1]]
         expected = clipped_area(d.vertices, d.interfaces[keep], np.full(3, -0.5), np.full(3, 0.5))
         assert shell.area == pytest.approx(expected, rel=1e-9)
+        merged = cell.shell_mesh(exclude_self=exclude, target_edge_length=0.2)
+        PeriodicShell.from_mesh(merged)
+        assert abs(merged.area - shell.area) <= MERGE_TOLERANCE * total_edge_length(shell)

@@ -6,23 +6,31 @@ the half-open cell (on the ``-`` plane of every cell plane it is on). A triangle
 works on classes and lattice-relative edge keys, so what happens on a ``+`` face happens identically on
 its ``-`` twin, and periodicity is exact by construction.
 
-Each class carries a *weights* row: its position's derivative is that combination of the derivatives of
-the clipped base points (:mod:`._clip` recipes). Merged classes take the recipe of the kept point;
-refinement midpoints average their edge's two rows.
+Each class carries three *weights* rows, one per coordinate: that coordinate is a fixed affine
+combination of the clipped base points' coordinates (:mod:`._clip` recipes), or a cell plane's constant
+(an empty row), so its derivative is the same combination of theirs. A merged class averages its
+points; refinement midpoints average their edge's two classes.
 """
 
 from dataclasses import dataclass, field
 from math import acos, pi, sqrt
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import coo_matrix, csr_matrix, vstack
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ._clip import VERTEX
 
 REFINED = -1
-"""``class_kind`` of a refinement vertex (an edge midpoint)."""
+"""``kind`` of a refinement vertex (an edge midpoint)."""
+
+CAP_ANGLE = 120.0
+"""Degrees: a triangle whose vertex is within the merge tolerance of the opposite edge is a *cap* (and
+removed, :func:`remove_caps`) if its angle there is at least this."""
+
+MERGED = -2
+"""``kind`` of a class that merges several points, or a point moved onto a cell plane (``weld``)."""
 
 
 @dataclass
@@ -32,7 +40,7 @@ class QuotientMesh:
     size: float
     position: np.ndarray  # (nc, 3) canonical positions
     on_plane: np.ndarray  # (nc, 3) bool: on the cell plane normal to axis k
-    weights: list  # nc dicts {base point: weight}
+    weights: csr_matrix  # (3 nc, 3 n_base): coordinates as combinations of the base points' coordinates
     kind: np.ndarray  # (nc,) base kind of the class's recipe, or REFINED
     tri_class: np.ndarray  # (nt, 3)
     tri_shift: np.ndarray  # (nt, 3, 3)
@@ -49,88 +57,119 @@ class QuotientMesh:
         return self.position[self.tri_class] + self.size * self.tri_shift
 
 
-def _find(parent, rel, p):
-    """Root of ``p`` with path compression; ``rel[q]`` becomes relative to the root."""
-    path = []
-    while parent[p] != p:
-        path.append(p)
-        p = parent[p]
-    root = p
-    for i in range(len(path) - 2, -1, -1):
-        q = path[i]
-        rel[q] += rel[path[i + 1]]
-        parent[q] = root
-    if path:
-        parent[path[-1]] = root
-    return root
+def _coordinate_rows(classes):
+    """Rows ``3 c, 3 c + 1, 3 c + 2`` of every class ``c`` in ``weights``."""
+    return (3 * np.asarray(classes, dtype=np.int64)[:, None] + np.arange(3)).ravel()
+
+
+def _periodic_clusters(canon, size, radius):
+    """Connected components of the points closer than ``radius`` (periodically, in the cell of side
+    ``size``), and each point's lattice offset from its component's first point: ``canon[p] ~=
+    canon[first] + size * offset[p]`` (``radius`` is far below ``size``, so rounding finds it).
+
+    Returns
+    -------
+    cluster : (n,) int
+        Component of each point, numbered in order of their first points.
+    offset : (n, 3) int
+    """
+    a = size
+    n = len(canon)
+    wrapped = np.mod(canon + 0.5 * a, a)
+    wrapped[(wrapped >= a) | (wrapped < 0)] = 0.0
+    pairs = cKDTree(wrapped, boxsize=a).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    first = np.full(label.max() + 1, n, dtype=np.int64)
+    np.minimum.at(first, label, np.arange(n))
+    renumber = np.empty_like(first)
+    renumber[np.argsort(first)] = np.arange(len(first))
+    cluster = renumber[label]
+    offset = np.round((canon - canon[first[label]]) / a).astype(np.int64)
+    return cluster, offset
 
 
 def weld(points, kind, triangles, tri_group, size, tol, merge_tol):
-    """The quotient mesh of triangles over ``points`` (cell coordinates): twins on opposite cell faces
-    and points closer than ``merge_tol`` (in the periodic sense) become one class.
+    """The quotient mesh of triangles over ``points`` (cell coordinates).
+
+    Points within ``tol`` of each other (periodically: twins on opposite cell faces, one point reached
+    from several pieces) are one *atom*, with the recipe of the one exactly on most cell planes, else a
+    Voronoi vertex. With ``merge_tol > tol``, points within ``merge_tol`` of a cell plane are put on it,
+    and atoms within ``merge_tol`` of each other (transitively) become one class at their mean, kept on
+    every cell plane one of them is on: each coordinate is then a fixed affine combination of the atoms'
+    coordinates (or the plane's constant), recorded in ``weights``.
 
     Returns
     -------
     QuotientMesh
-        ``weights`` refer to indices of ``points``.
+        ``weights`` maps onto the coordinates of ``points``.
     """
     a = size
     lo, hi = -0.5 * a, 0.5 * a
     used = np.unique(triangles)
+    n = len(used)
     x = points[used]
-    on_lo = np.abs(x - lo) <= tol
-    on_hi = np.abs(x - hi) <= tol
+    snap = max(tol, merge_tol)
+    on_lo = np.abs(x - lo) <= snap
+    on_hi = np.abs(x - hi) <= snap
     sigma = on_hi.astype(np.int64)
     canon = x - a * sigma
-    canon[on_hi | on_lo] = lo
-    wrapped = np.mod(canon - lo, a)
-    wrapped[(wrapped >= a) | (wrapped < 0)] = 0.0
-    pairs = cKDTree(wrapped, boxsize=a).query_pairs(max(merge_tol, tol), output_type="ndarray")
-    n = len(used)
-    parent = np.arange(n)
-    rel = np.zeros((n, 3), dtype=np.int64)
-    merged = 0
-    for p, q in pairs:
-        delta = np.round((canon[q] - canon[p]) / a).astype(np.int64)
-        rp, rq = _find(parent, rel, p), _find(parent, rel, q)
-        if rp == rq:
-            continue
-        if np.linalg.norm(canon[p] + a * delta - canon[q]) > 1e-12 * a:
-            merged += 1
-        parent[rq] = rp
-        rel[rq] = rel[p] + delta - rel[q]
-    roots = np.array([_find(parent, rel, p) for p in range(n)], dtype=np.int64)
-    n_on = (on_lo | on_hi).sum(axis=1)
-    is_vertex = kind[used] == VERTEX
-    _, cluster = np.unique(roots, return_inverse=True)
-    cluster = cluster.ravel()
-    nc = cluster.max() + 1
-    # representative: most cell planes, then a Voronoi vertex, then the lowest index
-    score = np.lexsort((np.arange(n), ~is_vertex, -n_on, cluster))
+    canon[on_lo | on_hi] = lo
+    # atoms: exact coincidences
+    atom, atom_offset = _periodic_clusters(canon, a, tol)
+    n_atoms = atom.max() + 1
+    exactly_on = ((np.abs(x - lo) <= tol) | (np.abs(x - hi) <= tol)).sum(axis=1)
+    score = np.lexsort((np.arange(n), kind[used] != VERTEX, -exactly_on, atom))
     first = np.ones(n, dtype=bool)
-    first[1:] = cluster[score[1:]] != cluster[score[:-1]]
-    rep = score[first]  # rep of cluster c is rep[c] (clusters sorted)
-    rep_of = rep[cluster]
-    shift = sigma + rel - rel[rep_of]
-    position = canon[rep].copy()
+    first[1:] = atom[score[1:]] != atom[score[:-1]]
+    rep = score[first]  # the recipe point of each atom
+    atom_pos = canon[rep]
+    point_offset = atom_offset - atom_offset[rep[atom]]  # canon[p] ~= atom_pos[atom[p]] + a * point_offset[p]
+    atom_on = np.zeros((n_atoms, 3), dtype=bool)
+    np.logical_or.at(atom_on, atom, on_lo | on_hi)
+    # classes: atoms closer than merge_tol
+    if merge_tol > tol:
+        cluster, cluster_offset = _periodic_clusters(atom_pos, a, merge_tol)
+    else:
+        cluster, cluster_offset = np.arange(n_atoms), np.zeros((n_atoms, 3), dtype=np.int64)
+    nc = cluster.max() + 1
+    count = np.bincount(cluster, minlength=nc)
+    framed = atom_pos - a * cluster_offset  # in the frame of the class's first atom
+    position = np.zeros((nc, 3))
+    np.add.at(position, cluster, framed)
+    position /= count[:, None]
     on_any = np.zeros((nc, 3), dtype=bool)
-    np.logical_or.at(on_any, cluster, on_lo | on_hi)
-    # classes touching a cell plane sit on its - side
-    correction = np.where(on_any, np.round((position - lo) / a).astype(np.int64), 0)
-    position = np.where(on_any, lo, position)
-    shift = shift + correction[cluster]
-    base = used[rep]
-    weights = [{int(b): 1.0} for b in base]
+    np.logical_or.at(on_any, cluster, atom_on)
+    # canonical frame: on a cell plane's - side, else in [lo, hi)
+    correction = np.where(on_any, np.round((position - lo) / a), np.floor((position - lo) / a)).astype(np.int64)
+    position = np.where(on_any, lo, position - a * correction)
+    class_of = cluster[atom]
+    shift = sigma + point_offset + cluster_offset[atom] + correction[class_of]
+    # derivative rows: every off-plane coordinate is the mean of its atoms' coordinates
+    k = np.arange(3)
+    rows = (3 * cluster[:, None] + k).ravel()
+    cols = (3 * used[rep][:, None] + k).ravel()
+    vals = np.repeat(1.0 / count[cluster], 3)
+    keep = ~on_any[cluster].ravel()
+    weights = csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(3 * nc, 3 * len(points)))
+    # a class is a merge if it has several atoms or was moved onto a cell plane
+    snapped = np.zeros(nc, dtype=bool)
+    np.logical_or.at(snapped, cluster, (atom_on.sum(axis=1) > exactly_on[rep]))
+    first_atom = np.full(nc, n_atoms, dtype=np.int64)
+    np.minimum.at(first_atom, cluster, np.arange(n_atoms))
+    class_kind = np.where((count > 1) | snapped, MERGED, kind[used[rep[first_atom]]])
     local = np.full(len(points), -1, dtype=np.int64)
     local[used] = np.arange(n)
     corner_point = local[triangles]
-    tri_class = cluster[corner_point]
-    tri_shift = shift[corner_point]
-    mesh = QuotientMesh(size=a, position=position, on_plane=on_any, weights=weights, kind=kind[base].copy(),
-                        tri_class=tri_class, tri_shift=tri_shift, tri_group=np.asarray(tri_group).copy(),
-                        n_merged=merged)
-    mismatch = np.linalg.norm(x - (position[cluster] + a * shift), axis=1)
-    mesh.stats["max_merge_displacement"] = float(mismatch.max()) if len(mismatch) else 0.0
+    mesh = QuotientMesh(size=a, position=position, on_plane=on_any, weights=weights, kind=class_kind,
+                        tri_class=class_of[corner_point], tri_shift=shift[corner_point],
+                        tri_group=np.asarray(tri_group).copy(), n_merged=int(n_atoms - nc))
+    displacement = np.linalg.norm(x - (position[class_of] + a * shift), axis=1)
+    if n and displacement.max() > 0.25 * a:
+        raise RuntimeError(f"merging moved a vertex by {displacement.max() / a:.3g} a: merge_tolerance "
+                           "chains too many vertices together")
+    mesh.stats["max_merge_displacement"] = float(displacement.max()) if n else 0.0
+    mesh.stats["snapped_to_plane"] = int(snapped.sum())
     return _drop_degenerate(mesh)
 
 
@@ -146,7 +185,7 @@ def _drop_degenerate(mesh):
     return mesh
 
 
-def split_self_images(mesh, tol):
+def split_self_images(mesh):
     """Split every edge that joins a vertex to its own periodic image (a Voronoi edge exactly one lattice
     vector long, e.g. cubes on a shifted cubic lattice), so that no element uses one free vertex twice."""
     for _ in range(4):
@@ -164,7 +203,7 @@ def split_self_images(mesh, tol):
             if not np.any(taken[tris]):
                 first[e] = True
                 taken[tris] = True
-        _split_edges(mesh, uniq, inverse, a_low, first, tol)
+        _split_edges(mesh, uniq, inverse, a_low, first)
     raise RuntimeError("could not split the edges joining a vertex to its own periodic image")
 
 
@@ -214,7 +253,7 @@ def keep_triangles(mesh, keep):
     mesh.position = mesh.position[used]
     mesh.on_plane = mesh.on_plane[used]
     mesh.kind = mesh.kind[used]
-    mesh.weights = [w for w, u in zip(mesh.weights, used) if u]
+    mesh.weights = mesh.weights[_coordinate_rows(np.flatnonzero(used))]
     mesh.tri_class = renumber[mesh.tri_class]
     return mesh
 
@@ -246,12 +285,14 @@ def _dot(u, v):
     return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
 
 
-def flip_to_delaunay(mesh, max_sweeps=50):
-    """Edge flips inside each planar interface piece until every interior edge is locally Delaunay.
+def flip_to_delaunay(mesh, max_length=np.inf, max_sweeps=50):
+    """Edge flips inside each interface piece (planar, up to merge displacements) until every interior
+    edge is locally Delaunay, never making an edge longer than ``max_length`` (m; a refinement's target
+    stays met).
 
     Only edges shared by exactly two triangles of the same piece, in the same lattice frame, are
-    flipped; vertex positions never change, so derivatives are unaffected. Flat triangles (a vertex on
-    the opposite edge) are removed where the neighbour across that edge allows.
+    flipped, and only where both new triangles keep the pair's orientation; vertex positions never
+    change, so derivatives are unaffected.
     """
     a = mesh.size
     tc = mesh.tri_class.tolist()
@@ -294,6 +335,8 @@ def flip_to_delaunay(mesh, max_sweeps=50):
         R, S = corner(t1, (j1 + 2) % 3), corner(t2, (j2 + 2) % 3)
         if _angle(R, P, Q) + _angle(S, Q, P) <= pi * (1.0 + 1e-9):
             continue
+        if _dot(_sub(R, S), _sub(R, S)) > max_length * max_length:
+            continue
         n = _cross(_sub(Q, P), _sub(R, P))
         n2 = _cross(_sub(P, Q), _sub(S, Q))
         n = (n[0] + n2[0], n[1] + n2[1], n[2] + n2[2])
@@ -326,7 +369,7 @@ def flip_to_delaunay(mesh, max_sweeps=50):
 # --------------------------------------------------------------------------- refinement
 
 
-def refine(mesh, target, tol):
+def refine(mesh, target):
     """Longest-edge bisection (Rivara) until no edge is longer than ``target``.
 
     Each round splits every *terminal* edge longer than ``target`` (the longest edge of every triangle
@@ -334,7 +377,6 @@ def refine(mesh, target, tol):
     its edge's two classes, so it is a fixed affine combination of the unrefined vertices.
     """
     a = mesh.size
-    lo = -0.5 * a
     for _ in range(200):
         keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
         flat = keys.reshape(-1, 5)
@@ -350,13 +392,13 @@ def refine(mesh, target, tol):
         is_longest_count = np.bincount(longest, minlength=len(uniq))
         total = np.bincount(inverse.ravel(), minlength=len(uniq))
         split = (is_longest_count == total) & (length > target)
-        _split_edges(mesh, uniq, inverse, a_low, split, tol)
+        _split_edges(mesh, uniq, inverse, a_low, split)
     else:
         raise RuntimeError("refinement did not converge in 200 rounds")
     return mesh
 
 
-def _split_edges(mesh, uniq, inverse, a_low, split, tol):
+def _split_edges(mesh, uniq, inverse, a_low, split):
     """Split the edges ``uniq[split]`` at their midpoints in every triangle containing them (at most one
     per triangle); ``inverse``/``a_low`` as from :func:`edge_keys` of the current triangles."""
     a = mesh.size
@@ -367,19 +409,18 @@ def _split_edges(mesh, uniq, inverse, a_low, split, tol):
     new_class[chosen] = nc + np.arange(len(chosen))
     c_lo, c_hi, delta = uniq[chosen, 0], uniq[chosen, 1], uniq[chosen, 2:]
     mid = 0.5 * (mesh.position[c_lo] + mesh.position[c_hi] + a * delta)
-    sigma = np.floor((mid - lo) / a + tol / a).astype(np.int64)
+    # on a cell plane exactly when both ends are (then the midpoint is exactly ``lo`` there)
+    on = mesh.on_plane[c_lo] & mesh.on_plane[c_hi] & (delta == 0)
+    sigma = np.where(on, 0, np.floor((mid - lo) / a)).astype(np.int64)
     mid = mid - a * sigma
-    on = np.abs(mid - lo) <= tol
-    mid[on] = lo
     mesh.position = np.vstack([mesh.position, mid])
     mesh.on_plane = np.vstack([mesh.on_plane, on])
     mesh.kind = np.concatenate([mesh.kind, np.full(len(chosen), REFINED, dtype=np.int64)])
-    for lo_c, hi_c in zip(c_lo.tolist(), c_hi.tolist()):
-        w = {}
-        for src in (lo_c, hi_c):
-            for b, v in mesh.weights[src].items():
-                w[b] = w.get(b, 0.0) + 0.5 * v
-        mesh.weights.append(w)
+    k = len(chosen)
+    rows = np.concatenate([_coordinate_rows(np.arange(k))] * 2)
+    cols = np.concatenate([_coordinate_rows(c_lo), _coordinate_rows(c_hi)])
+    average = csr_matrix((np.full(len(rows), 0.5), (rows, cols)), shape=(3 * k, 3 * nc))
+    mesh.weights = vstack([mesh.weights, average @ mesh.weights], format="csr")
     mid_sigma = np.zeros((len(uniq), 3), dtype=np.int64)
     mid_sigma[chosen] = sigma
     # split triangles: at most one split edge each (terminal edges are each triangle's longest)
@@ -462,44 +503,37 @@ def components(mesh):
     return labels, ranks
 
 
-def weights_matrix(weights, n_base):
-    """``csr (nc, n_base)`` from the per-class weight dicts."""
-    rows, cols, vals = [], [], []
-    for i, w in enumerate(weights):
-        for b, v in w.items():
-            rows.append(i)
-            cols.append(b)
-            vals.append(v)
-    return csr_matrix((vals, (rows, cols)), shape=(len(weights), n_base))
-
-
-def remove_flat(mesh, rel=1e-12, max_passes=20):
-    """Remove zero-area triangles (a vertex ``M`` on the opposite edge ``P Q``, e.g. a sliver of a piece
-    cut by a cell plane), keeping the mesh conforming: every other triangle on edge ``P Q`` is split at
-    ``M`` (an existing vertex, so positions and derivatives are unchanged), then the flat one is dropped."""
+def remove_caps(mesh, height, rel=1e-12, max_passes=20):
+    """Remove *caps*: triangles whose vertex ``M`` lies within ``height`` of the opposite, longest edge
+    ``P Q`` (or on it to rounding, ``rel |P Q|``: a zero-area sliver of a piece cut by a cell plane). Every
+    other triangle on ``P Q`` is split at ``M`` and the cap is dropped, so the mesh stays conforming and
+    ``M``'s position, an existing vertex, keeps its derivative; the surface moves by at most the cap's
+    height. A cap is left (for a later pass) unless the splits keep every neighbour's orientation and
+    raise the smallest angle among the triangles they replace; ``caps_kept`` counts those left at the end.
+    """
     a = mesh.size
     removed = 0
     for _ in range(max_passes):
         corners = mesh.corners()
-        e = corners[:, [1, 2, 0]] - corners
-        twice_area = np.linalg.norm(np.cross(e[:, 0], -e[:, 2]), axis=1)
-        longest_sq = np.max(np.sum(e**2, axis=2), axis=1)
-        flat = np.flatnonzero(twice_area <= rel * longest_sq)
-        if len(flat) == 0:
+        is_cap, flatness = _caps(corners, height, rel)
+        length = np.linalg.norm(corners[:, [1, 2, 0]] - corners, axis=2)
+        caps = np.flatnonzero(is_cap)
+        caps = caps[np.argsort(flatness[caps], kind="stable")]  # flattest first
+        if len(caps) == 0:
             break
-        keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
+        keys, _ = edge_keys(mesh.tri_class, mesh.tri_shift)
         uniq, inverse = np.unique(keys.reshape(-1, 5), axis=0, return_inverse=True)
         inverse = inverse.reshape(-1, 3)
         order = np.argsort(inverse.ravel(), kind="stable")
         starts = np.searchsorted(inverse.ravel()[order], np.arange(len(uniq) + 1))
         tc, ts, tg = mesh.tri_class.tolist(), mesh.tri_shift.tolist(), mesh.tri_group.tolist()
         drop, touched = set(), set()
-        for t in flat.tolist():
+        kept = 0
+        for t in caps.tolist():
             if t in touched:
                 continue
-            angles = triangle_angles(corners[t][None])[0]
-            m = int(np.argmax(angles))  # the middle vertex
-            j = (m + 1) % 3  # edge j -> j+1 is the long edge P Q
+            j = int(np.argmax(length[t]))  # edge j -> j+1 is the long edge P Q
+            m = (j + 2) % 3  # the vertex across it
             edge = inverse[t, j]
             others = [h // 3 for h in order[starts[edge]:starts[edge + 1]].tolist() if h // 3 != t]
             if any(u in touched for u in others):
@@ -507,6 +541,7 @@ def remove_flat(mesh, rel=1e-12, max_passes=20):
             P = (tc[t][j], ts[t][j])
             Q = (tc[t][(j + 1) % 3], ts[t][(j + 1) % 3])
             m_cls, m_sh = tc[t][m], ts[t][m]
+            new, twins = [], []
             for u in others:
                 found = None
                 for i in range(3):
@@ -518,29 +553,93 @@ def remove_flat(mesh, rel=1e-12, max_passes=20):
                                 found = (i, delta)
                 if found is None:
                     continue
-                if sorted(tc[u]) == sorted(tc[t]):
-                    drop.add(u)  # the same sliver, from the piece on its other side
-                    touched.add(u)
-                    continue
                 i, delta = found
                 mid_sh = [m_sh[c] + delta[c] for c in range(3)]
+                if tc[u][(i + 2) % 3] == m_cls and ts[u][(i + 2) % 3] == mid_sh:
+                    twins.append(u)  # the same cap, from the piece on its other side
+                    continue
                 i1, i2 = (i + 1) % 3, (i + 2) % 3
-                tc.append([tc[u][i], m_cls, tc[u][i2]])
-                ts.append([ts[u][i], mid_sh, ts[u][i2]])
+                new.append((u, [tc[u][i], m_cls, tc[u][i2]], [ts[u][i], mid_sh, ts[u][i2]]))
+                new.append((u, [m_cls, tc[u][i1], tc[u][i2]], [mid_sh, ts[u][i1], ts[u][i2]]))
+            if not _splits_well(mesh, corners, [t] + twins + [u for u, _, _ in new[::2]], new):
+                kept += 1
+                continue
+            for u, c, s in new:
+                tc.append(c)
+                ts.append(s)
                 tg.append(tg[u])
-                tc.append([m_cls, tc[u][i1], tc[u][i2]])
-                ts.append([mid_sh, ts[u][i1], ts[u][i2]])
-                tg.append(tg[u])
+            for u in [t] + twins + [u for u, _, _ in new]:
                 drop.add(u)
                 touched.add(u)
-            drop.add(t)
-            touched.add(t)
             removed += 1
+        mesh.stats["caps_kept"] = kept
+        if not drop:
+            break
         keep = np.ones(len(tc), dtype=bool)
         keep[list(drop)] = False
         mesh.tri_class = np.asarray(tc, dtype=np.int64).reshape(-1, 3)[keep]
         mesh.tri_shift = np.asarray(ts, dtype=np.int64).reshape(-1, 3, 3)[keep]
         mesh.tri_group = np.asarray(tg, dtype=np.int64)[keep]
         _drop_degenerate(mesh)
-    mesh.stats["flat_removed"] = mesh.stats.get("flat_removed", 0) + removed
+    mesh.stats["caps_removed"] = mesh.stats.get("caps_removed", 0) + removed
+    return mesh
+
+
+def _splits_well(mesh, corners, removed, new):
+    """Whether the triangles ``new`` (``(old triangle, classes, shifts)``) face the way their old triangles
+    do and raise the smallest angle among the triangles ``removed`` (indices): each accepted removal does,
+    so the removal terminates (finitely many triangles on the classes)."""
+    old_angle = triangle_angles(corners[removed]).min()
+    if not new:
+        return True
+    old = corners[[u for u, _, _ in new]]
+    p = mesh.position[np.array([c for _, c, _ in new])] + mesh.size * np.array([s for _, _, s in new])
+    n_old = np.cross(old[:, 1] - old[:, 0], old[:, 2] - old[:, 0])
+    n_new = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    return bool(np.all(np.einsum("ij,ij->i", n_old, n_new) > 0.0) and triangle_angles(p).min() > old_angle)
+
+
+def _caps(corners, height, rel):
+    """Which triangles ``corners (nt, 3, 3)`` are caps: the vertex across the longest edge is within
+    ``max(height, rel * longest)`` of it and its angle is at least :data:`CAP_ANGLE`; and each triangle's
+    height over its longest edge (``(nt,)``)."""
+    e = corners[:, [1, 2, 0]] - corners  # edge j: corner j -> j + 1
+    length = np.linalg.norm(e, axis=2)
+    j = np.argmax(length, axis=1)
+    rows = np.arange(len(corners))
+    longest = length[rows, j]
+    twice_area = np.linalg.norm(np.cross(e[:, 0], -e[:, 2]), axis=1)
+    # the angle at the vertex m = j + 2, between its edges to j and to j + 1
+    m = (j + 2) % 3
+    to_j = corners[rows, j] - corners[rows, m]
+    to_next = corners[rows, (j + 1) % 3] - corners[rows, m]
+    cos = np.einsum("ij,ij->i", to_j, to_next) / np.maximum(length[rows, m] * length[rows, (j + 1) % 3], 1e-300)
+    flatness = twice_area / np.maximum(longest, 1e-300)
+    is_cap = (flatness <= np.maximum(height, rel * longest)) & (cos <= np.cos(np.radians(CAP_ANGLE)))
+    return is_cap, flatness
+
+
+def drop_duplicates(mesh):
+    """Keep one of triangles with the same corners up to a lattice translation (two walls that merges
+    made coincide, e.g. around a collapsed thin face), the first."""
+    c, s = mesh.tri_class, mesh.tri_shift
+    if len(c) == 0:
+        return mesh
+    span = int(np.abs(s).max()) + 1
+    base = 2 * span + 1
+
+    def code(cls, shift):
+        return ((cls * base + shift[..., 0] + span) * base + shift[..., 1] + span) * base + shift[..., 2] + span
+
+    order = np.argsort(code(c, s), axis=1)  # corners by class, then shift
+    c_sorted = np.take_along_axis(c, order, axis=1)
+    s_sorted = np.take_along_axis(s, order[..., None], axis=1)
+    relative = s_sorted - s_sorted[:, :1]
+    relative_span = int(np.abs(relative).max()) + 1
+    span, base = relative_span, 2 * relative_span + 1
+    _, first = np.unique(code(c_sorted, relative), axis=0, return_index=True)
+    keep = np.zeros(len(c), dtype=bool)
+    keep[first] = True
+    mesh.stats["duplicates_dropped"] = int(len(c) - keep.sum())
+    mesh.tri_class, mesh.tri_shift, mesh.tri_group = c[keep], s[keep], mesh.tri_group[keep]
     return mesh

@@ -1,13 +1,22 @@
 """The metamaterial shell of a unit cell: its periodic, conforming triangle mesh (paper §3.3–3.4).
 
-Built by :meth:`UnitCell.shell_mesh`:
+Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :data:`MERGE_TOLERANCE`):
 
 1. the tiled diagram's interfaces are cut to the closed cell exactly (:mod:`._clip`);
-2. points on opposite cell faces become periodic twins, and points closer than ``MERGE_TOLERANCE * a``
-   (periodically) are merged into one vertex (:func:`._quotient.weld`); the full foam is checked to have
-   no free edge, which catches a non-periodic or non-conforming cut;
-3. interface exclusion drops the faces between copies of one site;
-4. edge flips make every planar interface piece Delaunay; optional longest-edge refinement, flips again.
+2. points on opposite cell faces become periodic twins; points within ``δ a`` of a cell plane are put on
+   it, and points within ``δ a`` of each other (periodically, transitively) become one vertex at their
+   mean, kept on every cell plane one of them is on (:func:`._quotient.weld`); the full foam is checked
+   to have no free edge, which catches a non-periodic or non-conforming cut;
+3. interface exclusion drops the faces between copies of one site; triangles that merging made
+   coincide are kept once;
+4. edge flips make every interface piece Delaunay; *caps* (a vertex within ``δ a`` of the opposite edge,
+   with an angle of at least :data:`._quotient.CAP_ANGLE` there) are removed by splitting the triangles
+   across that edge at the vertex (:func:`._quotient.remove_caps`); flips again; optional longest-edge
+   refinement, flips again.
+
+Every vertex coordinate is a fixed affine combination of the coordinates of cut-out points (Voronoi
+vertices, Voronoi edges crossing cell faces, pieces crossing cell edges), or a cell plane's constant, so
+the Jacobian is exact for the current combinatorics.
 
 The result has exactly the fields :class:`starvoronoi.mechanics.PeriodicShell` asks for.
 """
@@ -23,16 +32,24 @@ from starvoronoi.geometry.metric import euler_matrix
 from . import _clip, _quotient
 from ._clip import EDGE, FACE, VERTEX
 
-MERGE_TOLERANCE = 1e-6
-"""Vertices closer than this (x cell size ``a``, periodically) are merged into one (the one on more cell
-planes, else a Voronoi vertex, is kept): features of the diagram smaller than this (e.g. near-degenerate
-Voronoi edges, which would give sliver triangles) are collapsed. ``a = 1 cm`` gives 10 nm. Short but
-real Voronoi edges (0.01-1 % of ``a``, common with star-shaped metrics) still give needle triangles;
-:meth:`ShellMesh.quality` counts them, and ``merge_tolerance=1e-2`` removes them at a 1 % geometric cost."""
+MERGE_TOLERANCE = 1e-2
+"""Default ``merge_tolerance`` ``δ`` (x cell size ``a``): features of the diagram smaller than ``δ a``
+are collapsed (module notes, steps 2 and 4). At ``a = 1 cm`` that is 0.1 mm, a third of the paper's wall
+thickness, below what printed walls resolve. It removes the needles and caps that near-degenerate
+Voronoi edges give (smallest angles of 0.02-0.2 degrees and tens of triangles under 1 degree per random
+cell without it). Cost: vertices move by about ``δ a`` (``stats["max_merge_displacement"]``; chains of
+merges can go a little further) and the area changes by less than ``δ a`` times the total edge length
+(0.01-0.2 % on random cells). What stays thin are faces narrower than they are long, but wider than
+``δ a``: needles with a smallest angle of about width / length (observed >= 0.8 degrees on 100 random
+cells and the paper's cases; refinement does not widen them). ``merge_tolerance=0`` keeps the exact
+diagram (only points within :data:`SNAP_TOLERANCE` are joined)."""
+
+MAX_MERGE_TOLERANCE = 0.05
+"""Largest accepted ``merge_tolerance`` (x cell size): beyond it merging would erase real walls."""
 
 SNAP_TOLERANCE = 1e-9
-"""Points closer than this (x cell size) to a cell plane are on it (snapped onto it); far above the
-construction's rounding (~1e-14 a), far below :data:`MERGE_TOLERANCE`."""
+"""Points closer than this (x cell size) to a cell plane are on it (snapped onto it), and points closer
+than this to each other are one point; far above the construction's rounding (~1e-14 a)."""
 
 SLIVER_ANGLE = 1.0
 """Triangles with a smallest angle below this (degrees) are counted as slivers in :meth:`ShellMesh.quality`."""
@@ -58,16 +75,20 @@ class ShellMesh:
         The two cell sites (not copies) each triangle separates.
     vertex_kind : (nv,) int
         What each vertex is: 0 a Voronoi vertex, 1 a Voronoi edge crossing a cell face, 2 an interface
-        crossing a cell edge, 3 a cell corner, -1 a refinement vertex.
+        crossing a cell edge, 3 a cell corner, -1 a refinement vertex, -2 a merge (the mean of several
+        of those, or one moved onto a cell plane).
     cell : UnitCell
         The cell it was built from.
     exclude_self : bool
+    merge_tolerance : float
+        The ``δ`` it was built with (relative to ``size``; module notes).
     """
 
-    def __init__(self, cell, mesh, clipped, groups_base, exclude_self):
+    def __init__(self, cell, mesh, clipped, groups_base, exclude_self, merge_tolerance):
         self.cell = cell
         self.size = cell.size
         self.exclude_self = exclude_self
+        self.merge_tolerance = merge_tolerance
         self._mesh = mesh
         self._clipped = clipped
         nc = len(mesh.position)
@@ -157,10 +178,12 @@ class ShellMesh:
         Returns
         -------
         dict
-            ``min_angle`` (degrees), ``mean_min_angle``, ``slivers`` (triangles with a smallest angle
-            below :data:`SLIVER_ANGLE` degrees), ``min_edge`` / ``max_edge`` (relative to ``a``),
-            ``triangles``, ``free_vertices``, ``merged_vertices`` (vertex pairs merged below
-            :data:`MERGE_TOLERANCE`), ``flips``.
+            ``min_angle`` (degrees, the smallest angle of any triangle), ``mean_min_angle``, ``slivers``
+            (triangles with a smallest angle below :data:`SLIVER_ANGLE` = 1 degree), ``under_5_degrees``,
+            ``min_edge`` / ``max_edge`` (relative to ``a``), ``triangles``, ``free_vertices``, and what
+            the merging (:data:`MERGE_TOLERANCE`) did: ``merge_tolerance`` (relative to ``a``),
+            ``merged_vertices`` (points merged into another), ``snapped_to_plane`` (vertices moved onto a
+            cell plane), ``max_merge_displacement`` (relative to ``a``), ``caps_removed``; ``flips``.
         """
         t = self.vertices[self.triangles]
         angles = np.degrees(_quotient.triangle_angles(t)).min(axis=1)
@@ -169,11 +192,16 @@ class ShellMesh:
             "min_angle": float(angles.min()),
             "mean_min_angle": float(angles.mean()),
             "slivers": int(np.sum(angles < SLIVER_ANGLE)),
+            "under_5_degrees": int(np.sum(angles < 5.0)),
             "min_edge": float(edges.min() / self.size),
             "max_edge": float(edges.max() / self.size),
             "triangles": len(self.triangles),
             "free_vertices": len(self._mesh.position),
+            "merge_tolerance": self.merge_tolerance,
             "merged_vertices": int(self.stats.get("merged_vertices", 0)),
+            "snapped_to_plane": int(self.stats.get("snapped_to_plane", 0)),
+            "max_merge_displacement": float(self.stats.get("max_merge_displacement", 0.0) / self.size),
+            "caps_removed": int(self.stats.get("caps_removed", 0)),
             "flips": int(self.stats.get("flips", 0)),
         }
 
@@ -251,8 +279,7 @@ class ShellMesh:
         """``(3 nc, ncols)`` derivative of the free vertices (classes)."""
         clipped, d = self._clipped, self.cell.periodic_diagram
         base_j = _base_point_jacobian(self.cell, d, clipped)
-        w = _quotient.weights_matrix(self._mesh.weights, len(clipped.points))
-        return (sp.kron(w, sp.identity(3, format="csr"), format="csr") @ base_j).tocsr()
+        return (self._mesh.weights @ base_j).tocsr()
 
 
 def _collapse_matrix(cell, shifts, base, d):
@@ -330,31 +357,37 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
     a = cell.size
     if merge_tolerance is None:
         merge_tolerance = MERGE_TOLERANCE
-    if not np.isfinite(merge_tolerance) or merge_tolerance <= 0 or merge_tolerance > 1e-2:
-        raise ValueError(f"merge_tolerance must be in (0, 1e-2], got {merge_tolerance!r}")
+    if (isinstance(merge_tolerance, bool) or not np.isscalar(merge_tolerance) or not np.isfinite(merge_tolerance)
+            or not 0 <= merge_tolerance <= MAX_MERGE_TOLERANCE):
+        raise ValueError(f"merge_tolerance must be in [0, {MAX_MERGE_TOLERANCE}] (relative to the cell size), "
+                         f"got {merge_tolerance!r}")
     if target_edge_length is not None:
-        if not np.isfinite(target_edge_length) or target_edge_length <= 0:
-            raise ValueError(f"target_edge_length must be positive, got {target_edge_length!r}")
+        if (isinstance(target_edge_length, bool) or not np.isscalar(target_edge_length)
+                or not np.isfinite(target_edge_length) or target_edge_length <= 0):
+            raise ValueError(f"target_edge_length must be a positive length (m), got {target_edge_length!r}")
         if target_edge_length < 1e-3 * a:
             raise ValueError(f"target_edge_length {target_edge_length!r} is below a / 1000: too many triangles")
     tol = SNAP_TOLERANCE * a
+    merge = float(merge_tolerance) * a
     d = cell.periodic_diagram
     _, copy_base = cell.copies
     clipped = _clip.clip_interfaces(d, a, tol)
     groups_base = copy_base[clipped.groups[:, :2]]
-    mesh = _quotient.weld(clipped.points, clipped.kind, clipped.triangles, clipped.triangle_group, a, tol,
-                          merge_tolerance * a)
+    mesh = _quotient.weld(clipped.points, clipped.kind, clipped.triangles, clipped.triangle_group, a, tol, merge)
     _quotient.check_conforming(mesh)
-    mesh = _quotient.split_self_images(mesh, tol)
+    mesh = _quotient.split_self_images(mesh)
     if exclude_self:
         keep = groups_base[mesh.tri_group, 0] != groups_base[mesh.tri_group, 1]
         if not np.any(keep):
             raise ValueError("exclude_self removes every face: all interfaces separate copies of one site "
                              "(e.g. a cell with a single site); use exclude_self=False")
         mesh = _quotient.keep_triangles(mesh, keep)
+    mesh = _quotient.drop_duplicates(mesh)
     mesh = _quotient.flip_to_delaunay(mesh)
-    mesh = _quotient.remove_flat(mesh)
+    mesh = _quotient.remove_caps(mesh, merge)
+    mesh = _quotient.flip_to_delaunay(mesh)
     if target_edge_length is not None:
-        mesh = _quotient.refine(mesh, float(target_edge_length), tol)
-        mesh = _quotient.flip_to_delaunay(mesh)
-    return ShellMesh(cell, mesh, clipped, groups_base, exclude_self)
+        mesh = _quotient.refine(mesh, float(target_edge_length))
+        mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
+    mesh = _quotient.keep_triangles(mesh, np.ones(len(mesh.tri_class), dtype=bool))
+    return ShellMesh(cell, mesh, clipped, groups_base, exclude_self, float(merge_tolerance))

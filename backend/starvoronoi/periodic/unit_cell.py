@@ -274,10 +274,11 @@ class UnitCell:
             Refine until no edge is longer than this (m). New vertices are fixed affine combinations
             (edge midpoints, recursively) of the Voronoi-derived vertices, so derivatives follow.
         merge_tolerance : float, optional
-            Vertices closer than this, relative to the cell size, are merged (near-degenerate Voronoi
-            edges, Voronoi vertices next to a cell face); default :data:`shell.MERGE_TOLERANCE`. Larger
-            values (e.g. ``1e-3``) remove the needle triangles that short Voronoi edges make, at the
-            price of moving vertices by up to that much.
+            ``δ``, relative to the cell size, in ``[0, 0.05]``: features smaller than ``δ a`` (short
+            Voronoi edges, Voronoi vertices next to a cell plane or nearly on an edge) are collapsed, so
+            that they make no needle or cap triangles; vertices stay fixed affine combinations of
+            Voronoi-derived points. Default :data:`shell.MERGE_TOLERANCE` (``1e-2``, what it costs is
+            documented there); ``0`` keeps the exact diagram.
 
         Returns
         -------
