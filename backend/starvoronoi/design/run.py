@@ -35,8 +35,8 @@ CHECKPOINT_FORMAT = 1
 PROPERTY_STRAIN = 0.01
 """Strain of the axis stretch tests whose energies and Poisson's ratios are reported."""
 
-RESUMABLE_CHANGES = (("optimizer", "max_iterations"), ("output", None))
-"""Config entries that may differ when resuming (``None``: the whole table)."""
+RESUMABLE_TABLES = ("optimizer", "output")
+"""Config tables that may differ when resuming: how to search and what to write, not what is optimized."""
 
 
 def write_json(path, data):
@@ -51,13 +51,7 @@ def write_json(path, data):
 
 
 def _comparable(config):
-    out = json.loads(json.dumps(config))
-    for table, key in RESUMABLE_CHANGES:
-        if key is None:
-            out.pop(table, None)
-        else:
-            out.get(table, {}).pop(key, None)
-    return out
+    return {table: value for table, value in config.items() if table not in RESUMABLE_TABLES}
 
 
 def _check_resumable(saved, config):
@@ -66,7 +60,7 @@ def _check_resumable(saved, config):
         tables = sorted(set(a) | set(b))
         differing = [t for t in tables if a.get(t) != b.get(t)]
         raise ValueError(f"the configuration differs from the checkpoint's in [{differing[0]}]; resume with the same "
-                         "configuration (only optimizer.max_iterations and [output] may change)")
+                         f"configuration (only {' and '.join(f'[{t}]' for t in RESUMABLE_TABLES)} may change)")
 
 
 def _jsonable(value):
