@@ -35,10 +35,10 @@ class Server:
         self.process.stdin.write((message if isinstance(message, str) else json.dumps(message)) + "\n")
         self.process.stdin.flush()
 
-    def next(self, timeout=60):
+    def next(self, timeout=300):  # generous: a first run may compile Numba kernels
         return self.events.get(timeout=timeout)
 
-    def until(self, predicate, timeout=60):
+    def until(self, predicate, timeout=300):
         """Events up to and including the first one matching ``predicate``."""
         seen = []
         while True:
@@ -127,19 +127,24 @@ def _start_long_stretch(server, job="s"):
     server.until(lambda e: e["event"] == "progress" and e.get("step", 0) >= 1)
 
 
-def test_cancel_request_stops_a_running_job(server):
+def test_cancel_requests_stop_running_and_queued_jobs(server):
     _start_long_stretch(server)
+    server.send(run_request("later", "unit_cell", {"cell": {"lattice": "bcc"}}))
+    server.send({"request": "cancel", "job": "later"})  # queued: never starts
     server.send({"request": "cancel", "job": "s"})
-    events = server.until(lambda e: e["event"] in TERMINAL, timeout=20)
-    assert events[-1]["event"] == "cancelled"
     server.send({"request": "shutdown"})
+    events = []
+    while (event := server.next()) is not None:
+        events.append(event)
     assert server.close() == 0
+    assert [e["event"] for e in events if e.get("job") == "s" and e["event"] in TERMINAL] == ["cancelled"]
+    assert [e["event"] for e in events if e.get("job") == "later"] == ["cancelled"]
 
 
 def test_sigterm_stops_the_job_cleanly(server):
     _start_long_stretch(server)
     server.process.send_signal(signal.SIGTERM)
-    events = server.until(lambda e: e["event"] in TERMINAL, timeout=20)
+    events = server.until(lambda e: e["event"] in TERMINAL, timeout=300)
     assert events[-1]["event"] == "cancelled"
     assert server.close() == 0
 
@@ -147,20 +152,6 @@ def test_sigterm_stops_the_job_cleanly(server):
 def test_end_of_input_stops_the_job(server):
     _start_long_stretch(server)
     server.process.stdin.close()  # the client went away without a shutdown
-    events = server.until(lambda e: e["event"] in TERMINAL, timeout=20)
+    events = server.until(lambda e: e["event"] in TERMINAL, timeout=300)
     assert events[-1]["event"] == "cancelled"
     assert server.close() == 0
-
-
-def test_a_queued_job_cancelled_before_it_starts_never_runs(server):
-    _start_long_stretch(server)
-    server.send(run_request("later", "unit_cell", {"cell": {"lattice": "bcc"}}))
-    server.send({"request": "cancel", "job": "later"})
-    server.send({"request": "cancel", "job": "s"})
-    server.send({"request": "shutdown"})
-    events = []
-    while (event := server.next(timeout=30)) is not None:
-        events.append(event)
-    assert server.close() == 0
-    later = [e["event"] for e in events if e.get("job") == "later"]
-    assert later == ["cancelled"]
