@@ -5,11 +5,12 @@ ordering, diagonal pivots only). For a symmetric matrix factored that way the si
 ``U``'s diagonal are the signs of its eigenvalues (Sylvester's law of inertia), so each
 factorization also certifies whether the Hessian is positive definite.
 
-Chosen by measurement (``benchmarks/mechanics.py``, an 18k-dof shell Hessian, 2 cores):
-SuperLU symmetric mode 0.5-0.9 s; SuperLU's default (COLAMD, partial pivoting) 1.4x
-slower with twice the fill; CHOLMOD (scikit-sparse) ~0.6 s, no faster, and not
-installable by pip alone (0.5.0 needs SuiteSparse 7; 0.4.16 builds only against a system
-SuiteSparse); MKL PARDISO (pypardiso) 0.3 s, 2-3x faster, but brings ~1 GB of MKL.
+Chosen by measurement (``benchmarks/mechanics.py``, figures in ``benchmarks/README.md``;
+the paper's 3-site cell, 1.1k dofs, one thread): SuperLU symmetric mode 25 ms; SuperLU's
+default (COLAMD, partial pivoting) 1.8x slower; CHOLMOD through cholespy 0.76x and QDLDL
+0.64-0.72x, not worth a dependency; CHOLMOD through scikit-sparse not installable by pip
+alone; MKL PARDISO (pypardiso) 0.12x when refactorizing after one symbolic analysis, but
+~0.9 GB of MKL and a private phase API for a third of a stretch test's time: not adopted.
 """
 
 import time
