@@ -34,6 +34,11 @@ def cancel_jobs(job_id=""):
     return len(chosen)
 
 
+def interactive(context):
+    """Whether the operator runs in a UI with a window (modal), not in background mode or a script without one."""
+    return not bpy.app.background and context.window is not None
+
+
 def _redraw(context):
     for window in context.window_manager.windows:
         for area in window.screen.areas:
@@ -114,7 +119,7 @@ class JobOperator:
         return self._finish(context)
 
     def invoke(self, context, event):
-        if bpy.app.background or context.window is None:
+        if not interactive(context):
             return self.execute(context)
         if not self._start(context):
             return {"CANCELLED"}
