@@ -26,16 +26,9 @@ import numpy as np
 from starvoronoi.design import DesignProblem, build, load_config, run_optimization
 from starvoronoi.design.measure import build_shell
 
+from mechanics import best_of  # benchmarks/mechanics.py (this directory is on sys.path when run as a script)
+
 SAMPLES = Path(__file__).parents[1] / "sample_files" / "design"
-
-
-def best_of(repeats, fn):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def problem_of(config, **objective_changes):

@@ -18,6 +18,7 @@ one the uninterrupted run would have taken. A stopped run (``should_stop``) writ
 
 import json
 import os
+import subprocess
 import time
 from pathlib import Path
 
@@ -76,6 +77,19 @@ def _jsonable(value):
     if isinstance(value, np.ndarray):
         return _jsonable(value.tolist())
     return value
+
+
+def code_version():
+    """``starvoronoi`` version and, in a git checkout, its commit (``+dirty`` with local changes)."""
+    from starvoronoi import __version__
+
+    here = Path(__file__).parent
+    try:
+        commit = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=here, capture_output=True,
+                                text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return f"{__version__} ({commit})" if commit else __version__
 
 
 def progress_message(state):
@@ -182,6 +196,7 @@ def finish(problem, config, state, out):
         "z": state.z.tolist(),
         "files": files,
         "config": config,
+        "code_version": code_version(),
     }
     output = config["output"]
     if output["plots"]:
