@@ -178,8 +178,9 @@ class ShellEnergy:
         -------
         rest_gradient : (nv, 3) float array
             Partial ``dU/dX`` at fixed free degrees of freedom, N.
-        mixed : (n_dofs, 3 nv) scipy.sparse.csr_matrix
-            ``d^2U / dq dX`` (columns ``3 v + c``), N/m or N.
+        mixed : (n_dofs, 3 nv) scipy.sparse.coo_matrix
+            ``d^2U / dq dX`` (columns ``3 v + c``), N/m or N, as the elements' entries with
+            duplicates unsummed (products need no conversion; ``.tocsr()`` sums them).
         """
         top = self.topology
         nv = self.shell.rest_vertices.shape[0]
@@ -204,5 +205,5 @@ class ShellEnergy:
             )
             parts.append((rows[:count], cols[:count], vals[:count]))
         rows, cols, vals = (np.concatenate(p) for p in zip(*parts))
-        mixed = sp.coo_matrix((vals, (rows, cols)), shape=(self.n_dofs, 3 * nv)).tocsr()
+        mixed = sp.coo_matrix((vals, (rows, cols)), shape=(self.n_dofs, 3 * nv))
         return rest_gradient.reshape(nv, 3), mixed

@@ -608,13 +608,14 @@ class Homogenization:
         return hessian
 
     def _rest_terms(self, result):
-        """``(rest_gradient (nv, 3), mixed (n_dofs, 3 nv))`` at the result, mixed rows of fixed dofs zeroed."""
+        """``(rest_gradient (nv, 3), mixed (n_dofs, 3 nv) COO)`` at the result, mixed rows of fixed dofs zeroed."""
         pmat, fixed = self._state(result)
         y, F = self._split(result.dofs, pmat)
         rest_gradient, mixed = self.shell_energy.rest_derivatives(y, F, pmat, self.shell_energy.topology.gauge)
         keep = np.ones(mixed.shape[0])
         keep[fixed] = 0.0
-        return rest_gradient, (sp.diags(keep) @ mixed).tocsr()
+        mixed.data *= keep[mixed.row]
+        return rest_gradient, mixed
 
     def mixed_hessian(self, result):
         """``d^2U / dq dX (n_dofs, 3 nv)`` (CSR) at the result: rows ``q`` (fixed dofs zero), columns ``3 v + c``.
@@ -622,7 +623,7 @@ class Homogenization:
         The gauge vertices, held at their rest positions, move with ``X``; their effect
         is included.
         """
-        return self._rest_terms(result)[1]
+        return self._rest_terms(result)[1].tocsr()
 
     def rest_gradient(self, result, dL_dx=None, dL_dF=None):
         """Total derivative ``dL/dX (nv, 3)`` of an objective ``L(x, F)`` of a stretch result, through equilibrium.
