@@ -153,3 +153,34 @@ def test_collapsed_hinge_has_no_energy():
     collapsed = rest.copy()
     collapsed[2] = [1.0, 0.0, 0.0]
     assert np.isnan(_energy(collapsed, rest, HINGE, 0)[0])
+
+
+def test_needle_membrane_energy_is_accurate():
+    """A triangle 1e-6 times as high as long: its StVK energy matches exact rational arithmetic.
+
+    The energy is evaluated in the rest-orthonormal frame; through the edge metric (whose inverse
+    has condition ~1e12 here) rounding would swamp it.
+    """
+    from fractions import Fraction
+
+    rng = np.random.default_rng(5)
+    rotation = _random_rotation(rng)
+    flat = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.37, 1e-6, 0.0]])
+    X = flat @ rotation.T + rng.normal(size=3)
+    F = rotation @ (np.eye(3) + 1e-2 * rng.normal(size=(3, 3))) @ rotation.T
+    x = X @ F.T
+    ks, nu = PARAMS[MEMBRANE]
+    energy = _energy(x, X, MEMBRANE, 0)[0]
+
+    def gram(points):
+        w = [[Fraction(float(c)) for c in p] for p in points[1:] - points[0]]
+        return [[sum(a * b for a, b in zip(u, v)) for v in w] for u in w]
+
+    G, R = gram(x), gram(X)  # the float coordinates, exactly
+    det = R[0][0] * R[1][1] - R[0][1] * R[1][0]
+    inverse = [[R[1][1] / det, -R[0][1] / det], [-R[1][0] / det, R[0][0] / det]]
+    M = [[sum(inverse[i][k] * (G[k][j] - R[k][j]) / 2 for k in range(2)) for j in range(2)] for i in range(2)]
+    trace = M[0][0] + M[1][1]
+    trace_sq = M[0][0] ** 2 + M[1][1] ** 2 + 2 * M[0][1] * M[1][0]
+    exact = ks * np.sqrt(float(det)) / 2 * float((1 - Fraction(nu)) * trace_sq + Fraction(nu) * trace**2)
+    assert energy == pytest.approx(exact, rel=1e-8)
