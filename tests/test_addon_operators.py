@@ -347,9 +347,11 @@ plots = false
     spec = json.loads(obj["starvoronoi_cell"])
     metrics = [getattr(sv.Metric, m["shape"])().with_radii(m["radii"]).rotated(m["euler"]) for m in spec["metric"]]
     shell = sv.UnitCell(spec["sites"], metrics, spec["size"]).shell_mesh(exclude_self=False)
+    expected_vertices, expected_triangles = shell.tiled(1)
     vertices, triangles = mesh_arrays(obj)
-    assert vertices.shape == shell.vertices.shape and triangles.shape == shell.triangles.shape
-    np.testing.assert_allclose(vertices, shell.vertices, atol=1e-9)
+    assert vertices.shape == expected_vertices.shape and triangles.shape == expected_triangles.shape
+    np.testing.assert_allclose(vertices, expected_vertices, atol=1e-9)
+    np.testing.assert_array_equal(triangles, expected_triangles)
 
 
 # ------------------------------------------------------------------ jobs: cancel and failures
