@@ -198,19 +198,20 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
     shell = build_shell(space, design, mesh)
     sim = Homogenization(shell, material, options)
     nv = shell.rest_vertices.shape[0]
+    dU_dp = dF_dp = None
     try:
         if linear:
             energies, dU_dX, F, results = _linear(sim, curves, gradients)
         else:
             energies, dU_dX, F, results = _nonlinear(sim, curves, gradients)
-    except np.linalg.LinAlgError as error:
-        raise EvaluationError(f"the shell has a mechanism: {error}") from error
-    dU_dp = dF_dp = None
+        if gradients and needs_F:
+            dF_dX = np.array([sim.sensitivities(r).F for r in results]).reshape(len(results) * 9, 3 * nv)
+    except np.linalg.LinAlgError as error:  # a mechanism at rest, or an equilibrium that is not a minimum
+        raise EvaluationError(f"no stable equilibrium to differentiate: {error}") from error
     if gradients:
         jp = shell.parameter_jacobian(list(space.base_metrics), design.euler, list(design.radii)).tocsc()
         dU_dp = np.asarray((jp.T @ dU_dX.reshape(len(energies), 3 * nv).T).T)
         if needs_F:
-            dF_dX = np.array([sim.sensitivities(r).F for r in results]).reshape(len(results) * 9, 3 * nv)
             dF_dp = np.asarray((jp.T @ dF_dX.T).T).reshape(len(results), 3, 3, -1)
     return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results))
 
