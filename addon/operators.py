@@ -15,7 +15,7 @@ from pathlib import Path
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, StringProperty
 
 from . import client, preferences, properties, scene_objects
 
@@ -371,34 +371,24 @@ class STARVORONOI_OT_add_control_point(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class STARVORONOI_OT_range_add(bpy.types.Operator):
-    """Add a range to the graded field"""
+class STARVORONOI_OT_range_edit(bpy.types.Operator):
+    """Add a range to the graded field, or remove the selected one"""
 
-    bl_idname = "starvoronoi.range_add"
-    bl_label = "Add range"
+    bl_idname = "starvoronoi.range_edit"
+    bl_label = "Edit ranges"
     bl_options = {"REGISTER", "UNDO"}
+
+    action: EnumProperty(items=[("ADD", "Add", ""), ("REMOVE", "Remove", "")], default="ADD")
 
     def execute(self, context):
         settings = context.scene.starvoronoi.infill
-        item = settings.ranges.add()
-        if len(settings.ranges) > 1:
-            previous = settings.ranges[-2]
-            item.lo = (previous.lo if previous.open_hi else previous.hi) + 1.0
-            item.hi = item.lo
-        settings.range_index = len(settings.ranges) - 1
-        return {"FINISHED"}
-
-
-class STARVORONOI_OT_range_remove(bpy.types.Operator):
-    """Remove the selected range"""
-
-    bl_idname = "starvoronoi.range_remove"
-    bl_label = "Remove range"
-    bl_options = {"REGISTER", "UNDO"}
-
-    def execute(self, context):
-        settings = context.scene.starvoronoi.infill
-        if 0 <= settings.range_index < len(settings.ranges):
+        if self.action == "ADD":
+            item = settings.ranges.add()
+            if len(settings.ranges) > 1:  # start after the previous range
+                previous = settings.ranges[-2]
+                item.lo = item.hi = (previous.lo if previous.open_hi else previous.hi) + 1.0
+            settings.range_index = len(settings.ranges) - 1
+        elif 0 <= settings.range_index < len(settings.ranges):
             settings.ranges.remove(settings.range_index)
             settings.range_index = max(0, settings.range_index - 1)
         return {"FINISHED"}
@@ -406,7 +396,7 @@ class STARVORONOI_OT_range_remove(bpy.types.Operator):
 
 classes = (STARVORONOI_OT_unit_cell, STARVORONOI_OT_infill, STARVORONOI_OT_stretch_test,
            STARVORONOI_OT_stiffness_profile, STARVORONOI_OT_optimize, STARVORONOI_OT_cancel_job,
-           STARVORONOI_OT_add_control_point, STARVORONOI_OT_range_add, STARVORONOI_OT_range_remove)
+           STARVORONOI_OT_add_control_point, STARVORONOI_OT_range_edit)
 
 
 def stop_all():

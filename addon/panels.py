@@ -11,6 +11,19 @@ class SidebarPanel:
     bl_category = "starvoronoi"
 
 
+class SubPanel(SidebarPanel):
+    """A sub-panel of the main one, closed at first."""
+
+    bl_parent_id = "STARVORONOI_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+
+def props(layout, data, *names):
+    """One row per property."""
+    for name in names:
+        layout.prop(data, name)
+
+
 def draw_jobs(layout):
     """A progress bar and a cancel button per running job."""
     for job in operators.ACTIVE_JOBS:
@@ -31,17 +44,16 @@ class STARVORONOI_PT_main(SidebarPanel, bpy.types.Panel):
             layout.label(text="No job running", icon="CHECKMARK")
 
 
-class STARVORONOI_PT_unit_cell(SidebarPanel, bpy.types.Panel):
+class STARVORONOI_PT_unit_cell(SubPanel, bpy.types.Panel):
     bl_label = "Unit cell"
-    bl_parent_id = "STARVORONOI_PT_main"
+    bl_options = set()
 
     def draw(self, context):
         layout = self.layout
         cell = context.scene.starvoronoi.cell
         layout.prop(cell, "lattice")
         if cell.lattice == "random":
-            layout.prop(cell, "n_sites")
-            layout.prop(cell, "seed")
+            props(layout, cell, "n_sites", "seed")
         layout.prop(cell, "size")
         box = layout.box()
         box.label(text="Metric")
@@ -52,8 +64,7 @@ class STARVORONOI_PT_unit_cell(SidebarPanel, bpy.types.Panel):
         sub = row.row(align=True)
         sub.active = cell.refine
         sub.prop(cell, "edge_length")
-        layout.prop(cell, "tiles")
-        layout.prop(cell, "display_scale")
+        props(layout, cell, "tiles", "display_scale")
         row = layout.row(align=True)
         row.operator("starvoronoi.unit_cell", icon="MESH_ICOSPHERE")
         if scene_objects.cell_spec_of(context.active_object) is not None:
@@ -67,10 +78,8 @@ class STARVORONOI_UL_ranges(bpy.types.UIList):
         layout.label(text=f"M{index + 1}: [{lo}, {hi}]")
 
 
-class STARVORONOI_PT_infill(SidebarPanel, bpy.types.Panel):
+class STARVORONOI_PT_infill(SubPanel, bpy.types.Panel):
     bl_label = "Infill"
-    bl_parent_id = "STARVORONOI_PT_main"
-    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         layout = self.layout
@@ -78,16 +87,14 @@ class STARVORONOI_PT_infill(SidebarPanel, bpy.types.Panel):
         active = context.active_object
         layout.prop(infill, "source", expand=True)
         if infill.source == "CONFIG":
-            layout.prop(infill, "config_file")
-            layout.prop(infill, "config_domain")
+            props(layout, infill, "config_file", "config_domain")
         else:
             layout.prop(infill, "mode")
             layout.prop(infill, "layout_kind")
             if infill.layout_kind == "random":
                 layout.prop(infill, "count")
             else:
-                layout.prop(infill, "lattice")
-                layout.prop(infill, "cell_size")
+                props(layout, infill, "lattice", "cell_size")
             layout.prop(infill, "seed")
             box = layout.box()
             if infill.mode == "BOUNDED":
@@ -95,8 +102,7 @@ class STARVORONOI_PT_infill(SidebarPanel, bpy.types.Panel):
                 infill.metric.draw(box)
             else:
                 self.draw_field(context, box, infill)
-                layout.prop(infill, "exclusion")
-                layout.prop(infill, "skin")
+                props(layout, infill, "exclusion", "skin")
         if active is not None and active.type == "EMPTY":
             box = layout.box()
             control = active.starvoronoi_control
@@ -120,8 +126,8 @@ class STARVORONOI_PT_infill(SidebarPanel, bpy.types.Panel):
             row = box.row()
             row.template_list("STARVORONOI_UL_ranges", "", infill, "ranges", infill, "range_index", rows=3)
             column = row.column(align=True)
-            column.operator("starvoronoi.range_add", text="", icon="ADD")
-            column.operator("starvoronoi.range_remove", text="", icon="REMOVE")
+            column.operator("starvoronoi.range_edit", text="", icon="ADD").action = "ADD"
+            column.operator("starvoronoi.range_edit", text="", icon="REMOVE").action = "REMOVE"
             if 0 <= infill.range_index < len(infill.ranges):
                 item = infill.ranges[infill.range_index]
                 for bound, flag in (("lo", "open_lo"), ("hi", "open_hi")):
@@ -137,10 +143,8 @@ class STARVORONOI_PT_infill(SidebarPanel, bpy.types.Panel):
             box.operator("starvoronoi.add_control_point", icon="EMPTY_AXIS")
 
 
-class STARVORONOI_PT_mechanics(SidebarPanel, bpy.types.Panel):
+class STARVORONOI_PT_mechanics(SubPanel, bpy.types.Panel):
     bl_label = "Mechanics"
-    bl_parent_id = "STARVORONOI_PT_main"
-    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         layout = self.layout
@@ -150,31 +154,22 @@ class STARVORONOI_PT_mechanics(SidebarPanel, bpy.types.Panel):
                      icon="MESH_ICOSPHERE" if cell else "INFO")
         box = layout.box()
         box.label(text="Material")
-        for name in ("youngs_modulus", "poisson_ratio", "thickness"):
-            box.prop(mechanics.material, name)
+        props(box, mechanics.material, "youngs_modulus", "poisson_ratio", "thickness")
         box = layout.box()
         box.label(text="Stretch test")
-        box.prop(mechanics, "direction")
-        box.prop(mechanics, "max_strain")
-        box.prop(mechanics, "steps")
-        box.prop(mechanics, "frame_step")
+        props(box, mechanics, "direction", "max_strain", "steps", "frame_step")
         box.operator("starvoronoi.stretch_test", icon="SHAPEKEY_DATA")
         box = layout.box()
         box.label(text="Stiffness profile")
-        box.prop(mechanics, "profile_directions")
-        box.prop(mechanics, "profile_strain")
-        box.prop(mechanics, "profile_linear")
-        box.prop(mechanics, "target")
+        props(box, mechanics, "profile_directions", "profile_strain", "profile_linear", "target")
         if mechanics.target == "VALUE":
             box.prop(mechanics, "target_energy")
         box.prop(mechanics, "profile_radius")
         box.operator("starvoronoi.stiffness_profile", icon="SPHERE")
 
 
-class STARVORONOI_PT_optimize(SidebarPanel, bpy.types.Panel):
+class STARVORONOI_PT_optimize(SubPanel, bpy.types.Panel):
     bl_label = "Optimize"
-    bl_parent_id = "STARVORONOI_PT_main"
-    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         layout = self.layout
@@ -183,25 +178,16 @@ class STARVORONOI_PT_optimize(SidebarPanel, bpy.types.Panel):
         if optimize.source == "CONFIG":
             layout.prop(optimize, "config_file")
         else:
-            layout.prop(optimize, "name")
-            layout.prop(optimize, "objective")
+            props(layout, optimize, "name", "objective")
             if optimize.objective == "profile":
                 layout.prop(optimize, "target")
                 if optimize.target != "isotropic":
                     layout.prop(optimize, "amplitude")
-                layout.prop(optimize, "directions")
-                layout.prop(optimize, "model")
+                props(layout, optimize, "directions", "model")
             else:
                 layout.prop(optimize, "poisson_ratio")
-            layout.prop(optimize, "strain")
-            layout.prop(optimize, "sites")
-            layout.prop(optimize, "shape")
-            layout.prop(optimize, "seed")
-            layout.prop(optimize, "size")
-            layout.prop(optimize, "max_iterations")
-        layout.prop(optimize, "out_dir")
-        layout.prop(optimize, "resume")
-        layout.prop(optimize, "replace")
+            props(layout, optimize, "strain", "sites", "shape", "seed", "size", "max_iterations")
+        props(layout, optimize, "out_dir", "resume", "replace")
         layout.operator("starvoronoi.optimize", icon="PLAY")
         if operators.ACTIVE_JOBS:
             draw_jobs(layout)

@@ -399,3 +399,13 @@ def test_backend_failures_become_reports(scene, tmp_path):
     with pytest.raises(RuntimeError, match="broken on purpose"):
         bpy.ops.starvoronoi.unit_cell()
     assert not scene.objects
+
+
+def test_range_list_editing(scene):
+    infill = scene.starvoronoi.infill
+    assert bpy.ops.starvoronoi.range_edit(action="ADD") == {"FINISHED"}
+    infill.ranges[0].hi = 2.5
+    bpy.ops.starvoronoi.range_edit(action="ADD")
+    assert len(infill.ranges) == 2 and infill.ranges[1].lo == pytest.approx(3.5) and infill.range_index == 1
+    bpy.ops.starvoronoi.range_edit(action="REMOVE")
+    assert len(infill.ranges) == 1 and infill.range_index == 0
