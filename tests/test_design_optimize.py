@@ -58,7 +58,7 @@ def test_alternating_with_gauss_newton_follows_a_curved_valley(algorithm):
 
 
 def test_steps_stay_in_the_box_and_the_trust_region():
-    starts = []  # (z, move) each iteration starts from
+    starts = []  # (z, moves) each iteration starts from
     points = []  # (iteration, z) of every evaluation
 
     def recording(z):
@@ -66,7 +66,7 @@ def test_steps_stay_in_the_box_and_the_trust_region():
         return rosenbrock(z)
 
     optimize(Evaluator(recording), np.array([0.1, 0.9]), OptimizerSettings(max_iterations=20),
-             on_iteration=lambda s: starts.append((s.z.copy(), s.move)))
+             on_iteration=lambda s: starts.append((s.z.copy(), max(s.moves.values()))))
     assert len(starts) > 5
     for k, z in points[1:]:
         centre, move = starts[k - 1]
@@ -126,7 +126,7 @@ def test_max_iterations_and_stagnation():
 
     state = run(flat, max_iterations=100, patience=200)
     assert state.stop_reason == "no_progress"
-    assert state.move < OptimizerSettings().min_move
+    assert max(state.moves.values()) < OptimizerSettings().min_move
 
 
 def test_stop_and_resume_gives_the_same_continuation():
@@ -153,7 +153,7 @@ def test_stop_and_resume_gives_the_same_continuation():
     assert resumed.stop_reason == "max_iterations"
     np.testing.assert_array_equal(resumed.z, straight.z)
     for a, b in zip(resumed.history, straight.history, strict=True):
-        same = ("iteration", "objective", "step", "accepted", "move")
+        same = ("iteration", "objective", "step", "accepted", "moves")
         assert {k: a[k] for k in same} == {k: b[k] for k in same}
         # the resumed process evaluates its start point once more (the cache died with the old one)
         assert a["evaluations"] == b["evaluations"] + (a["iteration"] == stopped.iteration + 1)

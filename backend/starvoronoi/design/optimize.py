@@ -2,7 +2,7 @@
 Levenberg-Marquardt (damped Gauss-Newton) steps (paper §3.5).
 
 The variables ``z`` live in the unit box ``[0, 1]^n`` (:class:`~starvoronoi.design.parameters.DesignSpace`).
-One *iteration* is one step of the current kind, tried inside the trust box ``|z' - z| <= move``:
+One *iteration* is one step of the current kind, tried inside that kind's trust box ``|z' - z| <= move``:
 
 - **Gauss-Newton** (Levenberg-Marquardt): minimize ``|J d + r|^2 + lambda |D d|^2`` within the box (SciPy's
   bounded linear least squares; ``D^2 = diag(J^T J)``, Marquardt's scaling). A step that does not lower the
@@ -14,14 +14,16 @@ One *iteration* is one step of the current kind, tried inside the trust box ``|z
   nlopt keeps no state worth resuming between runs, so restarting it each iteration makes a checkpoint
   exact.
 
-Iterations alternate GN and MMA as in the paper. A step is accepted only if it lowers the objective, so the
-current design is always the best one found. An accepted step grows the trust box by 1.5 (up to
-``max_move``); an iteration in which no step is accepted halves it. Evaluations that fail (no valid shell,
-a mechanism, a stretch test that does not converge, see :class:`EvaluationError`) count as rejected points.
+Iterations alternate GN and MMA as in the paper; a GN step that fails falls back to MMA in the same
+iteration. A step is accepted only if it lowers the objective, so the current design is always the best one
+found. Each kind keeps its own trust box (a rough landscape can defeat one kind at a scale where the other
+still works): an accepted step grows it by 1.5 (up to ``max_move``), a rejected one halves it. Evaluations
+that fail (no valid shell, a mechanism, a stretch test that does not converge, see :class:`EvaluationError`)
+count as rejected points.
 
 Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
 ``converged`` (relative decrease below ``relative_tolerance`` over the last ``patience`` iterations);
-``no_progress`` (the trust box shrank below ``min_move``); ``stopped`` (``should_stop()`` returned True).
+``no_progress`` (every trust box in use shrank below ``min_move``); ``stopped`` (``should_stop()`` returned True).
 """
 
 import time
@@ -106,14 +108,16 @@ class OptimizerState:
         Its objective.
     iteration : int
         Completed iterations.
-    move, damping : float
-        Trust-box half-width and Levenberg-Marquardt damping.
+    moves : dict
+        Trust-box half-width of each step kind, ``{"gn": ..., "mma": ...}``.
+    damping : float
+        Levenberg-Marquardt damping.
     next_step : str
         ``"gn"`` or ``"mma"``.
     evaluations : int
         Objective evaluations so far.
     history : list of dict
-        One record per iteration (plus the start): ``iteration, objective, step, accepted, move,
+        One record per iteration (plus the start): ``iteration, objective, step, accepted, moves,
         evaluations, seconds``.
     stop_reason : str or None
     """
@@ -121,7 +125,7 @@ class OptimizerState:
     z: np.ndarray
     objective: float
     iteration: int = 0
-    move: float = 0.05
+    moves: dict = field(default_factory=dict)
     damping: float = 1e-3
     next_step: str = "gn"
     evaluations: int = 0
@@ -183,12 +187,17 @@ def start(evaluate, z0, settings):
     evaluation = evaluate(z0)
     if evaluation is None:
         raise EvaluationError("the initial design cannot be evaluated")
-    state = OptimizerState(z=np.array(z0, dtype=float), objective=evaluation.objective, move=settings.initial_move,
+    state = OptimizerState(z=np.array(z0, dtype=float), objective=evaluation.objective,
+                           moves={kind: settings.initial_move for kind in _kinds(settings)},
                            damping=settings.damping, next_step="gn" if settings.gauss_newton else "mma",
                            evaluations=1)
     state.history.append({"iteration": 0, "objective": evaluation.objective, "step": "start", "accepted": True,
-                          "move": state.move, "evaluations": 1, "seconds": time.perf_counter() - t0})
+                          "moves": dict(state.moves), "evaluations": 1, "seconds": time.perf_counter() - t0})
     return state
+
+
+def _kinds(settings):
+    return ("gn", "mma") if settings.gauss_newton else ("mma",)
 
 
 def _trust_box(z, move):
@@ -201,7 +210,7 @@ def gauss_newton_step(evaluate, state, settings):
     if current.residuals is None:
         return None
     J, r = current.jacobian, current.residuals
-    lo, hi = _trust_box(state.z, state.move)
+    lo, hi = _trust_box(state.z, state.moves["gn"])
     scale = np.sqrt(np.maximum(np.sum(J * J, axis=0), 1e-12 * max(np.sum(J * J), 1e-300)))
     for _ in range(settings.lm_tries):
         damped = np.vstack([J, np.sqrt(state.damping) * np.diag(scale)])
@@ -220,7 +229,7 @@ def mma_step(evaluate, state, settings):
     """One bounded nlopt MMA/CCSAQ run from the current point; ``(z, objective)`` of its best point if that is
     better, or None."""
     n = len(state.z)
-    lo, hi = _trust_box(state.z, state.move)
+    lo, hi = _trust_box(state.z, state.moves["mma"])
     # nlopt starts MMA's conservativeness parameter rho at 1 in objective units; scaling the objective by
     # Svanberg's (2002) initial rho, 0.1 / n sum_j |df/dz_j| (hi_j - lo_j), gives his choice for any scale
     reference = 0.1 * np.sum(np.abs(evaluate(state.z).gradient) * (hi - lo)) / n
@@ -260,24 +269,24 @@ def iterate(evaluator, state, settings):
     t0 = time.perf_counter()
     before = evaluator.count
     kind = state.next_step
-    outcome = gauss_newton_step(evaluator, state, settings) if kind == "gn" else None
-    if kind == "gn" and outcome is None:
-        kind = "gn+mma"  # a failed Gauss-Newton step falls back to MMA in the same iteration
-        outcome = mma_step(evaluator, state, settings)
-    elif kind == "mma":
-        outcome = mma_step(evaluator, state, settings)
+    steps = {"gn": gauss_newton_step, "mma": mma_step}
+    outcome = None
+    tried = ("gn", "mma") if kind == "gn" else ("mma",)  # a failed Gauss-Newton step falls back to MMA
+    for step in tried:
+        outcome = steps[step](evaluator, state, settings)
+        grow = 1.5 if outcome is not None else 0.5
+        state.moves[step] = min(settings.max_move, grow * state.moves[step])
+        if outcome is not None:
+            state.z, state.objective = outcome
+            break
+    kind = "+".join(tried[:tried.index(step) + 1])  # the kinds actually tried
     accepted = outcome is not None
-    if accepted:
-        state.z, state.objective = outcome
-        state.move = min(settings.max_move, 1.5 * state.move)
-    else:
-        state.move *= 0.5
     state.iteration += 1
     state.evaluations += evaluator.count - before
     if settings.gauss_newton:
         state.next_step = "mma" if state.next_step == "gn" else "gn"
     state.history.append({"iteration": state.iteration, "objective": state.objective, "step": kind,
-                          "accepted": accepted, "move": state.move, "evaluations": evaluator.count - before,
+                          "accepted": accepted, "moves": dict(state.moves), "evaluations": evaluator.count - before,
                           "seconds": time.perf_counter() - t0})
     state.stop_reason = stop_reason(state, settings)
     return state
@@ -289,7 +298,7 @@ def stop_reason(state, settings):
         return "objective_tolerance"
     if state.iteration >= settings.max_iterations:
         return "max_iterations"
-    if state.move < settings.min_move:
+    if max(state.moves.values()) < settings.min_move:
         return "no_progress"
     past = [h["objective"] for h in state.history]
     if len(past) > settings.patience:

@@ -98,8 +98,9 @@ def progress_message(state):
     if last["step"] == "start":
         return f"start: objective {state.objective:.6g} ({last['seconds']:.1f} s)"
     verdict = "accepted" if last["accepted"] else "rejected"
-    return (f"iteration {state.iteration}: objective {state.objective:.6g} ({last['step']} {verdict}, move "
-            f"{last['move']:.3g}, {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
+    moves = ", ".join(f"{kind} {move:.3g}" for kind, move in last["moves"].items())
+    return (f"iteration {state.iteration}: objective {state.objective:.6g} ({last['step']} {verdict}; moves "
+            f"{moves}; {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
 
 
 def run_optimization(config, out_dir, resume=False, progress=None, should_stop=None):
