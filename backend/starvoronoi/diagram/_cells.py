@@ -51,17 +51,27 @@ def _piece_extent(pos, site, grad):
 
 @njit(cache=True)
 def _outside_cone(pos, sites, k, cone_sep_normal, h, tol):
-    """Whether all vertices lie outside (or on) one separator of cone ``h`` of site ``k``: then the piece
-    misses the cone."""
+    """Whether a piece misses cone ``h`` of site ``k``: all its vertices lie outside or on one separator.
+
+    A piece lying entirely within the separator's band (flat, left by a clip at a grazing angle) would
+    miss both cones of that separator; it is given to the side its centroid lies on, so exactly one of
+    the two cones meets it and the neighbour's cut still removes it where the neighbour wins.
+    """
+    nv = pos.shape[0]
     for e in range(3):
         outside = True
-        for v in range(pos.shape[0]):
-            if cone_sep_normal[h, e, 0] * (pos[v, 0] - sites[k, 0]) \
-                    + cone_sep_normal[h, e, 1] * (pos[v, 1] - sites[k, 1]) \
-                    + cone_sep_normal[h, e, 2] * (pos[v, 2] - sites[k, 2]) > tol:
+        in_band = True
+        centroid_side = 0.0
+        for v in range(nv):
+            side = cone_sep_normal[h, e, 0] * (pos[v, 0] - sites[k, 0]) \
+                + cone_sep_normal[h, e, 1] * (pos[v, 1] - sites[k, 1]) \
+                + cone_sep_normal[h, e, 2] * (pos[v, 2] - sites[k, 2])
+            if side > tol:
                 outside = False
                 break
-        if outside:
+            in_band = in_band and side >= -tol
+            centroid_side += side
+        if outside and not (in_band and centroid_side >= 0.0):
             return True
     return False
 

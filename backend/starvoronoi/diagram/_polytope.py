@@ -63,6 +63,11 @@ def clip_workspace(rows):
     return np.empty(rows), np.empty((rows, 3)), np.empty((rows, 3), dtype=np.int64), index, flags
 
 
+# How much coarser the on-plane band gets when a clip must be retried (see ``clip``); the band stays
+# below ``config.VERTEX_WELD_TOLERANCE`` for the default ``CLIP_TOLERANCE``.
+RETRY_TOLERANCE_FACTOR = 8.0
+
+
 @njit(cache=True)
 def clip(poly, normal, offset, plane_id, tol, workspace):
     """Keep the part of ``poly`` where ``normal . x + offset <= 0``.
@@ -70,7 +75,21 @@ def clip(poly, normal, offset, plane_id, tol, workspace):
     ``workspace`` comes from :func:`clip_workspace`. Returns ``(status, polytope)`` with status
     0 = unchanged (the input is returned), 1 = cut, 2 = empty (nothing strictly inside), -1 = the cap could
     not be closed (numerically inconsistent input).
+
+    A vertex just beyond the on-plane band (a sliver of the tolerance's thickness) can leave the cap
+    without a closed loop; then the classification is redone once with a coarser band, which counts that
+    vertex as on the plane.
     """
+    status, result = _clip_with_band(poly, normal, offset, plane_id, tol, workspace)
+    if status < 0:
+        status, result = _clip_with_band(poly, normal, offset, plane_id, tol * RETRY_TOLERANCE_FACTOR,
+                                         workspace)
+    return status, result
+
+
+@njit(cache=True)
+def _clip_with_band(poly, normal, offset, plane_id, tol, workspace):
+    """:func:`clip` with vertices within ``tol`` of the plane counted as on it."""
     pos, vertex_planes, face_plane, face_start, face_vertices = poly
     nv = pos.shape[0]
     nf = face_plane.shape[0]

@@ -1,0 +1,32 @@
+"""Near-degenerate inputs met in practice (finite-difference steps, tiny rotations) that once failed."""
+
+import os
+import sys
+
+import numpy as np
+
+import starvoronoi as sv
+from starvoronoi.diagram import jacobian as jm
+
+sys.path.insert(0, os.path.dirname(__file__))
+import naive  # noqa: E402
+
+
+def test_sliver_clip_of_perturbed_subdivided_octahedra():
+    # One metric vertex moved by a finite-difference step (1e-6) put a piece vertex 2e-11 inside a
+    # cutting plane, just beyond the clip's on-plane band: the cap could not close and the construction
+    # gave up ("a clip was numerically inconsistent"). Both signs of the step must build valid diagrams.
+    rng = np.random.default_rng(2026)
+    domain = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    base = sv.Metric.subdivided_octahedron()
+    sites = np.array([[0.37, 0.58, 0.21], [0.83, 0.14, 0.66], [0.12, 0.41, 0.88], [0.55, 0.79, 0.47],
+                      [0.71, 0.33, 0.12], [0.26, 0.86, 0.63], [0.64, 0.52, 0.84], [0.18, 0.19, 0.35]])
+    euler = rng.uniform(0.0, 2.0 * np.pi, (8, 3))
+    radii = [rng.uniform(0.6, 1.4, len(base.vertices)) for _ in range(8)]
+    metrics = list(jm.design_metrics(base, euler, radii))
+    for step in (1e-6, -1e-6):
+        vertices = metrics[5].vertices.copy()
+        vertices[5, 0] -= step
+        perturbed = metrics[:5] + [sv.Metric(vertices, metrics[5].faces)] + metrics[6:]
+        d = sv.voronoi(sites, perturbed, domain)
+        naive.check_diagram(d, sites, perturbed, domain)
