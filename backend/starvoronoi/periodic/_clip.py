@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 import manifold3d
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 
 VERTEX, EDGE, FACE, CONSTANT = 0, 1, 2, 3
@@ -76,6 +78,13 @@ def _states(x, lo, hi, tol):
     return np.where(s > tol, 1, np.where(s < -tol, -1, 0)).astype(np.int64)
 
 
+def _cross(u, v):
+    """``u x v`` over the last axis (``np.cross`` without its overhead on small arrays)."""
+    return np.stack([u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
+                     u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
+                     u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]], axis=-1)
+
+
 def _snap(x, lo, hi, tol):
     """Coordinates within ``tol`` of a cell plane set onto it."""
     x = np.array(x, dtype=float)
@@ -87,7 +96,7 @@ def plane_point(p0, p1, p2, axes, values):
     """The point of the plane through ``p0, p1, p2`` on the cell planes ``x[axes[k]] = values[k]``."""
     A = np.zeros((3, 3))
     r = np.zeros(3)
-    A[0] = np.cross(p1 - p0, p2 - p0)
+    A[0] = _cross(p1 - p0, p2 - p0)
     r[0] = A[0] @ p0
     for row, (k, v) in enumerate(zip(axes, values), start=1):
         A[row, k] = 1.0
@@ -101,16 +110,25 @@ class _Points:
     def __init__(self, d, lo, hi, tol):
         self.d, self.lo, self.hi, self.tol = d, lo, hi, tol
         self.index = {}
-        self.pos, self.kind, self.data = [], [], []
+        self._pos = np.empty((256, 3))  # grown by doubling; the first len(kind) rows are used
+        self.kind, self.data = [], []
         self.vertex_pos = _snap(d.vertices, lo, hi, tol)
         self.vertex_state = _states(d.vertices, lo, hi, tol)
 
+    @property
+    def pos(self):
+        """``(np, 3)`` positions of the points so far (a view)."""
+        return self._pos[:len(self.kind)]
+
     def _add(self, key, x, kind, data):
-        self.index[key] = len(self.pos)
-        self.pos.append(x)
+        n = len(self.kind)
+        if n == len(self._pos):
+            self._pos = np.vstack([self._pos, np.empty_like(self._pos)])
+        self._pos[n] = x
+        self.index[key] = n
         self.kind.append(kind)
         self.data.append(data)
-        return self.index[key]
+        return n
 
     def vertex(self, u):
         key = ("V", u)
@@ -153,7 +171,7 @@ class _Points:
         return self.index[key]
 
     def state(self, p, plane):
-        x = self.pos[p][plane // 2]
+        x = self._pos[p, plane // 2]
         s = x - self.lo if plane % 2 == 0 else self.hi - x
         return 1 if s > self.tol else (-1 if s < -self.tol else 0)
 
@@ -210,7 +228,7 @@ def _loops(edges):
 
 
 def _triangle_area(x, tri):
-    return 0.5 * np.linalg.norm(np.cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]), axis=1)
+    return 0.5 * np.linalg.norm(_cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]), axis=1)
 
 
 def _retriangulate(group_id, group, triangles, pts):
@@ -218,7 +236,7 @@ def _retriangulate(group_id, group, triangles, pts):
     polys = []
     x = pts.d.vertices
     tri = np.asarray(triangles)
-    areas = np.linalg.norm(np.cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]), axis=1)
+    areas = np.linalg.norm(_cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]), axis=1)
     triple = tuple(int(v) for v in tri[np.argmax(areas)])
     for u, v, w in triangles:
         poly = [(pts.vertex(u), ("e", u, v)), (pts.vertex(v), ("e", v, w)), (pts.vertex(w), ("e", w, u))]
@@ -231,12 +249,12 @@ def _retriangulate(group_id, group, triangles, pts):
             polys.append([p for p, _ in poly])
     if not polys:
         return np.zeros((0, 3), dtype=np.int64)
-    x = np.asarray(pts.pos)
-    # the piece's normal and the clipped area, from the clipped polygons
-    normal = np.zeros(3)
-    for poly in polys:
-        c = x[poly]
-        normal += np.cross(c - c[0], np.roll(c, -1, axis=0) - c[0]).sum(axis=0)
+    x = pts.pos
+    # the piece's normal and the clipped area, from the clipped polygons' edges
+    start = np.concatenate([np.asarray(poly) for poly in polys])
+    end = np.concatenate([poly[1:] + poly[:1] for poly in polys])
+    origin = x[start[0]]
+    normal = _cross(x[start] - origin, x[end] - origin).sum(axis=0)
     if np.linalg.norm(normal) == 0.0:
         return np.zeros((0, 3), dtype=np.int64)
     area = 0.5 * np.linalg.norm(normal)
@@ -271,16 +289,16 @@ def _retriangulate(group_id, group, triangles, pts):
                     if len(on) < 2:
                         continue
                     p = pts.face(group_id, triple, on[:2]) if len(on) == 2 else pts.corner(x[p])
-                    x = np.asarray(pts.pos)
+                    x = pts.pos
             kept.append(p)
         if len(kept) >= 3:
             loops.append(kept)
     if not loops:
         return np.zeros((0, 3), dtype=np.int64)
-    x = np.asarray(pts.pos)
-    e1 = np.cross(normal, np.eye(3)[np.argmin(np.abs(normal))])
+    x = pts.pos
+    e1 = _cross(normal, np.eye(3)[np.argmin(np.abs(normal))])
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(normal, e1)
+    e2 = _cross(normal, e1)
     origin = x[loops[0][0]]
     flat = [np.column_stack([(x[lp] - origin) @ e1, (x[lp] - origin) @ e2]) for lp in loops]
     ids = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in loops])
@@ -295,30 +313,23 @@ def _retriangulate(group_id, group, triangles, pts):
 
 
 def _planar_parts(x, tri, label):
-    """Split each label's triangles into edge-connected coplanar parts: ``(nt,)`` part ids."""
-    n = np.cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]])
+    """Split each label's triangles into edge-connected coplanar parts: ``(nt,)`` part ids. Across each
+    edge, every triangle of the label is compared with the first (lowest) one on it."""
+    nt = len(tri)
+    n = _cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    parent = np.arange(len(tri))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    edges = {}
-    for t, (p, q, r) in enumerate(tri.tolist()):
-        for u, v in ((p, q), (q, r), (r, p)):
-            edges.setdefault((label[t], min(u, v), max(u, v)), []).append(t)
-    for members in edges.values():
-        for t in members[1:]:
-            if np.abs(n[t] - n[members[0]]).max() < 1e-8:
-                a, b = find(t), find(members[0])
-                if a != b:
-                    parent[a] = b
-    roots = np.array([find(i) for i in range(len(tri))], dtype=np.int64)
-    _, part = np.unique(roots, return_inverse=True)
-    return part.ravel()
+    ends = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    owner = np.tile(np.arange(nt), 3)
+    keys = np.column_stack([label[owner], ends.min(axis=1), ends.max(axis=1)])
+    order = np.lexsort((owner, keys[:, 2], keys[:, 1], keys[:, 0]))
+    keys, owner = keys[order], owner[order]
+    starts = np.concatenate([[True], np.any(keys[1:] != keys[:-1], axis=1)])
+    first = owner[starts][np.cumsum(starts) - 1]
+    pair = owner != first
+    a, b = owner[pair], first[pair]
+    coplanar = np.abs(n[a] - n[b]).max(axis=1) < 1e-8
+    graph = coo_matrix((np.ones(int(coplanar.sum())), (a[coplanar], b[coplanar])), shape=(nt, nt))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
 def clip_interfaces(d, size, tol):
@@ -365,7 +376,7 @@ def clip_interfaces(d, size, tol):
     if not out_tri:
         raise ValueError("the cell contains no interface")
     return ClippedInterfaces(
-        points=np.asarray(pts.pos, dtype=float).reshape(-1, 3),
+        points=pts.pos.copy(),
         kind=np.asarray(pts.kind, dtype=np.int64),
         data=np.asarray(pts.data, dtype=np.int64).reshape(-1, 5),
         triangles=np.vstack(out_tri),

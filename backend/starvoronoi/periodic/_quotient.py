@@ -13,7 +13,6 @@ points; refinement midpoints average their edge's two classes.
 """
 
 from dataclasses import dataclass, field
-from math import acos, pi, sqrt
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix, vstack
@@ -21,6 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ._clip import VERTEX
+from ._kernels import flip_kernel
 
 REFINED = -1
 """``kind`` of a refinement vertex (an edge midpoint)."""
@@ -190,7 +190,7 @@ def split_self_images(mesh):
     vector long, e.g. cubes on a shifted cubic lattice), so that no element uses one free vertex twice."""
     for _ in range(4):
         keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
-        uniq, inverse = np.unique(keys.reshape(-1, 5), axis=0, return_inverse=True)
+        uniq, inverse, _ = unique_rows(keys.reshape(-1, 5))
         inverse = inverse.reshape(-1, 3)
         split = uniq[:, 0] == uniq[:, 1]
         if not np.any(split):
@@ -205,6 +205,24 @@ def split_self_images(mesh):
                 taken[tris] = True
         _split_edges(mesh, uniq, inverse, a_low, first)
     raise RuntimeError("could not split the edges joining a vertex to its own periodic image")
+
+
+def unique_rows(rows):
+    """``np.unique(rows, axis=0, return_inverse=True, return_counts=True)`` for small-integer rows, through
+    one mixed-radix code per row (same order: lexicographic)."""
+    rows = np.asarray(rows, dtype=np.int64)
+    if len(rows) == 0:
+        return rows.copy(), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    low = rows.min(axis=0)
+    radix = rows.max(axis=0) - low + 1
+    if np.prod(radix.astype(float)) >= 2.0**62:
+        uniq, inverse, counts = np.unique(rows, axis=0, return_inverse=True, return_counts=True)
+        return uniq, inverse.ravel(), counts
+    code = np.zeros(len(rows), dtype=np.int64)
+    for k in range(rows.shape[1]):
+        code = code * radix[k] + (rows[:, k] - low[k])
+    _, first, inverse, counts = np.unique(code, return_index=True, return_inverse=True, return_counts=True)
+    return rows[first], inverse.ravel(), counts
 
 
 def edge_keys(tri_class, tri_shift):
@@ -226,7 +244,7 @@ def edge_keys(tri_class, tri_shift):
 def edge_counts(mesh):
     """``(keys (ne, 5), counts (ne,), inverse (nt, 3))`` of the mesh's edges."""
     keys, _ = edge_keys(mesh.tri_class, mesh.tri_shift)
-    uniq, inverse, counts = np.unique(keys.reshape(-1, 5), axis=0, return_inverse=True, return_counts=True)
+    uniq, inverse, counts = unique_rows(keys.reshape(-1, 5))
     return uniq, counts, inverse.reshape(-1, 3)
 
 
@@ -261,108 +279,22 @@ def keep_triangles(mesh, keep):
 # --------------------------------------------------------------------------- edge flips
 
 
-def _angle(p, q, r):
-    """Angle at ``p`` of triangle ``p q r``."""
-    u = [q[i] - p[i] for i in range(3)]
-    v = [r[i] - p[i] for i in range(3)]
-    uv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-    nu = sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
-    nv = sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
-    if nu == 0.0 or nv == 0.0:
-        return pi
-    return acos(max(-1.0, min(1.0, uv / (nu * nv))))
-
-
-def _cross(u, v):
-    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-
-
-def _sub(p, q):
-    return (p[0] - q[0], p[1] - q[1], p[2] - q[2])
-
-
-def _dot(u, v):
-    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-
-
 def flip_to_delaunay(mesh, max_length=np.inf, max_sweeps=50):
     """Edge flips inside each interface piece (planar, up to merge displacements) until every interior
     edge is locally Delaunay, never making an edge longer than ``max_length`` (m; a refinement's target
-    stays met).
+    stays met); :func:`._kernels.flip_kernel`.
 
-    Only edges shared by exactly two triangles of the same piece, in the same lattice frame, are
-    flipped, and only where both new triangles keep the pair's orientation; vertex positions never
-    change, so derivatives are unaffected.
+    Only edges used by exactly two triangles of the same piece, in the same lattice frame, are flipped,
+    and only where both new triangles keep the pair's orientation; vertex positions never change, so
+    derivatives are unaffected.
     """
-    a = mesh.size
-    tc = mesh.tri_class.tolist()
-    ts = [[tuple(s) for s in t] for t in mesh.tri_shift.tolist()]
-    tg = mesh.tri_group.tolist()
-    pos = mesh.position.tolist()
-
-    def corner(t, j):
-        c, s = tc[t][j], ts[t][j]
-        p = pos[c]
-        return (p[0] + a * s[0], p[1] + a * s[1], p[2] + a * s[2])
-
-    def key(t, j):
-        ca, sa = tc[t][j], ts[t][j]
-        cb, sb = tc[t][(j + 1) % 3], ts[t][(j + 1) % 3]
-        return (ca, sa, cb, sb) if (ca, sa) < (cb, sb) else (cb, sb, ca, sa)
-
-    edges = {}
-    for t in range(len(tc)):
-        for j in range(3):
-            edges.setdefault(key(t, j), []).append((t, j))
-    stack = list(edges)
-    flips = 0
-    budget = max_sweeps * max(1, len(stack))
-    while stack and budget > 0:
-        budget -= 1
-        k = stack.pop()
-        inc = edges.get(k)
-        if inc is None or len(inc) != 2:
-            continue
-        (t1, j1), (t2, j2) = inc
-        if tg[t1] != tg[t2]:
-            continue
-        # t1 = (p, q, r) with edge p->q, t2 must have q->p in the same frame
-        p1, q1 = (tc[t1][j1], ts[t1][j1]), (tc[t1][(j1 + 1) % 3], ts[t1][(j1 + 1) % 3])
-        p2, q2 = (tc[t2][j2], ts[t2][j2]), (tc[t2][(j2 + 1) % 3], ts[t2][(j2 + 1) % 3])
-        if not (p1 == q2 and q1 == p2):
-            continue
-        P, Q = corner(t1, j1), corner(t1, (j1 + 1) % 3)
-        R, S = corner(t1, (j1 + 2) % 3), corner(t2, (j2 + 2) % 3)
-        if _angle(R, P, Q) + _angle(S, Q, P) <= pi * (1.0 + 1e-9):
-            continue
-        if _dot(_sub(R, S), _sub(R, S)) > max_length * max_length:
-            continue
-        n = _cross(_sub(Q, P), _sub(R, P))
-        n2 = _cross(_sub(P, Q), _sub(S, Q))
-        n = (n[0] + n2[0], n[1] + n2[1], n[2] + n2[2])
-        # new triangles (P, S, R) and (S, Q, R) must keep the orientation
-        if _dot(_cross(_sub(S, P), _sub(R, P)), n) <= 0 or _dot(_cross(_sub(Q, S), _sub(R, S)), n) <= 0:
-            continue
-        r1, s2 = (tc[t1][(j1 + 2) % 3], ts[t1][(j1 + 2) % 3]), (tc[t2][(j2 + 2) % 3], ts[t2][(j2 + 2) % 3])
-        if r1[0] == s2[0]:
-            continue  # the new edge would join a vertex to its own image
-        old = [key(t1, j) for j in range(3)] + [key(t2, j) for j in range(3)]
-        for t in (t1, t2):
-            for j in range(3):
-                lst = edges[key(t, j)]
-                lst.remove((t, j))
-                if not lst:
-                    del edges[key(t, j)]
-        tc[t1], ts[t1] = [p1[0], s2[0], r1[0]], [p1[1], s2[1], r1[1]]
-        tc[t2], ts[t2] = [s2[0], q1[0], r1[0]], [s2[1], q1[1], r1[1]]
-        for t in (t1, t2):
-            for j in range(3):
-                edges.setdefault(key(t, j), []).append((t, j))
-        flips += 1
-        stack.extend(kk for kk in old if kk != k)
-    mesh.tri_class = np.asarray(tc, dtype=np.int64).reshape(-1, 3)
-    mesh.tri_shift = np.asarray(ts, dtype=np.int64).reshape(-1, 3, 3)
-    mesh.stats["flips"] = mesh.stats.get("flips", 0) + flips
+    tc = np.ascontiguousarray(mesh.tri_class, dtype=np.int64)
+    ts = np.ascontiguousarray(mesh.tri_shift, dtype=np.int64)
+    tg = np.ascontiguousarray(mesh.tri_group, dtype=np.int64)
+    pos = np.ascontiguousarray(mesh.position, dtype=float)
+    flips = flip_kernel(tc, ts, tg, pos, float(mesh.size), float(max_length), max_sweeps * 3 * max(1, len(tc)))
+    mesh.tri_class, mesh.tri_shift = tc, ts
+    mesh.stats["flips"] = mesh.stats.get("flips", 0) + int(flips)
     return mesh
 
 
@@ -380,7 +312,7 @@ def refine(mesh, target):
     for _ in range(200):
         keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
         flat = keys.reshape(-1, 5)
-        uniq, inverse = np.unique(flat, axis=0, return_inverse=True)
+        uniq, inverse, _ = unique_rows(flat)
         inverse = inverse.reshape(-1, 3)
         length = np.linalg.norm(mesh.position[uniq[:, 1]] + a * uniq[:, 2:] - mesh.position[uniq[:, 0]], axis=1)
         if length.max() <= target:
@@ -522,7 +454,7 @@ def remove_caps(mesh, height, rel=1e-12, max_passes=20):
         if len(caps) == 0:
             break
         keys, _ = edge_keys(mesh.tri_class, mesh.tri_shift)
-        uniq, inverse = np.unique(keys.reshape(-1, 5), axis=0, return_inverse=True)
+        uniq, inverse, _ = unique_rows(keys.reshape(-1, 5))
         inverse = inverse.reshape(-1, 3)
         order = np.argsort(inverse.ravel(), kind="stable")
         starts = np.searchsorted(inverse.ravel()[order], np.arange(len(uniq) + 1))
@@ -625,21 +557,14 @@ def drop_duplicates(mesh):
     c, s = mesh.tri_class, mesh.tri_shift
     if len(c) == 0:
         return mesh
-    span = int(np.abs(s).max()) + 1
-    base = 2 * span + 1
-
-    def code(cls, shift):
-        return ((cls * base + shift[..., 0] + span) * base + shift[..., 1] + span) * base + shift[..., 2] + span
-
-    order = np.argsort(code(c, s), axis=1)  # corners by class, then shift
+    _, corner_rank, _ = unique_rows(np.concatenate([c.reshape(-1, 1), s.reshape(-1, 3)], axis=1))
+    order = np.argsort(corner_rank.reshape(-1, 3), axis=1)  # corners by class, then shift
     c_sorted = np.take_along_axis(c, order, axis=1)
     s_sorted = np.take_along_axis(s, order[..., None], axis=1)
-    relative = s_sorted - s_sorted[:, :1]
-    relative_span = int(np.abs(relative).max()) + 1
-    span, base = relative_span, 2 * relative_span + 1
-    _, first = np.unique(code(c_sorted, relative), axis=0, return_index=True)
+    relative = (s_sorted - s_sorted[:, :1]).reshape(-1, 9)
+    _, shape_id, _ = unique_rows(np.concatenate([c_sorted, relative], axis=1))
     keep = np.zeros(len(c), dtype=bool)
-    keep[first] = True
+    keep[np.unique(shape_id, return_index=True)[1]] = True
     mesh.stats["duplicates_dropped"] = int(len(c) - keep.sum())
     mesh.tri_class, mesh.tri_shift, mesh.tri_group = c[keep], s[keep], mesh.tri_group[keep]
     return mesh

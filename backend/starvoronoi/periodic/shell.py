@@ -95,8 +95,7 @@ class ShellMesh:
         # vertices: every class once (free, shift 0), then the images the triangles use
         corner_keys = np.concatenate([mesh.tri_class.reshape(-1, 1), mesh.tri_shift.reshape(-1, 3)], axis=1)
         free_keys = np.concatenate([np.arange(nc)[:, None], np.zeros((nc, 3), dtype=np.int64)], axis=1)
-        keys, inverse = np.unique(np.vstack([free_keys, corner_keys]), axis=0, return_inverse=True)
-        inverse = inverse.ravel()
+        keys, inverse, _ = _quotient.unique_rows(np.vstack([free_keys, corner_keys]))
         # order: free vertices first (in class order), then images
         is_free = np.all(keys[:, 1:] == 0, axis=1)
         order = np.concatenate([np.flatnonzero(is_free), np.flatnonzero(~is_free)])
@@ -221,7 +220,7 @@ class ShellMesh:
         cls = np.tile(m.tri_class, (len(offs), 1))
         shift = (m.tri_shift[None] + offs[:, None, None, :]).reshape(-1, 3, 3)
         keys = np.concatenate([cls.reshape(-1, 1), shift.reshape(-1, 3)], axis=1)
-        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        uniq, inverse, _ = _quotient.unique_rows(keys)
         vertices = m.position[uniq[:, 0]] + self.size * uniq[:, 1:]
         if return_sources:
             return vertices, inverse.reshape(-1, 3), uniq[:, 0].copy()
@@ -301,55 +300,56 @@ def _collapse_matrix(cell, shifts, base, d):
     return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m + 3 * c_off[-1], 3 * n + 3 * b_off[-1]))
 
 
+def _point_blocks(d, clipped):
+    """``(points, vertices, blocks (m, 3, 3))``: every clipped point's derivative is the sum over its
+    entries of ``blocks @ d(vertex)`` (``_clip`` recipes; a cell plane's coordinate gets a zero row)."""
+    kind, data, x = clipped.kind, clipped.data, clipped.points
+    eye = np.eye(3)
+    points, vertices, blocks = [], [], []
+    p = np.flatnonzero(kind == VERTEX)
+    points.append(p)
+    vertices.append(data[p, 0])
+    blocks.append(np.broadcast_to(eye, (len(p), 3, 3)))
+    # a Voronoi edge u w crossing the cell plane x_k = const: x = u + t (w - u), t = (x_k - u_k) / (w_k - u_k)
+    p = np.flatnonzero(kind == EDGE)
+    u, w, k = data[p, 0], data[p, 1], data[p, 2]
+    xu, xw = d.vertices[u], d.vertices[w]
+    rows = np.arange(len(p))
+    denom = xw[rows, k] - xu[rows, k]
+    t = (x[p, k] - xu[rows, k]) / denom
+    outer = (xw - xu)[:, :, None] * eye[k][:, None, :] / denom[:, None, None]  # diff e_k^T / denom
+    points += [p, p]
+    vertices += [u, w]
+    blocks += [(1 - t)[:, None, None] * (eye - outer), t[:, None, None] * (eye - outer)]
+    # an interface piece (the plane through Voronoi vertices v0 v1 v2) crossing two cell planes k1, k2
+    p = np.flatnonzero(kind == FACE)
+    v = data[p, :3]
+    p0, p1, p2 = (d.vertices[v[:, j]] for j in range(3))
+    grad = boundary_gradient(p0, p1, p2, x[p])  # (m, 3, 3): d phi / d (p0, p1, p2)
+    A = np.zeros((len(p), 3, 3))
+    A[:, 0] = np.cross(p1 - p0, p2 - p0)
+    rows = np.arange(len(p))
+    A[rows, 1, data[p, 3]] = 1.0
+    A[rows, 2, data[p, 4]] = 1.0
+    dx_dphi = -np.linalg.solve(A, np.broadcast_to(eye[:, :1], (len(p), 3, 1)))  # (m, 3, 1)
+    for j in range(3):
+        points.append(p)
+        vertices.append(v[:, j])
+        blocks.append(dx_dphi * grad[:, j][:, None, :])
+    return np.concatenate(points), np.concatenate(vertices), np.concatenate(blocks)
+
+
 def _base_point_jacobian(cell, d, clipped):
     """``(3 np, 3 n + sum 3 V_i)`` derivative of every clipped point (``_clip`` recipes)."""
     shifts, base = cell.copies
     collapse = _collapse_matrix(cell, shifts, base, d)
     jd = (d.jacobian() @ collapse).tocsr()  # (3 nv_d, ncols)
-    npts = len(clipped.points)
-    kind, data, x = clipped.kind, clipped.data, clipped.points
-    # linear maps from diagram-vertex derivatives (3x3 blocks)
-    rows, cols, vals = [], [], []
-
-    def block(point, vertex, mat):
-        r = 3 * point + np.arange(3)
-        c = 3 * vertex + np.arange(3)
-        rows.append(np.repeat(r, 3))
-        cols.append(np.tile(c, 3))
-        vals.append(np.asarray(mat).ravel())
-
-    eye = np.eye(3)
-    for p in np.flatnonzero(kind == VERTEX):
-        block(p, data[p, 0], eye)
-    for p in np.flatnonzero(kind == EDGE):
-        u, w, k = data[p, :3]
-        xu, xw = d.vertices[u], d.vertices[w]
-        denom = xw[k] - xu[k]
-        t = (x[p, k] - xu[k]) / denom
-        ek = eye[k]
-        diff = xw - xu
-        block(p, u, (1 - t) * eye - np.outer(diff, ek) * (1 - t) / denom)
-        block(p, w, t * eye - np.outer(diff, ek) * t / denom)
-    # interface pieces crossing cell edges: the plane through three Voronoi vertices, and two cell planes
-    for p in np.flatnonzero(kind == FACE):
-        v0, v1, v2, k1, k2 = data[p]
-        p0, p1, p2 = d.vertices[v0], d.vertices[v1], d.vertices[v2]
-        grad = boundary_gradient(p0[None], p1[None], p2[None], x[p][None])[0]  # d phi / d (p0, p1, p2)
-        A = np.zeros((3, 3))
-        A[0] = np.cross(p1 - p0, p2 - p0)
-        A[1, k1] = 1.0
-        A[2, k2] = 1.0
-        col0 = -np.linalg.solve(A, eye[:, 0])  # dx / dphi
-        for v, g in zip((v0, v1, v2), grad):
-            block(p, v, np.outer(col0, g))
-    nv_d = len(d.vertices)
-    if rows:
-        m_v = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(3 * npts, 3 * nv_d))
-    else:
-        m_v = sp.csr_matrix((3 * npts, 3 * nv_d))
-    out = m_v @ jd
-    return out.tocsr()
+    points, vertices, blocks = _point_blocks(d, clipped)
+    k = np.arange(3)
+    rows = np.broadcast_to((3 * points[:, None] + k)[:, :, None], blocks.shape).ravel()
+    cols = np.broadcast_to((3 * vertices[:, None] + k)[:, None, :], blocks.shape).ravel()
+    m_v = sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(3 * len(clipped.points), 3 * len(d.vertices)))
+    return (m_v @ jd).tocsr()
 
 
 def build_shell(cell, exclude_self=True, target_edge_length=None, merge_tolerance=None):

@@ -11,8 +11,9 @@ to the centre of ``B`` bounds the distance of every point of ``B`` to its neares
 ``D(p) <= U_B = min_i max_{q in B} d_i(q - c_i)`` (the maximum of a piecewise-linear gauge over a box is
 attained at a box corner, where a box edge crosses a cone separator, or where a metric vertex's ray
 crosses a box face, so it is computed exactly). A copy ``c_k`` can only win somewhere in ``B`` if
-``d_k(p) <= U_B`` there, so if ``|p - c_k| <= R_k U_B`` (``R_k`` the metric's largest radius) and
-``p - c_k`` lies in the bounding box of ``U_B M_k``. Copies failing both tests for every sub-box cannot
+``d_k(p) <= U_B`` there, i.e. ``p - c_k`` in ``U_B M_k``: so if ``|p - c_k| <= R_k U_B`` (``R_k`` the
+metric's largest radius), ``p - c_k`` lies in the bounding box of ``U_B M_k``, and no face plane of the
+convex hull of ``U_B M_k`` separates ``B - c_k`` from it. Copies failing a test for every sub-box cannot
 change the diagram inside the cell and are left out: the set is sound, not a guess, and the result does
 not depend on how many more copies one adds (tests check this against larger blocks).
 
@@ -26,6 +27,7 @@ order is invariant under lattice translations, so tie-breaking, and with it the 
 from functools import cached_property
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from starvoronoi.diagram import voronoi
 from starvoronoi.geometry.domain import Box
@@ -39,7 +41,7 @@ SUBDIVISIONS = 6
 BOUND_MARGIN = 1e-6
 """Relative slack (x cell size) on the copy-selection tests, far above rounding and the snap tolerance."""
 
-DOMAIN_MARGIN = 0.25
+DOMAIN_MARGIN = 0.05
 """Gap (x cell size) between the outermost copy and the bounded construction's box."""
 
 
@@ -114,6 +116,17 @@ def _bounding_boxes(metrics):
     return lo, hi
 
 
+def _separated_by_hull(metric, centres, lo, hi, scale, eta):
+    """``(m,)``: whether a face plane of the convex hull of ``metric`` separates each box ``[lo, hi]``
+    (``(m, 3)``) from ``centre + scale * hull`` (``centres (m, 3)``, ``scale (m,)``), with slack ``eta``.
+    The hull contains the metric's ball, so a copy separated from a box cannot win in it."""
+    equations = ConvexHull(metric.vertices).equations  # n . x + offset <= 0 inside
+    normals, reach = equations[:, :3], -equations[:, 3]
+    box_min = 0.5 * (lo + hi) @ normals.T - 0.5 * (hi - lo) @ np.abs(normals).T  # min over the box of n . y
+    gap = box_min - centres @ normals.T - scale[:, None] * reach[None, :]
+    return np.any(gap > eta, axis=1)
+
+
 def select_copies(sites, metrics, size, subdivisions=SUBDIVISIONS):
     """The periodic copies that can own a point of the cell (module notes).
 
@@ -157,7 +170,10 @@ def select_copies(sites, metrics, size, subdivisions=SUBDIVISIONS):
         r_lo = c[:, None, :] + upper[None, :, None] * m_lo[i]
         r_hi = c[:, None, :] + upper[None, :, None] * m_hi[i]
         overlap = np.all((r_lo <= b_hi[None] + eta) & (r_hi >= b_lo[None] - eta), axis=2)
-        hit = np.any(near & overlap, axis=1)
+        s_idx, b_idx = np.nonzero(near & overlap)
+        inside = ~_separated_by_hull(metrics[i], c[s_idx], b_lo[b_idx], b_hi[b_idx], upper[b_idx], eta)
+        hit = np.zeros(len(shifts), dtype=bool)
+        hit[s_idx[inside]] = True
         keep_shift.append(shifts[hit])
         keep_base.append(np.full(int(hit.sum()), i, dtype=np.int64))
     shifts = np.vstack(keep_shift).astype(np.int64)
