@@ -180,11 +180,12 @@ def _clip_polygon(poly, plane, pts, group_id, triple):
     """Sutherland–Hodgman on one cell plane. ``poly``: list of ``(point, carrier)`` where the carrier of
     the edge to the next point is ``("e", u, w)`` (a segment of the tiled diagram) or ``("p", plane)``."""
     states = [pts.state(p, plane) for p, _ in poly]
-    if all(s == 0 for s in states):
+    low, high = min(states), max(states)
+    if low == high == 0:
         return poly if plane % 2 == 0 else []
-    if all(s <= 0 for s in states):
+    if high <= 0:
         return []
-    if all(s >= 0 for s in states):
+    if low >= 0:
         return poly
     out = []
     m = len(poly)
@@ -238,9 +239,13 @@ def _retriangulate(group_id, group, triangles, pts):
     tri = np.asarray(triangles)
     areas = np.linalg.norm(_cross(x[tri[:, 1]] - x[tri[:, 0]], x[tri[:, 2]] - x[tri[:, 0]]), axis=1)
     triple = tuple(int(v) for v in tri[np.argmax(areas)])
-    for u, v, w in triangles:
+    # a plane all three corners are strictly inside of cannot cut the triangle
+    cutting = ~np.all(pts.vertex_state[tri] == 1, axis=1)
+    for (u, v, w), planes in zip(triangles, cutting.tolist()):
         poly = [(pts.vertex(u), ("e", u, v)), (pts.vertex(v), ("e", v, w)), (pts.vertex(w), ("e", w, u))]
         for plane in range(6):
+            if not planes[plane]:
+                continue
             poly = _clip_polygon(poly, plane, pts, group_id, triple)
             if len(poly) < 3:
                 poly = []
@@ -296,9 +301,9 @@ def _retriangulate(group_id, group, triangles, pts):
     if not loops:
         return np.zeros((0, 3), dtype=np.int64)
     x = pts.pos
-    e1 = _cross(normal, np.eye(3)[np.argmin(np.abs(normal))])
+    e1 = np.cross(normal, np.eye(3)[np.argmin(np.abs(normal))])
     e1 /= np.linalg.norm(e1)
-    e2 = _cross(normal, e1)
+    e2 = np.cross(normal, e1)
     origin = x[loops[0][0]]
     flat = [np.column_stack([(x[lp] - origin) @ e1, (x[lp] - origin) @ e2]) for lp in loops]
     ids = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in loops])
