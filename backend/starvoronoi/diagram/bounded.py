@@ -641,11 +641,9 @@ def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
     # best triple is ill-conditioned (nearly parallel planes) is still pinned down by the others
     length = np.maximum(np.linalg.norm(normal, axis=2), 1e-300)
     b_unit = offset / length
-    gram = np.zeros((len(used), 3, 3))
-    rhs = np.zeros((len(used), 3))
     ok = on_planes[:, None] & (length > 1e-300)
-    np.add.at(gram, member_vertex, np.einsum("mki,mkj->mij", unit * ok[..., None], unit))
-    np.add.at(rhs, member_vertex, -np.einsum("mki,mk->mi", unit * ok[..., None], b_unit))
+    gram = _sum_per_vertex(np.einsum("mki,mkj->mij", unit * ok[..., None], unit), member_vertex, len(used))
+    rhs = _sum_per_vertex(-np.einsum("mki,mk->mi", unit * ok[..., None], b_unit), member_vertex, len(used))
     eig_min = np.linalg.eigvalsh(gram)[:, 0]
     good = eig_min > 1e-8
     vertices[good] = np.linalg.solve(gram[good], rhs[good][..., None])[..., 0]
@@ -654,6 +652,13 @@ def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
     vertices[sharp] = np.linalg.solve(normal[best][sharp], -offset[best][sharp][..., None])[..., 0]
     vertex_planes[~on_planes[best]] = -1
     return vertex_planes, vertices
+
+
+def _sum_per_vertex(values, vertex, nv):
+    """Sum of ``values (m, ...)`` per ``vertex (m,)`` (``np.add.at``, by ``bincount``: many times faster)."""
+    flat = values.reshape(len(values), -1)
+    out = np.column_stack([np.bincount(vertex, weights=flat[:, c], minlength=nv) for c in range(flat.shape[1])])
+    return out.reshape((nv,) + values.shape[1:])
 
 
 def _planes_relevant(triples, member_vertex, ids, cones, inc):
