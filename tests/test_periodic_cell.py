@@ -33,6 +33,17 @@ def test_lattice_sites():
     assert np.array_equal(r, random_sites(5, a, seed=3, min_separation=0.1))
     with pytest.raises(ValueError, match="could not place"):
         random_sites(50, a, seed=0, min_separation=0.5)
+    for n in (0, -2, 1.5, "3", None):
+        with pytest.raises(ValueError, match="n must be a positive integer"):
+            random_sites(n, a, seed=0)
+    with pytest.raises(ValueError, match="min_separation"):
+        random_sites(3, a, seed=0, min_separation=-0.1)
+    for bad in (0.0, -a, np.nan):
+        for layout in (sc_sites, bcc_sites, fcc_sites):
+            with pytest.raises(ValueError, match="size"):
+                layout(bad)
+        with pytest.raises(ValueError, match="size"):
+            UnitCell.random(2, M.octahedron(), bad, seed=0)
     cell = UnitCell.fcc(M.octahedron(), a)
     assert len(cell.sites) == 4 and len(cell.metrics) == 4
 

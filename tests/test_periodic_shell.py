@@ -420,20 +420,69 @@ def test_merge_tolerance_zero_is_exact_and_larger_merges_more(random_cell):
     PeriodicShell.from_mesh(coarse)
 
 
-def test_bad_arguments():
-    with pytest.raises(ValueError, match="not in the cell"):
-        UnitCell([[0.5, 0, 0]], M.octahedron(), 1.0)
-    with pytest.raises(ValueError, match="coincide"):
-        UnitCell([[0.1, 0, 0], [0.1, 0, 0]], M.octahedron(), 1.0)
-    with pytest.raises(ValueError, match="metrics"):
-        UnitCell([[0.1, 0, 0], [0.2, 0, 0]], [M.octahedron()], 1.0)
-    with pytest.raises(ValueError, match="size"):
-        UnitCell([[0.1, 0, 0]], M.octahedron(), -1.0)
-    cell = UnitCell.bcc(M.icosahedron(), 1.0)
-    with pytest.raises(ValueError, match="target_edge_length"):
-        cell.shell_mesh(target_edge_length=0.0)
-    with pytest.raises(ValueError, match="k must"):
-        cell.shell_mesh().tiled(0)
+@pytest.mark.parametrize("sites, metrics, size, match", [
+    ([[0.5, 0, 0]], M.octahedron(), 1.0, "not in the cell"),  # the + face belongs to the next cell
+    ([[-0.6, 0, 0]], M.octahedron(), 1.0, "not in the cell"),
+    ([[0.004, 0, 0]], M.octahedron(), 0.005, "not in the cell"),  # outside [-a/2, a/2) for a = 5 mm
+    ([[0.1, 0, 0], [0.1, 0, 0]], M.octahedron(), 1.0, "coincide"),
+    ([[-0.5, 0, 0], [0.5 - 1e-12, 0, 0]], M.octahedron(), 1.0, "coincide"),  # the same modulo the lattice
+    ([[0.1, 0, 0], [0.2, 0, 0]], [M.octahedron()], 1.0, "2 sites"),  # wrong metric count
+    ([[0.1, 0, 0]], [M.octahedron(), M.cube()], 1.0, "1 sites"),
+    ([[0.1, 0, 0]], [np.eye(3)], 1.0, "not a starvoronoi.Metric"),
+    ([[0.1, 0, 0]], None, 1.0, "metrics must be"),
+    ([[0.1, 0, 0]], M.octahedron(), -1.0, "size"),
+    ([[0.1, 0, 0]], M.octahedron(), 0.0, "size"),
+    ([[0.1, 0, 0]], M.octahedron(), np.nan, "size"),
+    ([[0.1, 0, 0]], M.octahedron(), np.inf, "size"),
+    ([[0.1, 0, 0]], M.octahedron(), "1 cm", "size"),
+    ([[0.1, 0, 0]], M.octahedron(), True, "size"),
+    ([[0.1, 0]], M.octahedron(), 1.0, "shape"),
+    (np.zeros((0, 3)), M.octahedron(), 1.0, "shape"),
+    ([[0.1, np.nan, 0]], M.octahedron(), 1.0, "NaN"),
+    ([["a", 0, 0]], M.octahedron(), 1.0, "array of coordinates"),
+])
+def test_bad_cells_are_rejected(sites, metrics, size, match):
+    with pytest.raises(ValueError, match=match):
+        UnitCell(sites, metrics, size)
+
+
+@pytest.mark.parametrize("options, match", [
+    (dict(target_edge_length=0.0), "target_edge_length"),
+    (dict(target_edge_length=-0.1), "target_edge_length"),
+    (dict(target_edge_length=np.nan), "target_edge_length"),
+    (dict(target_edge_length=np.inf), "target_edge_length"),
+    (dict(target_edge_length="fine"), "target_edge_length"),
+    (dict(target_edge_length=1e-4), "below a / 1000"),
+    (dict(merge_tolerance=-1e-3), "merge_tolerance"),
+    (dict(merge_tolerance=0.2), "merge_tolerance"),
+    (dict(merge_tolerance=np.nan), "merge_tolerance"),
+    (dict(merge_tolerance="tight"), "merge_tolerance"),
+    (dict(exclude_self="yes"), "exclude_self"),
+])
+def test_bad_shell_arguments_are_rejected(bcc_icosahedra, options, match):
+    with pytest.raises(ValueError, match=match):
+        bcc_icosahedra.shell_mesh(**options)
+
+
+@pytest.mark.parametrize("k", [0, -1, 1.5, np.nan, "2", None, True])
+def test_bad_tiling_counts_are_rejected(bcc_icosahedra, k, tmp_path):
+    shell = bcc_icosahedra.shell_mesh()
+    with pytest.raises(ValueError, match="k must be a positive integer"):
+        shell.tiled(k)
+    with pytest.raises(ValueError, match="k must be a positive integer"):
+        shell.export(tmp_path / "tiling.obj", k=k)
+    assert len(shell.tiled(2.0)[1]) == 8 * len(shell.triangles)  # an integral float is a count
+
+
+def test_bad_thickness_and_design_arguments_are_rejected(bcc_icosahedra):
+    shell = bcc_icosahedra.shell_mesh()
+    for thickness in (0.0, -3e-4, np.nan, "thin"):
+        with pytest.raises(ValueError, match="thickness"):
+            shell.relative_density(thickness)
+    with pytest.raises(ValueError, match="euler"):
+        shell.parameter_jacobian(M.icosahedron(), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="base metrics"):
+        shell.parameter_jacobian([M.icosahedron()] * 3, np.zeros((2, 3)))
 
 
 def _sweep_case(seed):

@@ -7,11 +7,7 @@ periodic repetition gives the usual lattice.
 
 import numpy as np
 
-
-def _check_size(size):
-    if isinstance(size, bool) or not np.isscalar(size) or not np.isfinite(size) or size <= 0:
-        raise ValueError(f"size must be a positive finite number, got {size!r}")
-    return float(size)
+from ._checks import positive_integer, positive_number, real_number
 
 
 def sc_sites(size=0.01):
@@ -21,7 +17,7 @@ def sc_sites(size=0.01):
     -------
     (1, 3) float array
     """
-    a = _check_size(size)
+    a = positive_number(size, "size")
     return np.full((1, 3), -0.5 * a)
 
 
@@ -32,7 +28,7 @@ def bcc_sites(size=0.01):
     -------
     (2, 3) float array
     """
-    a = _check_size(size)
+    a = positive_number(size, "size")
     return np.array([[-0.5 * a] * 3, [0.0, 0.0, 0.0]])
 
 
@@ -43,7 +39,7 @@ def fcc_sites(size=0.01):
     -------
     (4, 3) float array
     """
-    a = _check_size(size)
+    a = positive_number(size, "size")
     h = -0.5 * a
     return np.array([[h, h, h], [0.0, 0.0, h], [0.0, h, 0.0], [h, 0.0, 0.0]])
 
@@ -69,11 +65,13 @@ def random_sites(n, size=0.01, seed=None, min_separation=0.05):
     Raises
     ------
     ValueError
-        If ``n < 1`` or the separation cannot be met after many tries.
+        If ``n`` is not a positive integer, ``size`` not positive, ``min_separation`` negative, or the
+        separation cannot be met after many tries.
     """
-    a = _check_size(size)
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+    a = positive_number(size, "size")
+    n = positive_integer(n, "n")
+    if real_number(min_separation, "min_separation") < 0:
+        raise ValueError(f"min_separation must be >= 0, got {min_separation!r}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     sites = []
     for _ in range(1000 * int(n)):

@@ -30,6 +30,7 @@ from starvoronoi.diagram.jacobian import boundary_gradient, design_arguments, me
 from starvoronoi.geometry.metric import euler_matrix
 
 from . import _clip, _quotient
+from ._checks import positive_integer, positive_number, real_number
 from ._clip import EDGE, FACE, VERTEX
 
 MERGE_TOLERANCE = 1e-2
@@ -136,9 +137,7 @@ class ShellMesh:
     def relative_density(self, thickness):
         """Solid volume fraction ``area * thickness / a^3`` of a shell of that thickness (m); thin-shell
         estimate, which double-counts the small overlaps where walls meet."""
-        if not np.isfinite(thickness) or thickness <= 0:
-            raise ValueError(f"thickness must be positive, got {thickness!r}")
-        return self.area * thickness / self.size**3
+        return self.area * positive_number(thickness, "thickness (m)") / self.size**3
 
     @cached_property
     def connectivity(self):
@@ -212,9 +211,7 @@ class ShellMesh:
         conforming. With ``return_sources``, also the free vertex (index into :attr:`vertices`) each block
         vertex is a copy of.
         """
-        if int(k) != k or k < 1:
-            raise ValueError(f"k must be a positive integer, got {k!r}")
-        k = int(k)
+        k = positive_integer(k, "k")
         m = self._mesh
         offs = np.array([[x, y, z] for x in range(k) for y in range(k) for z in range(k)], dtype=np.int64)
         cls = np.tile(m.tri_class, (len(offs), 1))
@@ -232,7 +229,7 @@ class ShellMesh:
         from starvoronoi.io import write_mesh
 
         vertices, triangles = self.tiled(k)
-        labels = np.tile(self.face_sites.min(axis=1), int(k) ** 3).astype(np.int64)
+        labels = np.tile(self.face_sites.min(axis=1), positive_integer(k, "k") ** 3).astype(np.int64)
         write_mesh(path, vertices, triangles, labels)
 
     # ------------------------------------------------------------------ derivatives
@@ -355,16 +352,16 @@ def _base_point_jacobian(cell, d, clipped):
 def build_shell(cell, exclude_self=True, target_edge_length=None, merge_tolerance=None):
     """:meth:`UnitCell.shell_mesh` (module notes)."""
     a = cell.size
+    if not isinstance(exclude_self, (bool, np.bool_)):
+        raise ValueError(f"exclude_self must be True or False, got {exclude_self!r}")
     if merge_tolerance is None:
         merge_tolerance = MERGE_TOLERANCE
-    if (isinstance(merge_tolerance, bool) or not np.isscalar(merge_tolerance) or not np.isfinite(merge_tolerance)
-            or not 0 <= merge_tolerance <= MAX_MERGE_TOLERANCE):
+    merge_tolerance = real_number(merge_tolerance, "merge_tolerance")
+    if not 0 <= merge_tolerance <= MAX_MERGE_TOLERANCE:
         raise ValueError(f"merge_tolerance must be in [0, {MAX_MERGE_TOLERANCE}] (relative to the cell size), "
                          f"got {merge_tolerance!r}")
     if target_edge_length is not None:
-        if (isinstance(target_edge_length, bool) or not np.isscalar(target_edge_length)
-                or not np.isfinite(target_edge_length) or target_edge_length <= 0):
-            raise ValueError(f"target_edge_length must be a positive length (m), got {target_edge_length!r}")
+        target_edge_length = positive_number(target_edge_length, "target_edge_length (m)")
         if target_edge_length < 1e-3 * a:
             raise ValueError(f"target_edge_length {target_edge_length!r} is below a / 1000: too many triangles")
     tol = SNAP_TOLERANCE * a

@@ -34,6 +34,7 @@ from starvoronoi.geometry.domain import Box
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import lattices
+from ._checks import positive_number
 
 SUBDIVISIONS = 6
 """Sub-boxes per axis used to bound which periodic copies can matter (see the module notes)."""
@@ -43,12 +44,6 @@ BOUND_MARGIN = 1e-6
 
 DOMAIN_MARGIN = 0.05
 """Gap (x cell size) between the outermost copy and the bounded construction's box."""
-
-
-def _check_size(size):
-    if isinstance(size, bool) or not np.isscalar(size) or not np.isfinite(size) or size <= 0:
-        raise ValueError(f"size must be a positive finite number, got {size!r}")
-    return float(size)
 
 
 def _box_corners(lo, hi):
@@ -197,13 +192,17 @@ class UnitCell:
     Raises
     ------
     ValueError
-        Wrong shapes, NaN, sites outside the half-open cube, two sites at the same place modulo the
-        lattice, or metrics that are not ``Metric`` objects.
+        A size that is not a positive number; wrong shapes, NaN, sites outside the half-open cube, two
+        sites at the same place modulo the lattice; a wrong number of metrics, or metrics that are not
+        ``Metric`` objects.
     """
 
     def __init__(self, sites, metrics, size=0.01):
-        a = _check_size(size)
-        sites = np.array(sites, dtype=float)
+        a = positive_number(size, "size")
+        try:
+            sites = np.array(sites, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("sites must be an (n, 3) array of coordinates") from None
         if sites.ndim != 2 or sites.shape[1] != 3 or len(sites) == 0:
             raise ValueError(f"sites must have shape (n, 3) with n > 0, got {sites.shape}")
         if not np.all(np.isfinite(sites)):
@@ -213,7 +212,11 @@ class UnitCell:
             k = int(outside[0])
             raise ValueError(f"site {k} at {sites[k].tolist()} is not in the cell [-size/2, size/2)^3 "
                              f"(size {a})")
-        metrics = metrics_per_site(metrics, len(sites))
+        try:
+            metrics = metrics_per_site(metrics, len(sites))
+        except TypeError:
+            raise ValueError(f"metrics must be a Metric or a sequence of {len(sites)} Metric, got "
+                             f"{type(metrics).__name__}") from None
         for i in range(len(sites)):
             delta = sites[i + 1:] - sites[i]
             delta -= a * np.round(delta / a)
