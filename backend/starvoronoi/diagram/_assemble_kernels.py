@@ -6,6 +6,9 @@ from numba.typed import List
 
 _TRIANGLE = types.UniTuple(types.int64, 3)
 
+# Upper bound on the cells of the vertex grid used to find vertices on edges (a dense table of starts).
+MAX_GRID_CELLS = 1 << 22
+
 
 @njit(cache=True)
 def _segment_parameter(pos, a, b, v, tol):
@@ -32,12 +35,13 @@ def _emit_split(out_from, out_to, out_tag, m, a, b, tag, found_v, found_t, n_fou
         out_to = np.concatenate((out_to, np.empty(grow, dtype=np.int64)))
         out_tag = np.concatenate((out_tag, np.empty(grow, dtype=np.int64)))
     prev = a
-    order = np.argsort(found_t[:n_found])
-    for j in range(n_found):
-        v = found_v[order[j]]
-        out_from[m], out_to[m], out_tag[m] = prev, v, tag
-        m += 1
-        prev = v
+    if n_found > 0:  # (the common unsplit edge must not pay for a sort)
+        order = np.argsort(found_t[:n_found])
+        for j in range(n_found):
+            v = found_v[order[j]]
+            out_from[m], out_to[m], out_tag[m] = prev, v, tag
+            m += 1
+            prev = v
     out_from[m], out_to[m], out_tag[m] = prev, b, tag
     return out_from, out_to, out_tag, m + 1
 
@@ -71,27 +75,30 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
     candidates = np.nonzero(vertex_mask)[0]
     if n_edges == 0 or candidates.shape[0] == 0:
         return he_from.astype(np.int64), he_to.astype(np.int64), he_tag.astype(np.int64)
-    # grid spacing: twice the mean edge length
+    # grid spacing: twice the mean edge length, coarser if the grid would exceed MAX_GRID_CELLS cells
     total = 0.0
     for e in range(n_edges):
-        total += np.sqrt(np.sum((pos[he_to[e]] - pos[he_from[e]]) ** 2))
-    spacing = max(2.0 * total / n_edges, 10.0 * tol)
+        a, b = he_from[e], he_to[e]
+        total += np.sqrt((pos[b, 0] - pos[a, 0]) ** 2 + (pos[b, 1] - pos[a, 1]) ** 2 + (pos[b, 2] - pos[a, 2]) ** 2)
     cpos = pos[candidates]
     lo = np.empty(3)
     hi = np.empty(3)
     for d in range(3):
         lo[d] = cpos[:, d].min() - tol
         hi[d] = cpos[:, d].max() + tol
+    volume = max((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]), 1e-300)
+    spacing = max(2.0 * total / n_edges, 10.0 * tol, (volume / MAX_GRID_CELLS) ** (1.0 / 3.0))
     dims = np.empty(3, dtype=np.int64)
     for d in range(3):
-        dims[d] = max(1, min(int((hi[d] - lo[d]) / spacing) + 1, 2048))
+        dims[d] = max(1, min(int((hi[d] - lo[d]) / spacing) + 1, MAX_GRID_CELLS))
     cells = np.empty((candidates.shape[0], 3), dtype=np.int64)
     for c in range(candidates.shape[0]):
         for d in range(3):
             cells[c, d] = min(dims[d] - 1, max(0, int((cpos[c, d] - lo[d]) / spacing)))
     keys = _grid_keys(cells, dims)
     order = np.argsort(keys)
-    sorted_keys = keys[order]
+    # dense cell table: the candidates of cell ``key`` are order[cell_start[key]:cell_start[key + 1]]
+    cell_start = np.searchsorted(keys[order], np.arange(dims[0] * dims[1] * dims[2] + 1))
 
     out_from = np.empty(n_edges + 16, dtype=np.int64)
     out_to = np.empty(n_edges + 16, dtype=np.int64)
@@ -102,20 +109,17 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
     c_lo = np.empty(3, dtype=np.int64)
     c_hi = np.empty(3, dtype=np.int64)
     for e in range(n_edges):
-        a = pos[he_from[e]]
-        b = pos[he_to[e]]
+        a, b = he_from[e], he_to[e]
         n_found = 0
         for d in range(3):
-            c_lo[d] = min(dims[d] - 1, max(0, int((min(a[d], b[d]) - tol - lo[d]) / spacing)))
-            c_hi[d] = min(dims[d] - 1, max(0, int((max(a[d], b[d]) + tol - lo[d]) / spacing)))
+            c_lo[d] = min(dims[d] - 1, max(0, int((min(pos[a, d], pos[b, d]) - tol - lo[d]) / spacing)))
+            c_hi[d] = min(dims[d] - 1, max(0, int((max(pos[a, d], pos[b, d]) + tol - lo[d]) / spacing)))
         for x in range(c_lo[0], c_hi[0] + 1):
             for y in range(c_lo[1], c_hi[1] + 1):
                 for z in range(c_lo[2], c_hi[2] + 1):
                     key = (x * dims[1] + y) * dims[2] + z
-                    k = np.searchsorted(sorted_keys, key)
-                    while k < sorted_keys.shape[0] and sorted_keys[k] == key:
+                    for k in range(cell_start[key], cell_start[key + 1]):
                         v = candidates[order[k]]
-                        k += 1
                         if v == he_from[e] or v == he_to[e]:
                             continue
                         t = _segment_parameter(pos, he_from[e], he_to[e], v, tol)
