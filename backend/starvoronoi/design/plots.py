@@ -67,7 +67,8 @@ def plot_profiles(path, panels, n_theta):
         ax.set_xlabel("x"), ax.set_ylabel("y"), ax.set_zlabel("z")
         ax.set_title(panel["title"])
     mappable = cm.ScalarMappable(norm=norm, cmap="coolwarm")
-    fig.colorbar(mappable, ax=fig.axes, shrink=0.6, label="U / (w* Ubar) - 1")
+    fig.subplots_adjust(left=0.02, right=0.88, wspace=0.05)
+    fig.colorbar(mappable, cax=fig.add_axes([0.91, 0.2, 0.015, 0.6]), label="U / (w* Ubar) - 1")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
