@@ -384,14 +384,40 @@ def _concatenate_faces(faces):
             np.concatenate([f[6] for f in faces]), np.concatenate(cells))
 
 
+def _box_faces(lo, hi):
+    """The six faces of the box ``[lo, hi]`` as face records (plane ids 0..5: -x, +x, -y, +y, -z, +z).
+
+    Whole quads, not the Box's triangles: a cut along a face diagonal would put vertices on a line that no
+    plane of the construction defines (their plane triple would repeat the face's plane).
+    """
+    corner = np.array([[hi[0] if v & 1 else lo[0], hi[1] if v & 2 else lo[1], hi[2] if v & 4 else lo[2]]
+                       for v in range(8)], dtype=float)
+    corner_planes = np.array([[1 if v & 1 else 0, 3 if v & 2 else 2, 5 if v & 4 else 4] for v in range(8)],
+                             dtype=np.int64)
+    # loops counter-clockwise seen from outside, in plane order
+    loops = np.array([[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]])
+    plane = np.arange(6, dtype=np.int64)
+    # the plane across each edge: the one other face through both of its corners
+    epl = np.array([[np.setdiff1d(np.intersect1d(corner_planes[u], corner_planes[w]), [f])[0]
+                     for u, w in zip(loop, np.roll(loop, -1))] for f, loop in enumerate(loops)],
+                   dtype=np.int64).ravel()
+    normal = np.zeros((6, 3))
+    normal[plane, plane // 2] = np.where(plane % 2 == 1, 1.0, -1.0)
+    start = np.arange(0, 25, 4, dtype=np.int64)
+    return (start, corner[loops.ravel()], corner_planes[loops.ravel()], epl, plane,
+            np.full(6, -1, dtype=np.int64), normal)
+
+
 def _domain_faces(domain, ids):
-    """The domain's triangles as face records (plane ids as the construction names them)."""
+    """The domain's faces as face records (plane ids as the construction names them)."""
+    if domain.is_box:
+        lo, hi = domain.bounds
+        return _box_faces(lo, hi)
     tri = domain.faces
     corners = domain.vertices[tri]
     normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    plane = box_face_planes(domain) if domain.is_box else 6 + domain.face_plane
-    plane = plane.astype(np.int64)
+    plane = (6 + domain.face_plane).astype(np.int64)
     # the plane across each triangle edge, and three planes through each domain vertex
     edge_key = {}
     for t, (a, b, c) in enumerate(tri):
