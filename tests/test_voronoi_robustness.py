@@ -30,3 +30,27 @@ def test_sliver_clip_of_perturbed_subdivided_octahedra():
         perturbed = metrics[:5] + [sv.Metric(vertices, metrics[5].faces)] + metrics[6:]
         d = sv.voronoi(sites, perturbed, domain)
         naive.check_diagram(d, sites, perturbed, domain)
+
+
+def test_faces_matched_in_parallel_ranges_give_a_valid_diagram(monkeypatch):
+    # Large enough that face matching is split into one cluster range per thread; the ranges must hold
+    # whole planes, or interfaces across a range boundary would be lost.
+    from starvoronoi.diagram import _faces
+
+    ranges = []
+    match = _faces.match_faces
+
+    def recording(*args):
+        ranges.append(args[-3:-1])
+        return match(*args)
+
+    monkeypatch.setattr(_faces, "match_faces", recording)
+    rng = np.random.default_rng(5)
+    sites = rng.uniform(0.02, 0.98, (100, 3))
+    metrics = [sv.Metric.icosahedron().rotated(rng.uniform(0.0, 2.0 * np.pi, 3))
+               .with_radii(rng.uniform(0.6, 1.4, 12)) for _ in sites]
+    domain = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    d = sv.voronoi(sites, metrics, domain)
+    if (os.cpu_count() or 1) > 1:
+        assert len(ranges) > 1
+    naive.check_diagram(d, sites, metrics, domain)

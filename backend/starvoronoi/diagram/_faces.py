@@ -161,9 +161,9 @@ def _bbox_overlap(lo, hi, a, b, tol):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, face_cluster, face_sign,
-                tol):
+                order, first, last, tol):
     """Interface and boundary polygons from faces grouped by geometric plane.
 
     Faces are piece faces (``face_cell >= 0``) and domain triangles (``face_cell == -1``); ``face_cluster``
@@ -172,34 +172,39 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
     polygon (emitted once, oriented from the lower cell); a piece face and a same-oriented domain triangle
     overlap in a boundary polygon.
 
+    Only the faces ``order[first:last]`` are matched: ``order`` sorts the faces by cluster and the range
+    must hold whole clusters (so that independent ranges can be matched in parallel).
+
     Returns ``(poly_start, poly_pts, poly_vpl, labels)`` with ``labels`` rows
     ``(kind, cell, other_cell, cone, other_cone, plane_id)``.
     """
     nf = face_plane.shape[0]
     lo = np.empty((nf, 3))
     hi = np.empty((nf, 3))
-    for f in range(nf):
-        for d in range(3):
-            lo[f, d] = pts[start[f]:start[f + 1], d].min()
-            hi[f, d] = pts[start[f]:start[f + 1], d].max()
     max_m = 0
-    for f in range(nf):
+    for r in range(first, last):
+        f = order[r]
         max_m = max(max_m, start[f + 1] - start[f])
+        for d in range(3):
+            lo[f, d] = pts[start[f], d]
+            hi[f, d] = pts[start[f], d]
+            for k in range(start[f] + 1, start[f + 1]):
+                lo[f, d] = min(lo[f, d], pts[k, d])
+                hi[f, d] = max(hi[f, d], pts[k, d])
     buf_p = np.empty((2, 2 * max_m + 2, 3))
     buf_v = np.empty((2, 2 * max_m + 2, 3), dtype=np.int64)
     buf_e = np.empty((2, 2 * max_m + 2), dtype=np.int64)
-    order = np.argsort(face_cluster)
     # outputs grow by doubling
     poly_pts = np.empty((max(16, pts.shape[0] // 2), 3))
     poly_vpl = np.empty((poly_pts.shape[0], 3), dtype=np.int64)
-    poly_start = np.zeros(max(16, nf // 2), dtype=np.int64)
+    poly_start = np.zeros(max(16, (last - first) // 2), dtype=np.int64)
     labels = np.empty((poly_start.shape[0], 6), dtype=np.int64)
     n_rows = 0
     n_poly = 0
-    c0 = 0
-    while c0 < nf:
+    c0 = first
+    while c0 < last:
         c1 = c0
-        while c1 < nf and face_cluster[order[c1]] == face_cluster[order[c0]]:
+        while c1 < last and face_cluster[order[c1]] == face_cluster[order[c0]]:
             c1 += 1
         # sweep over the cluster's faces sorted by their low x to find bounding-box overlaps
         members = order[c0:c1]

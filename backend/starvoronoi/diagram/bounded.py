@@ -350,13 +350,33 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
     faces.append(_domain_faces(domain, ids) + (-1,))
     start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = _concatenate_faces(faces)
     cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
-    poly_start, poly_pts, poly_vpl, labels = _faces.match_faces(
-        start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster, sign, tol)
+    # planes are matched independently: split the clusters into one range per thread
+    order = np.argsort(cluster, kind="stable").astype(np.int64)
+    n_threads = max(1, min(os.cpu_count() or 1, len(order) // 10_000))
+    bounds = np.searchsorted(cluster[order], cluster[order][np.linspace(0, len(order), n_threads + 1)
+                                                           .astype(np.int64)[1:-1]])
+    bounds = np.concatenate([[0], bounds, [len(order)]]).astype(np.int64)
+
+    def match(r):
+        return _faces.match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster,
+                                  sign, order, bounds[r], bounds[r + 1], tol)
+
+    with ThreadPoolExecutor(max_workers=n_threads) as pool:
+        parts = list(pool.map(match, range(n_threads)))
+    poly_start, poly_pts, poly_vpl, labels = _concatenate_polygons(parts)
     # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
     soup = FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
                     labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
     soup.vertex_cell = np.repeat(labels[:, 1], np.diff(poly_start))
     return soup
+
+
+def _concatenate_polygons(parts):
+    """One ``(poly_start, poly_pts, poly_vpl, labels)`` from several."""
+    offsets = np.cumsum([0] + [len(p[1]) for p in parts])
+    start = np.concatenate([[0]] + [p[0][1:] + off for p, off in zip(parts, offsets)]).astype(np.int64)
+    return (start, np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]),
+            np.concatenate([p[3] for p in parts]))
 
 
 def _site_grid(sites, lo, hi):
