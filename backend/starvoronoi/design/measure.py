@@ -134,7 +134,7 @@ def elasticity_rest_gradient(homogenization, step=LINEAR_STEP):
     numpy.linalg.LinAlgError
         If the rest Hessian is singular (a mechanism).
     """
-    C, W = homogenization._condensed()  # (C, fluctuation modes W (3 nf, 6)); no public accessor for W yet
+    _, W = homogenization._condensed()  # fluctuation modes W (3 nf, 6); no public accessor for them yet
     energy = homogenization.shell_energy
     top = energy.topology
     nf = energy.n_free
