@@ -254,6 +254,10 @@ def objective_figures(problem, design):
         out["nonlinear"] = objective.report(nonlinear, None)
         out["linear"] = objective.report(linear, None)
         out["correlation_with_youngs_modulus"] = float(np.corrcoef(nonlinear, linear)[0, 1])
+        # a correlation says little about a nearly flat profile: also how far U is from V E(d) eps^2 / 2
+        ratio = np.asarray(nonlinear) / np.asarray(linear)
+        out["energy_over_linear"] = {"mean": float(ratio.mean()), "std": float(ratio.std()),
+                                     "min": float(ratio.min()), "max": float(ratio.max())}
     return out
 
 
