@@ -134,7 +134,7 @@ def elasticity_rest_gradient(homogenization, step=LINEAR_STEP):
     numpy.linalg.LinAlgError
         If the rest Hessian is singular (a mechanism).
     """
-    _, W = homogenization._condensed()  # fluctuation modes W (3 nf, 6); no public accessor for them yet
+    W = homogenization.fluctuation_modes()  # (3 nf, 6)
     energy = homogenization.shell_energy
     top = energy.topology
     nf = energy.n_free

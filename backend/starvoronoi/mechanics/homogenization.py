@@ -385,6 +385,12 @@ class Homogenization:
             self._condensation = (C, W)
         return self._condensation
 
+    def fluctuation_modes(self):
+        """The linear cell response ``W (3 nf, 6)``, m per unit strain: column ``k`` is the displacement of
+        the free vertices (rows ``x0, y0, z0, x1, ...``) that minimizes the rest energy under unit Voigt
+        strain ``k``; what :meth:`elasticity_tensor` condenses the Hessian with."""
+        return self._condensed()[1].copy()
+
     def elasticity_tensor(self):
         """Homogenized elasticity tensor ``C (6, 6)``, Pa.
 
