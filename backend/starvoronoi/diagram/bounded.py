@@ -480,13 +480,10 @@ def _plane_clusters(planes, face_plane, normal, tol):
     # Distinct ids name the same plane only through exact geometric coincidence (lattices), so a tolerance
     # well below the clipping tolerance suffices; a looser one would merge a sliver piece's two faces.
     same = 0.1 * config.CLIP_TOLERANCE
-    tree = cKDTree(coeff)
-    pairs = [tree.query_pairs(same, output_type="ndarray")]
-    # opposite orientations of one plane
-    opposite = tree.query_ball_point(-coeff, same)
-    pairs.append(np.array([(p, q) for p, qs in enumerate(opposite) for q in qs if q != p],
-                          dtype=np.int64).reshape(-1, 2))
-    pairs = np.vstack(pairs)
+    # one tree over both orientations: a pair (p, q + m) means plane q is plane p facing the other way
+    m = len(coeff)
+    pairs = cKDTree(np.vstack([coeff, -coeff])).query_pairs(same, output_type="ndarray") % m
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(uniq), len(uniq)))
     _, cluster = connected_components(graph, directed=False)
     representative = np.zeros(cluster.max() + 1, dtype=np.int64)
