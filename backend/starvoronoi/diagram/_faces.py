@@ -182,9 +182,11 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
     lo = np.empty((nf, 3))
     hi = np.empty((nf, 3))
     max_m = 0
+    range_rows = 0
     for r in range(first, last):
         f = order[r]
         max_m = max(max_m, start[f + 1] - start[f])
+        range_rows += start[f + 1] - start[f]
         for d in range(3):
             lo[f, d] = pts[start[f], d]
             hi[f, d] = pts[start[f], d]
@@ -195,7 +197,7 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
     buf_v = np.empty((2, 2 * max_m + 2, 3), dtype=np.int64)
     buf_e = np.empty((2, 2 * max_m + 2), dtype=np.int64)
     # outputs grow by doubling
-    poly_pts = np.empty((max(16, pts.shape[0] // 2), 3))
+    poly_pts = np.empty((max(16, range_rows // 2), 3))  # this range's share; grows if needed
     poly_vpl = np.empty((poly_pts.shape[0], 3), dtype=np.int64)
     poly_start = np.zeros(max(16, (last - first) // 2), dtype=np.int64)
     labels = np.empty((poly_start.shape[0], 6), dtype=np.int64)
