@@ -4,6 +4,7 @@ import os
 import sys
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.diagram import jacobian as jm
@@ -54,3 +55,38 @@ def test_faces_matched_in_parallel_ranges_give_a_valid_diagram(monkeypatch):
     if (os.cpu_count() or 1) > 1:
         assert len(ranges) > 1
     naive.check_diagram(d, sites, metrics, domain)
+
+
+def test_domain_faces_in_one_plane_facing_opposite_ways():
+    # A staircase of voxels has faces in one plane with opposite normals (a step's tread and the riser
+    # above it). The domain's convex split once named the leaf faces on both sides of such a plane by one
+    # of the two, so one cell's boundary polygons of both orientations were merged into one face: a
+    # two-sided fin outside the domain. Each leaf face must carry the domain plane facing out of it.
+    from starvoronoi.geometry.shapes import voxel_surface
+
+    occupied = np.zeros((3, 3, 3), dtype=bool)
+    for i in range(3):
+        occupied[i, :3 - i, :i + 1] = True
+    occupied[0, 0, :] = True
+    domain = sv.Domain(*voxel_surface(occupied))
+    metric = sv.Metric.octahedron().rotated([0.1, 0.2, 0.3])
+    for sites in ([[0.8, 2.1, 0.6]], [[0.8, 2.1, 0.6], [1.45, 1.62, 1.38], [2.4, 0.55, 2.3], [0.6, 0.45, 2.7]]):
+        d = sv.voronoi(sites, metric, domain)
+        naive.check_diagram(d, sites, metric, domain)
+        inputs = jm.vertex_plane_inputs(d)
+        assert np.abs(jm.solve_vertices(inputs, jm.diagram_inputs(d)) - d.vertices).max() < 1e-11
+    # a corner where both orientations meet follows the triangle holding it: moving the domain's
+    # vertices (which breaks its coplanar triangles apart) moves the real diagram's vertices as predicted
+    step = 1e-6
+    direction = np.random.default_rng(8).standard_normal(domain.vertices.shape)
+    moved = []
+    for sign in (1, -1):
+        vertices = domain.vertices + sign * step * direction
+        perturbed = sv.voronoi(d.sites, d.metrics, sv.Domain(vertices, domain.faces))
+        expected = jm.solve_vertices(inputs, jm.stack_inputs(d.sites, [m.vertices for m in d.metrics], vertices))
+        gap, nearest = cKDTree(perturbed.vertices).query(expected)
+        assert gap.max() < 1e-9
+        moved.append(perturbed.vertices[nearest])
+    exact = (d.domain_jacobian() @ direction.ravel()).reshape(-1, 3)
+    fd = (moved[0] - moved[1]) / (2 * step)
+    assert np.abs(fd - exact).max() < 1e-6 * np.abs(exact).max()

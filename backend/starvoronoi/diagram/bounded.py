@@ -674,7 +674,11 @@ def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
     residual = np.abs(np.einsum("mkj,mj->mk", unit, welded)
                       + offset / np.maximum(np.linalg.norm(normal, axis=2), 1e-300)).max(axis=1)
     on_planes = residual <= weld_tol
-    score = np.where(on_planes, relevant.sum(axis=1) * 10.0 + np.minimum(det, 1.0), -1.0)
+    # a triple repeating one plane (a domain vertex on fewer than three planes, two names of one plane)
+    # defines no point: it is taken only when nothing else holds the vertex
+    independent = det > 1e-9
+    score = np.where(on_planes, np.where(independent, relevant.sum(axis=1) * 10.0 + np.minimum(det, 1.0), -0.5),
+                     -1.0)
     order = np.lexsort((-score, member_vertex))
     first = np.searchsorted(member_vertex[order], np.arange(len(used)))
     best = order[first]

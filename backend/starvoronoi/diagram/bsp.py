@@ -8,6 +8,9 @@ cut, for convex and non-convex domains alike. A convex domain gives one inside l
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
+
+from starvoronoi import config
 
 from ._polytope import box_polytope, clip, clip_workspace
 
@@ -58,11 +61,28 @@ def _crosses(triangle, normals, offsets, tol):
     return area > tol * tol
 
 
+def opposite_planes(domain):
+    """For each domain plane, the domain plane that is the same plane facing the other way, or itself.
+
+    Two faces of a non-convex domain can lie in one plane with opposite normals (a step of a staircase).
+    """
+    lo, hi = domain.bounds
+    coeff = np.column_stack([domain.plane_normals, domain.plane_offsets / np.linalg.norm(hi - lo)])
+    opposite = np.arange(len(coeff), dtype=np.int64)
+    dist, nearest = cKDTree(coeff).query(-coeff)
+    close = dist <= 3.0 * config.PLANE_TOLERANCE
+    opposite[close] = nearest[close]
+    return opposite
+
+
 def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
     """Inside leaves of ``domain`` within the box ``[lo, hi]`` (which must contain the domain strictly).
 
-    Domain plane ``p`` gets the id ``first_plane_id + p``; the box planes have ids 0..5.
+    Domain plane ``p`` gets the id ``first_plane_id + p``; the box planes have ids 0..5. A leaf face on a
+    split plane carries the id of the domain plane facing out of that leaf (the split plane's opposite on
+    its front side, when the domain has one), so that boundary faces are named by the domain face they lie on.
     """
+    opposite = opposite_planes(domain)
     normals = domain.plane_normals
     offsets = domain.plane_offsets
     corners = domain.vertices[domain.faces]
@@ -92,8 +112,8 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
         plane = domain.face_plane[crossing[0]]
         n, b = normals[plane], offsets[plane]
         rest = np.array([t for t in crossing if domain.face_plane[t] != plane], dtype=np.int64)
-        pid = first_plane_id + plane
         for sign in (1.0, -1.0):
+            pid = first_plane_id + (plane if sign > 0 else opposite[plane])
             status, part = clip(poly, sign * n, sign * b, pid, tol, workspace)
             if status == 2:
                 continue

@@ -47,6 +47,7 @@ from numba import njit
 from starvoronoi.geometry.metric import Metric, euler_matrix, euler_matrix_derivative
 
 from .bounded import PLANE_BISECTOR, PLANE_BOUNDARY, PLANE_SEPARATOR, box_face_planes
+from .bsp import opposite_planes
 
 KIND_FIXED = 3
 """A plane independent of every input (a non-box domain's construction box)."""
@@ -195,16 +196,22 @@ def vertex_plane_inputs(d):
         points[v, first + 1:first + 4] = cone_vertex[cone]
 
     b = kind == PLANE_BOUNDARY
+    boundary_plane = flat.copy()
     if d.domain.is_box:
         tri_plane = box_face_planes(d.domain)
     else:
-        tri_plane = 6 + np.asarray(d.domain.face_plane, dtype=np.int64)
+        # a plane facing both ways (faces of a non-convex domain) has two ids; the vertex follows the
+        # triangle holding it, whichever way that faces
+        opposite = opposite_planes(d.domain)
+        merged = 6 + np.minimum(np.arange(len(opposite)), opposite)
+        tri_plane = merged[d.domain.face_plane]
         fixed = b & (flat < 6)
         kind[fixed] = KIND_FIXED
         fixed_normal[fixed] = d.planes.box_normal[flat[fixed]]
         fixed_offset[fixed] = d.planes.box_offset[flat[fixed]]
         b &= ~fixed
-    tri = _holding_triangles(flat[b], x[b], tri_plane, d.domain.vertices, d.domain.faces)
+        boundary_plane[b] = merged[flat[b] - 6]
+    tri = _holding_triangles(boundary_plane[b], x[b], tri_plane, d.domain.vertices, d.domain.faces)
     points[b, :3] = domain_start + d.domain.faces[tri]
     return VertexPlaneInputs(kind.reshape(nv, 3), points.reshape(nv, 3, MAX_POINTS),
                              fixed_normal.reshape(nv, 3, 3), fixed_offset.reshape(nv, 3), n, metric_offset,
