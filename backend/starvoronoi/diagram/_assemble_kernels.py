@@ -11,29 +11,127 @@ MAX_GRID_CELLS = 1 << 22
 
 
 @njit(cache=True)
-def _segment_parameter(pos, a, b, v, tol):
-    """``t`` in (0, 1) where vertex ``v`` lies on the open segment ``a -> b`` within ``tol``, else -1."""
-    # scalar arithmetic: this runs for every (edge, candidate) pair and must not allocate
-    abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
-    length2 = abx * abx + aby * aby + abz * abz
-    if length2 == 0.0:
-        return -1.0
-    avx, avy, avz = pos[v, 0] - pos[a, 0], pos[v, 1] - pos[a, 1], pos[v, 2] - pos[a, 2]
+def _find_root(parent, v):
+    """Union-find root of ``v``, halving the path on the way."""
+    while parent[v] != v:
+        parent[v] = parent[parent[v]]
+        v = parent[v]
+    return v
+
+
+@njit(cache=True)
+def _cell_hash(cx, cy, cz):
+    # wraps around on overflow, which is fine for a hash; equal cells are confirmed by their coordinates
+    return (cx * 73856093) ^ (cy * 19349663) ^ (cz * 83492791)
+
+
+@njit(cache=True)
+def _union_with_cell(pos, cells, order, keys, p, cx, cy, cz, tol2, parent):
+    """Join point ``p`` with every point of grid cell ``(cx, cy, cz)`` within the weld distance."""
+    key = _cell_hash(cx, cy, cz)
+    r = np.searchsorted(keys, key)
+    while r < keys.shape[0] and keys[r] == key:
+        q = order[r]
+        r += 1
+        if q == p or cells[q, 0] != cx or cells[q, 1] != cy or cells[q, 2] != cz:
+            continue
+        if (pos[p, 0] - pos[q, 0]) ** 2 + (pos[p, 1] - pos[q, 1]) ** 2 + (pos[p, 2] - pos[q, 2]) ** 2 <= tol2:
+            a, b = _find_root(parent, p), _find_root(parent, q)
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+
+
+@njit(cache=True)
+def weld_points(pos, tol):
+    """Label points closer than ``tol`` (transitively) with one component id, numbered in order of each
+    component's first point. Returns ``(n_components, component)``.
+
+    Points are hashed into a grid of cells much larger than ``tol``, so a point meets its partners in its
+    own cell, and in a neighbouring cell only when it lies within ``tol`` of the border between them.
+    """
+    n = pos.shape[0]
+    component = np.empty(n, dtype=np.int64)
+    if n == 0:
+        return 0, component
+    spacing = 64.0 * tol
+    lo = np.empty(3)
+    for d in range(3):
+        lo[d] = pos[:, d].min()
+    cells = np.empty((n, 3), dtype=np.int64)
+    keys = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        for d in range(3):
+            cells[p, d] = np.int64((pos[p, d] - lo[d]) / spacing)
+        keys[p] = _cell_hash(cells[p, 0], cells[p, 1], cells[p, 2])
+    order = np.argsort(keys)
+    keys = keys[order]
+    parent = np.arange(n)
+    tol2 = tol * tol
+    low = np.empty(3, dtype=np.int64)
+    high = np.empty(3, dtype=np.int64)
+    for p in range(n):
+        # the neighbouring cells this point can reach: -1 / +1 along an axis only when near that border
+        for d in range(3):
+            offset = pos[p, d] - lo[d] - cells[p, d] * spacing
+            low[d] = -1 if offset <= tol else 0
+            high[d] = 1 if offset >= spacing - tol else 0
+        for dx in range(low[0], high[0] + 1):
+            for dy in range(low[1], high[1] + 1):
+                for dz in range(low[2], high[2] + 1):
+                    _union_with_cell(pos, cells, order, keys, p, cells[p, 0] + dx, cells[p, 1] + dy,
+                                     cells[p, 2] + dz, tol2, parent)
+    n_components = 0
+    for p in range(n):
+        root = _find_root(parent, p)
+        if root == p:
+            component[p] = n_components
+            n_components += 1
+        else:
+            component[p] = component[root]
+    return n_components, component
+
+
+@njit(cache=True)
+def _parameter_on_segment(ax, ay, az, abx, aby, abz, length2, px, py, pz, tol2):
+    """``t`` in (0, 1) where point ``p`` lies on the open segment from ``a`` along ``ab`` (squared length
+    ``length2 > 0``) within distance ``sqrt(tol2)``, else -1. Scalar arguments: this runs for every
+    (edge, candidate) pair, so it must neither allocate nor re-read the edge's end points."""
+    avx, avy, avz = px - ax, py - ay, pz - az
     t = (avx * abx + avy * aby + avz * abz) / length2
     if t <= 0.0 or t >= 1.0:
         return -1.0
     ox, oy, oz = avx - t * abx, avy - t * aby, avz - t * abz
-    return t if ox * ox + oy * oy + oz * oz <= tol * tol else -1.0
+    return t if ox * ox + oy * oy + oz * oz <= tol2 else -1.0
+
+
+@njit(cache=True)
+def _segment_parameter(pos, a, b, v, tol):
+    """``t`` in (0, 1) where vertex ``v`` lies on the open segment ``a -> b`` within ``tol``, else -1."""
+    abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+    length2 = abx * abx + aby * aby + abz * abz
+    if length2 == 0.0:
+        return -1.0
+    return _parameter_on_segment(pos[a, 0], pos[a, 1], pos[a, 2], abx, aby, abz, length2, pos[v, 0], pos[v, 1],
+                                 pos[v, 2], tol * tol)
+
+
+@njit(cache=True)
+def _grown(out_from, out_to, out_tag, extra):
+    """The three output buffers with room for at least ``extra`` more rows (doubling)."""
+    grow = out_from.shape[0] + extra
+    return (np.concatenate((out_from, np.empty(grow, dtype=np.int64))),
+            np.concatenate((out_to, np.empty(grow, dtype=np.int64))),
+            np.concatenate((out_tag, np.empty(grow, dtype=np.int64))))
 
 
 @njit(cache=True)
 def _emit_split(out_from, out_to, out_tag, m, a, b, tag, found_v, found_t, n_found):
-    """Append the edge ``a -> b`` split at the found vertices (in order of ``t``); grows the outputs."""
-    if m + n_found + 1 > out_from.shape[0]:
-        grow = out_from.shape[0] + n_found + 1
-        out_from = np.concatenate((out_from, np.empty(grow, dtype=np.int64)))
-        out_to = np.concatenate((out_to, np.empty(grow, dtype=np.int64)))
-        out_tag = np.concatenate((out_tag, np.empty(grow, dtype=np.int64)))
+    """Write the edge ``a -> b`` split at the found vertices (in order of ``t``) from row ``m``; returns the
+    next free row. The caller makes room first (see ``_grown``).
+
+    Buffers are passed in and never returned by the per-edge helpers: reassigning arrays inside the hot
+    loops would make every iteration pay for reference counting.
+    """
     prev = a
     if n_found > 0:  # (the common unsplit edge must not pay for a sort)
         order = np.argsort(found_t[:n_found])
@@ -43,21 +141,18 @@ def _emit_split(out_from, out_to, out_tag, m, a, b, tag, found_v, found_t, n_fou
             m += 1
             prev = v
     out_from[m], out_to[m], out_tag[m] = prev, b, tag
-    return out_from, out_to, out_tag, m + 1
+    return m + 1
 
 
 @njit(cache=True)
 def _add_found(found_v, found_t, n_found, v, t):
-    """Record vertex ``v`` at parameter ``t`` once; grows the buffers."""
+    """Record vertex ``v`` at parameter ``t`` once (the caller sized the buffers); returns the count."""
     for j in range(n_found):
         if found_v[j] == v:
-            return found_v, found_t, n_found
-    if n_found == found_v.shape[0]:
-        found_v = np.concatenate((found_v, np.empty(n_found, dtype=np.int64)))
-        found_t = np.concatenate((found_t, np.empty(n_found)))
+            return n_found
     found_v[n_found] = v
     found_t[n_found] = t
-    return found_v, found_t, n_found + 1
+    return n_found + 1
 
 
 @njit(cache=True)
@@ -97,8 +192,12 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
             cells[c, d] = min(dims[d] - 1, max(0, int((cpos[c, d] - lo[d]) / spacing)))
     keys = _grid_keys(cells, dims)
     order = np.argsort(keys)
-    # dense cell table: the candidates of cell ``key`` are order[cell_start[key]:cell_start[key + 1]]
+    # dense cell table: the candidates of cell ``key`` are rows cell_start[key]:cell_start[key + 1] of the
+    # grid-ordered copies below (contiguous, so the inner loop streams through memory)
     cell_start = np.searchsorted(keys[order], np.arange(dims[0] * dims[1] * dims[2] + 1))
+    grid_vertex = candidates[order]
+    grid_pos = pos[grid_vertex]
+    tol2 = tol * tol
 
     out_from = np.empty(n_edges + 16, dtype=np.int64)
     out_to = np.empty(n_edges + 16, dtype=np.int64)
@@ -111,22 +210,35 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
     for e in range(n_edges):
         a, b = he_from[e], he_to[e]
         n_found = 0
-        for d in range(3):
-            c_lo[d] = min(dims[d] - 1, max(0, int((min(pos[a, d], pos[b, d]) - tol - lo[d]) / spacing)))
-            c_hi[d] = min(dims[d] - 1, max(0, int((max(pos[a, d], pos[b, d]) + tol - lo[d]) / spacing)))
-        for x in range(c_lo[0], c_hi[0] + 1):
-            for y in range(c_lo[1], c_hi[1] + 1):
-                for z in range(c_lo[2], c_hi[2] + 1):
-                    key = (x * dims[1] + y) * dims[2] + z
-                    for k in range(cell_start[key], cell_start[key + 1]):
-                        v = candidates[order[k]]
-                        if v == he_from[e] or v == he_to[e]:
-                            continue
-                        t = _segment_parameter(pos, he_from[e], he_to[e], v, tol)
-                        if t > 0.0:
-                            found_v, found_t, n_found = _add_found(found_v, found_t, n_found, v, t)
-        out_from, out_to, out_tag, m = _emit_split(out_from, out_to, out_tag, m, he_from[e], he_to[e],
-                                                   he_tag[e], found_v, found_t, n_found)
+        abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+        length2 = abx * abx + aby * aby + abz * abz
+        if length2 > 0.0:
+            for d in range(3):
+                c_lo[d] = min(dims[d] - 1, max(0, int((min(pos[a, d], pos[b, d]) - tol - lo[d]) / spacing)))
+                c_hi[d] = min(dims[d] - 1, max(0, int((max(pos[a, d], pos[b, d]) + tol - lo[d]) / spacing)))
+            reachable = 0
+            for x in range(c_lo[0], c_hi[0] + 1):
+                for y in range(c_lo[1], c_hi[1] + 1):
+                    key = (x * dims[1] + y) * dims[2]
+                    reachable += cell_start[key + c_hi[2] + 1] - cell_start[key + c_lo[2]]
+            if reachable > found_v.shape[0]:
+                found_v = np.empty(2 * reachable, dtype=np.int64)
+                found_t = np.empty(2 * reachable)
+            for x in range(c_lo[0], c_hi[0] + 1):
+                for y in range(c_lo[1], c_hi[1] + 1):
+                    for z in range(c_lo[2], c_hi[2] + 1):
+                        key = (x * dims[1] + y) * dims[2] + z
+                        for k in range(cell_start[key], cell_start[key + 1]):
+                            v = grid_vertex[k]
+                            if v == a or v == b:
+                                continue
+                            t = _parameter_on_segment(pos[a, 0], pos[a, 1], pos[a, 2], abx, aby, abz, length2,
+                                                      grid_pos[k, 0], grid_pos[k, 1], grid_pos[k, 2], tol2)
+                            if t > 0.0:
+                                n_found = _add_found(found_v, found_t, n_found, v, t)
+        if m + n_found + 1 > out_from.shape[0]:
+            out_from, out_to, out_tag = _grown(out_from, out_to, out_tag, n_found + 1)
+        m = _emit_split(out_from, out_to, out_tag, m, a, b, he_tag[e], found_v, found_t, n_found)
     return out_from[:m].copy(), out_to[:m].copy(), out_tag[:m].copy()
 
 
@@ -155,7 +267,6 @@ def chain_loops(pos, he_from, he_to, he_group, group_normal):
         if used[start]:
             continue
         g = he_group[start]
-        normal = group_normal[g]
         e = start
         count = 0
         while True:
@@ -167,15 +278,13 @@ def chain_loops(pos, he_from, he_to, he_group, group_normal):
             k = np.searchsorted(sorted_key, key)
             best = -1
             best_turn = -10.0
-            incoming = pos[v] - pos[he_from[e]]
             while k < n and sorted_key[k] == key:
                 cand = order[k]
                 k += 1
                 if used[cand] and cand != start:
                     continue
-                outgoing = pos[he_to[cand]] - pos[v]
-                cross = np.cross(incoming, outgoing)
-                turn = np.arctan2(np.sum(cross * normal), np.sum(incoming * outgoing))
+                turn = np.arctan2(_turn(pos, he_from[e], v, he_to[cand], group_normal, g),
+                                  _dot_edges(pos, he_from[e], v, he_to[cand]))
                 if turn > best_turn:
                     best_turn = turn
                     best = cand
@@ -189,9 +298,31 @@ def chain_loops(pos, he_from, he_to, he_group, group_normal):
 
 
 @njit(cache=True)
+def _turn(pos, a, b, c, normal, g):
+    """``((b - a) x (c - b)) . normal[g]``: twice the signed area of the corner ``a, b, c`` seen along the
+    group normal (positive = left turn). Scalar arithmetic on indices: these run per corner and candidate."""
+    ux, uy, uz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+    vx, vy, vz = pos[c, 0] - pos[b, 0], pos[c, 1] - pos[b, 1], pos[c, 2] - pos[b, 2]
+    return (uy * vz - uz * vy) * normal[g, 0] + (uz * vx - ux * vz) * normal[g, 1] \
+        + (ux * vy - uy * vx) * normal[g, 2]
+
+
+@njit(cache=True)
+def _dot_edges(pos, a, b, c):
+    """``(b - a) . (c - b)``."""
+    return (pos[b, 0] - pos[a, 0]) * (pos[c, 0] - pos[b, 0]) + (pos[b, 1] - pos[a, 1]) * (pos[c, 1] - pos[b, 1]) \
+        + (pos[b, 2] - pos[a, 2]) * (pos[c, 2] - pos[b, 2])
+
+
+@njit(cache=True)
+def _distance2(pos, a, b):
+    return (pos[b, 0] - pos[a, 0]) ** 2 + (pos[b, 1] - pos[a, 1]) ** 2 + (pos[b, 2] - pos[a, 2]) ** 2
+
+
+@njit(cache=True)
 def _straight(pos, a, v, b, tol):
     """Whether ``v`` lies on the segment from ``a`` to ``b`` (within ``tol``)."""
-    if np.sum((pos[b] - pos[a]) ** 2) == 0.0:
+    if _distance2(pos, a, b) == 0.0:
         return True
     return _segment_parameter(pos, a, b, v, tol) > 0.0
 
@@ -230,14 +361,14 @@ def simplify_loops(pos, loops_start, loops_vertex, protected, tol):
 
 
 @njit(cache=True)
-def _in_triangle(p, a, b, c, n):
-    """Whether ``p`` lies inside or on triangle ``abc`` (counter-clockwise around ``n``)."""
-    return (np.sum(np.cross(b - a, p - a) * n) >= 0.0 and np.sum(np.cross(c - b, p - b) * n) >= 0.0
-            and np.sum(np.cross(a - c, p - c) * n) >= 0.0)
+def _in_triangle(pos, p, a, b, c, normal, g):
+    """Whether vertex ``p`` lies inside or on triangle ``abc`` (counter-clockwise around ``normal[g]``)."""
+    return (_turn(pos, a, b, p, normal, g) >= 0.0 and _turn(pos, b, c, p, normal, g) >= 0.0
+            and _turn(pos, c, a, p, normal, g) >= 0.0)
 
 
 @njit(cache=True)
-def _clip_ears(pos, ring, n, tris, tri_group, g, tol):
+def _clip_ears(pos, ring, normal, tris, tri_group, g, tol):
     """Ear-clip one simple counter-clockwise loop (collinear vertices allowed); fattest ear first.
 
     An ear is a strictly convex corner whose triangle holds no other loop vertex, not even on its edges,
@@ -258,11 +389,9 @@ def _clip_ears(pos, ring, n, tris, tri_group, g, tol):
         for k in range(m):
             if not alive[k]:
                 continue
-            a = pos[ring[prev[k]]]
-            b = pos[ring[k]]
-            c = pos[ring[nxt[k]]]
-            area2 = np.sum(np.cross(b - a, c - b) * n)
-            longest = max(np.sum((b - a) ** 2), max(np.sum((c - b) ** 2), np.sum((a - c) ** 2)))
+            a, b, c = ring[prev[k]], ring[k], ring[nxt[k]]
+            area2 = _turn(pos, a, b, c, normal, g)
+            longest = max(_distance2(pos, a, b), max(_distance2(pos, b, c), _distance2(pos, c, a)))
             if area2 <= 1e-12 * longest:
                 continue  # flat or reflex corner
             quality = area2 / longest
@@ -273,8 +402,7 @@ def _clip_ears(pos, ring, n, tris, tri_group, g, tol):
                 if alive[j] and j != k and j != prev[k] and j != nxt[k] \
                         and ring[j] != ring[prev[k]] and ring[j] != ring[nxt[k]] and ring[j] != ring[k]:
                     # nor within tol of the new diagonal: that would be a T-junction within tolerance
-                    if _in_triangle(pos[ring[j]], a, b, c, n) or \
-                            _straight(pos, ring[prev[k]], ring[j], ring[nxt[k]], tol):
+                    if _in_triangle(pos, ring[j], a, b, c, normal, g) or _straight(pos, a, ring[j], c, tol):
                         empty = False
                         break
             if empty:
@@ -309,11 +437,11 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
             continue
         g = loops_group[loop]
         present[g] = True
-        n = group_normal[g]
-        twice_area = np.zeros(3)
-        for k in range(s, e):
-            twice_area += np.cross(pos[loops_vertex[k]], pos[loops_vertex[s + (k - s + 1) % (e - s)]])
-        if np.sum(twice_area * n) <= 0.0:
+        # twice the loop's area along the normal: the sum of its corners' turns about its first vertex
+        twice_area = 0.0
+        for k in range(s + 1, e - 1):
+            twice_area += _turn(pos, loops_vertex[s], loops_vertex[k], loops_vertex[k + 1], group_normal, g)
+        if twice_area <= 0.0:
             handled[g] = False  # a hole
     tris = List.empty_list(_TRIANGLE)
     tri_group = List.empty_list(types.int64)
@@ -322,7 +450,7 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
         g = loops_group[loop]
         if e - s < 3 or not handled[g]:
             continue
-        if not _clip_ears(pos, loops_vertex[s:e], group_normal[g], tris, tri_group, g, tol):
+        if not _clip_ears(pos, loops_vertex[s:e], group_normal, tris, tri_group, g, tol):
             handled[g] = False
     out = np.empty((len(tris), 3), dtype=np.int64)
     out_group = np.empty(len(tris), dtype=np.int64)
@@ -349,21 +477,38 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
     m = 0
     found_v = np.empty(64, dtype=np.int64)
     found_t = np.empty(64)
+    # the group's candidate vertices, copied contiguously: each is tested against every edge of the group
+    group_pos = np.empty((64, 3))
+    tol2 = tol * tol
     g0 = 0
     while g0 < n:
         g1 = g0
         while g1 < n and he_group[g1] == he_group[g0]:
             g1 += 1
+        if g1 - g0 > group_pos.shape[0]:
+            group_pos = np.empty((2 * (g1 - g0), 3))
+            found_v = np.empty(2 * (g1 - g0), dtype=np.int64)
+            found_t = np.empty(2 * (g1 - g0))
+        for c in range(g0, g1):
+            for d in range(3):
+                group_pos[c - g0, d] = pos[he_from[c], d]
         for e in range(g0, g1):
+            a, b = he_from[e], he_to[e]
             n_found = 0
-            for c in range(g0, g1):
-                v = he_from[c]
-                if v == he_from[e] or v == he_to[e]:
-                    continue
-                t = _segment_parameter(pos, he_from[e], he_to[e], v, tol)
-                if t > 0.0:
-                    found_v, found_t, n_found = _add_found(found_v, found_t, n_found, v, t)
-            out_from, out_to, out_group, m = _emit_split(out_from, out_to, out_group, m, he_from[e],
-                                                         he_to[e], he_group[e], found_v, found_t, n_found)
+            abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+            length2 = abx * abx + aby * aby + abz * abz
+            if length2 > 0.0:
+                for c in range(g0, g1):
+                    v = he_from[c]
+                    if v == a or v == b:
+                        continue
+                    t = _parameter_on_segment(pos[a, 0], pos[a, 1], pos[a, 2], abx, aby, abz, length2,
+                                              group_pos[c - g0, 0], group_pos[c - g0, 1], group_pos[c - g0, 2],
+                                              tol2)
+                    if t > 0.0:
+                        n_found = _add_found(found_v, found_t, n_found, v, t)
+            if m + n_found + 1 > out_from.shape[0]:
+                out_from, out_to, out_group = _grown(out_from, out_to, out_group, n_found + 1)
+            m = _emit_split(out_from, out_to, out_group, m, a, b, he_group[e], found_v, found_t, n_found)
         g0 = g1
     return out_from[:m].copy(), out_to[:m].copy(), out_group[:m].copy()

@@ -15,12 +15,9 @@ The pieces of a cell tile it, but their faces are split by planes that are not f
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
-                                triangulate_loops)
+                                triangulate_loops, weld_points)
 
 
 @dataclass
@@ -51,12 +48,7 @@ class Assembled:
 
 def weld(pos, tolerance):
     """Representative index per point: points closer than ``tolerance`` (transitively) share one."""
-    tree = cKDTree(pos)
-    pairs = tree.query_pairs(tolerance, output_type="ndarray")
-    n = pos.shape[0]
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    n_comp, comp = connected_components(graph, directed=False)
-    return n_comp, comp.astype(np.int64)
+    return weld_points(np.ascontiguousarray(pos, dtype=float), float(tolerance))
 
 
 def _group_keys(labels, cell):
