@@ -406,3 +406,23 @@ def test_boundary_planes_use_the_triangle_holding_the_vertex(name):
     gram = np.stack([np.stack([(e1 * e1).sum(1), g12], 1), np.stack([g12, (e2 * e2).sum(1)], 1)], 1)
     lam = np.linalg.solve(gram, np.stack([((x - p0) * e1).sum(1), ((x - p0) * e2).sum(1)], 1)[..., None])[..., 0]
     assert np.minimum(lam.min(axis=1), 1 - lam.sum(axis=1)).min() > -1e-9
+
+
+def test_closed_form_map_is_well_conditioned_at_millimetre_scale():
+    # boundary planes from triangle corners scale as length^2 and bisectors as 1/length: at a domain of
+    # 1 mm the unscaled plane rows made solve_vertices (the finite-difference oracle) lose 1e-5 of a
+    # derivative w.r.t. the metric vertices to rounding; unit rows keep it near 1e-10
+    domain = l_shape_domain(1e-3)
+    sites = np.array([[2.1e-4, 3.3e-4, 4.4e-4], [7.2e-4, 1.9e-4, 6.1e-4]])
+    rng = np.random.default_rng(1)
+    metrics = [sv.Metric.octahedron().with_radii(rng.uniform(0.4, 1.6, 6)) for _ in sites]
+    d = sv.voronoi(sites, metrics, domain)
+    inputs = jm.vertex_plane_inputs(d)
+    points = jm.diagram_inputs(d)
+    n, n_free = len(sites), len(sites) + sum(len(m.vertices) for m in metrics)
+    direction = np.zeros_like(points)
+    direction[n:n_free] = rng.standard_normal((n_free - n, 3))
+    fd = (jm.solve_vertices(inputs, points + H * direction)
+          - jm.solve_vertices(inputs, points - H * direction)) / (2 * H)
+    exact = d.jacobian() @ direction[:n_free].ravel()
+    assert global_relative_error(fd.ravel(), exact) < TOL

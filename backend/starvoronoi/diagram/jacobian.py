@@ -329,7 +329,10 @@ def plane_coefficients(inputs, points):
 def solve_vertices(inputs, points):
     """``(nv, 3)``: every vertex re-solved from its three planes evaluated at ``points``."""
     normal, offset = plane_coefficients(inputs, points)
-    return np.linalg.solve(normal, -offset[..., None])[..., 0]
+    # unit normals: boundary planes from triangle corners scale as length^2, bisectors as 1 / length, so
+    # unscaled rows would make the solve ill-conditioned at small or large scales
+    length = np.linalg.norm(normal, axis=2)
+    return np.linalg.solve(normal / length[..., None], -(offset / length)[..., None])[..., 0]
 
 
 def plane_gradients(inputs, points, x):
