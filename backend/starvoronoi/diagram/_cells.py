@@ -31,7 +31,7 @@ def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol, workspace):
 @njit(cache=True)
 def _piece_extent(pos, site, grad):
     """Bounds of a piece: the largest distance value (cone function ``grad``) and its bounding sphere
-    (centre, radius)."""
+    (centre x, y, z, radius)."""
     dmax = 0.0
     cx = cy = cz = 0.0
     for v in range(pos.shape[0]):
@@ -46,7 +46,7 @@ def _piece_extent(pos, site, grad):
     radius2 = 0.0
     for v in range(pos.shape[0]):
         radius2 = max(radius2, (pos[v, 0] - cx) ** 2 + (pos[v, 1] - cy) ** 2 + (pos[v, 2] - cz) ** 2)
-    return dmax, np.array([cx, cy, cz]), np.sqrt(radius2)
+    return dmax, cx, cy, cz, np.sqrt(radius2)
 
 
 @njit(cache=True)
@@ -77,33 +77,53 @@ def _outside_cone(pos, sites, k, cone_sep_normal, h, tol):
 
 
 @njit(cache=True)
-def _subtract(poly, f, normals, offsets, plane_ids, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h,
-              workspace):
-    """Remove from a piece the convex region ``R = {normals[s] . x + offsets[s] >= 0 for s < n}``.
+def cut_workspace(rows):
+    """Scratch rows for one neighbour's region ``R`` (at least as many as any site has cones, and 4):
+    ``(normals, offsets, plane_ids, inward, outside, order, bounding)``. Reused for every piece and
+    neighbour: a cell meets thousands of them, and fresh temporaries each time would cost more than the
+    tests themselves."""
+    return (np.empty((rows, 3)), np.empty(rows), np.empty(rows, dtype=np.int64), np.empty((rows, 3)),
+            np.empty(rows, dtype=np.int64), np.empty(rows, dtype=np.int64), np.empty(rows, dtype=np.bool_))
+
+
+@njit(cache=True)
+def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, workspace, cut):
+    """Remove from a piece the convex region ``R = {normals[s] . x + offsets[s] >= 0 for s < n}`` (the
+    first ``n`` rows of ``cut``, see :func:`cut_workspace`).
 
     What remains is cut into convex parts, one per face of ``R`` that lies inside the piece (faces of
     ``R`` that do not bound it inside the piece would only add cuts). The parts are appended to ``out``
     with the given resume point. Returns 0 if ``R`` misses the piece, 1 if something was removed, -1 on
     a numerically inconsistent clip.
     """
+    normals, offsets, plane_ids, inward, outside, order, bounding = cut
     # clip first by the planes that leave most of the piece outside R: emptiness shows up soonest
     pos = poly[0]
-    outside = np.zeros(n)
     for c in range(n):
+        outside[c] = 0
         for v in range(pos.shape[0]):
             if normals[c, 0] * pos[v, 0] + normals[c, 1] * pos[v, 1] + normals[c, 2] * pos[v, 2] \
                     + offsets[c] < -tol:
                 outside[c] += 1
+        for d in range(3):
+            inward[c, d] = -normals[c, d]
+        bounding[c] = False
+    # (stable insertion sort, most outside first: n is at most the number of a site's cones)
+    for c in range(n):
+        order[c] = c
+        j = c
+        while j > 0 and outside[order[j - 1]] < outside[order[j]]:
+            order[j - 1], order[j] = order[j], order[j - 1]
+            j -= 1
     region = poly
-    inward = -normals[:n]
-    for c in np.argsort(-outside):
+    for j in range(n):
+        c = order[j]
         # tag R's planes with negative ids to recognise them among the region's faces
         st, region = clip(region, inward[c], -offsets[c], -(c + 2), tol, workspace)
         if st == 2:
             return 0
         if st < 0:
             return -1
-    bounding = np.zeros(n, dtype=np.bool_)
     for face_plane in region[2]:
         if face_plane <= -2:
             bounding[-face_plane - 2] = True
@@ -172,7 +192,7 @@ def _i_wins_somewhere(pos, normals, row, offset, length, tol):
 @njit(cache=True)
 def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
                         cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
-                        out_q, out_h, workspace):
+                        out_q, out_h, workspace, cut):
     """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins.
 
     For a convex metric, ``k`` wins exactly on the convex set ``{d_i^f > d_k^h for every h}`` (its distance
@@ -186,10 +206,8 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
     pos = poly[0]
     h0 = cone_offset[k]
     m = cone_offset[k + 1] - h0
+    normals, offsets, ids = cut[0], cut[1], cut[2]
     if site_convex[k]:
-        normals = np.empty((m, 3))
-        offsets = np.empty(m)
-        ids = np.empty(m, dtype=np.int64)
         n = 0
         for c in range(m):
             offset, length = _bisector(sites, i, f, k, h0 + c, cone_grad, normals, n)
@@ -204,11 +222,7 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
             n += 1
         if n == 0:
             return 1  # k wins in the whole piece
-        return _subtract(poly, f, normals, offsets, ids, n, tol, q + 1, 0, out, out_cone, out_q, out_h,
-                         workspace)
-    normals = np.empty((4, 3))
-    offsets = np.empty(4)
-    ids = np.empty(4, dtype=np.int64)
+        return _subtract(poly, f, n, tol, q + 1, 0, out, out_cone, out_q, out_h, workspace, cut)
     for h in range(h0 + h_start, h0 + m):
         # the bisector goes to row 3, after R's three cone separators
         offset, length = _bisector(sites, i, f, k, h, cone_grad, normals, 3)
@@ -229,8 +243,7 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
             offsets[3] = offset / length
             ids[3] = bisector_base + min(f, h) * n_cones + max(f, h)
             n = 4
-        status = _subtract(poly, f, normals, offsets, ids, n, tol, q, h - h0 + 1, out, out_cone, out_q,
-                           out_h, workspace)
+        status = _subtract(poly, f, n, tol, q, h - h0 + 1, out, out_cone, out_q, out_h, workspace, cut)
         if status != 0:
             return status
     return 0
@@ -276,8 +289,8 @@ def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid
 @njit(cache=True, nogil=True)
 def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, site_rmax,
                 rmax_all, grid_origin, grid_spacing, grid_dims, grid_start, grid_sites, bbox_lo, bbox_hi, bbox_ids,
-                n_boundary, n_separators, n_cones, tol, max_pieces):
-    """Convex pieces of cell ``i`` inside the bounding box.
+                n_boundary, n_separators, n_cones, max_cones, tol, max_pieces):
+    """Convex pieces of cell ``i`` inside the bounding box; ``max_cones`` is the most cones any site has.
 
     Neighbours are met nearest to the site first (the ones that shape the cell cut big pieces early), from
     a list grown shell by shell of the site grid. A piece is done once the next neighbour is too far to win
@@ -288,6 +301,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     """
     site = sites[i]
     workspace = clip_workspace(256)
+    cut = cut_workspace(max(4, max_cones))
     pieces = List()
     piece_cone = List()
     work = List()
@@ -330,8 +344,8 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
         f = work_cone.pop()
         q = work_q.pop()
         h_start = work_h.pop()
-        dmax, centre, radius = _piece_extent(poly[0], site, cone_grad[f])
-        offset = np.sqrt((centre[0] - site[0]) ** 2 + (centre[1] - site[1]) ** 2 + (centre[2] - site[2]) ** 2)
+        dmax, cx, cy, cz, radius = _piece_extent(poly[0], site, cone_grad[f])
+        offset = np.sqrt((cx - site[0]) ** 2 + (cy - site[1]) ** 2 + (cz - site[2]) ** 2)
         # no site farther than this from the site can win in the piece
         horizon = offset + radius + rmax_all * dmax * (1.0 + 1e-9) + tol
         consumed = False
@@ -351,13 +365,12 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
             if nb_dist[q] > horizon:
                 break
             k = nb[q]
-            reach = np.sqrt((sites[k, 0] - centre[0]) ** 2 + (sites[k, 1] - centre[1]) ** 2
-                            + (sites[k, 2] - centre[2]) ** 2) - radius
+            reach = np.sqrt((sites[k, 0] - cx) ** 2 + (sites[k, 1] - cy) ** 2 + (sites[k, 2] - cz) ** 2) - radius
             if reach <= site_rmax[k] * dmax * (1.0 + 1e-9) + tol:
                 status = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset,
                                              cone_grad,
                                              cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones,
-                                             tol, work, work_cone, work_q, work_h, workspace)
+                                             tol, work, work_cone, work_q, work_h, workspace, cut)
                 if status < 0:
                     return pieces, piece_cone, 2
                 if status == 1:

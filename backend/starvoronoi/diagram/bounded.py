@@ -2,7 +2,7 @@
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import manifold3d
 import numpy as np
@@ -296,6 +296,11 @@ def voronoi(sites, metrics, domain):
         For sites outside the domain or on its boundary, coincident sites, NaN/inf, wrong shapes or counts.
     """
     sites, metrics, scale = _validate(sites, metrics, domain)
+    user_sites, user_domain = sites, domain
+    # built about the domain's centre: coordinates far from the origin (a domain at 1e4 x its size) would
+    # carry the offset's rounding (1e-12 x size there), close to the clip tolerance; moved back at the end
+    centre = 0.5 * (domain.bounds[0] + domain.bounds[1])
+    sites, domain = sites - centre, domain.translated(-centre)
     tol = config.CLIP_TOLERANCE * scale
     weld_tol = config.VERTEX_WELD_TOLERANCE * scale
     cones = _cone_tables(metrics)
@@ -320,12 +325,23 @@ def voronoi(sites, metrics, domain):
     soup = _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol)
     protected_fn = _protect_boundary_cone_changes(soup, ids, cones)
     result = assemble(soup, weld_tol, protected_fn, _triangulate)
-    return _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol)
+    d = _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol)
+    return _moved_back(d, centre, user_sites, user_domain)
+
+
+def _moved_back(d, centre, sites, domain):
+    """Diagram ``d``, built about ``centre``, in the caller's frame (its own sites and domain)."""
+    p = d.planes
+    planes = PlaneTable(p.ids, p.cones, sites, p.box_normal, p.box_offset - p.box_normal @ centre,
+                        p.domain_normal, domain.plane_offsets if len(p.domain_offset) else p.domain_offset,
+                        p.scale)
+    return replace(d, vertices=d.vertices + centre, sites=sites, domain=domain, planes=planes)
 
 
 def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol):
     """Pieces of every cell, their faces matched into labelled interface and boundary polygons."""
     rmax_all = float(cones.site_rmax.max())
+    max_cones = int(np.diff(cones.cone_offset).max())
     bbox_ids = np.arange(6, dtype=np.int64)
     grid = _site_grid(sites, bbox_lo, bbox_hi)
 
@@ -333,7 +349,7 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
         pieces, piece_cone, status = _cells.cell_pieces(
             i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id,
             cones.site_rmax, rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary, ids.n_separators,
-            ids.n_cones, tol, config.MAX_PIECES_PER_CELL)
+            ids.n_cones, max_cones, tol, config.MAX_PIECES_PER_CELL)
         if status == 2:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == 3:
