@@ -149,14 +149,17 @@ def _clip_with_band(poly, normal, offset, plane_id, tol, workspace):
                 for c in range(n_cross):
                     if index[CROSS_A, c] == lo_v and index[CROSS_B, c] == hi_v:
                         found = index[CROSS_ID, c]
+                        # the second face through the edge: the vertex's second plane
+                        new_planes[found, 1] = face_plane[f]
                         break
                 if found < 0:
                     t = side[u] / (side[u] - side[w])
                     for d in range(3):
                         new_pos[count, d] = pos[u, d] + t * (pos[w, d] - pos[u, d])
-                    other = _find_face_with_edge(face_start, face_vertices, w, u)
+                    # (the second plane is set when the edge's other face meets it, which on a closed
+                    # polytope always happens)
                     new_planes[count, 0] = face_plane[f]
-                    new_planes[count, 1] = face_plane[other] if other >= 0 else face_plane[f]
+                    new_planes[count, 1] = face_plane[f]
                     new_planes[count, 2] = plane_id
                     index[CROSS_A, n_cross] = lo_v
                     index[CROSS_B, n_cross] = hi_v
