@@ -70,12 +70,12 @@ def test_domain_faces_in_one_plane_facing_opposite_ways():
     occupied[0, 0, :] = True
     domain = sv.Domain(*voxel_surface(occupied))
     metric = sv.Metric.octahedron().rotated([0.1, 0.2, 0.3])
-    for sites in ([[0.8, 2.1, 0.6]], [[0.8, 2.1, 0.6], [1.45, 1.62, 1.38], [2.4, 0.55, 2.3], [0.6, 0.45, 2.7]]):
+    for sites in ([[0.8, 2.1, 0.6], [1.45, 1.62, 1.38], [2.4, 0.55, 2.3], [0.6, 0.45, 2.7]], [[0.8, 2.1, 0.6]]):
         d = sv.voronoi(sites, metric, domain)
         naive.check_diagram(d, sites, metric, domain)
         inputs = jm.vertex_plane_inputs(d)
         assert np.abs(jm.solve_vertices(inputs, jm.diagram_inputs(d)) - d.vertices).max() < 1e-11
-    # a corner where both orientations meet follows the triangle holding it: moving the domain's
+    # (one cell) a corner where both orientations meet follows the triangle holding it: moving the domain's
     # vertices (which breaks its coplanar triangles apart) moves the real diagram's vertices as predicted
     step = 1e-6
     direction = np.random.default_rng(8).standard_normal(domain.vertices.shape)

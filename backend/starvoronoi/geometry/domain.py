@@ -140,6 +140,31 @@ class Domain:
         """
         return min_distance_to_triangles(self._as_points(points), self._corners)
 
+    def translated(self, shift):
+        """The same domain moved by ``shift`` (length units), without validating it again.
+
+        Everything derived from the mesh moves with it, so the translated domain has the same planes
+        (``face_plane`` is kept, offsets follow ``n . (x - shift) + b``), which re-validation could regroup
+        differently within tolerance.
+        """
+        shift = np.asarray(shift, dtype=np.float64)
+        if shift.shape != (3,) or not np.all(np.isfinite(shift)):
+            raise ValueError(f"shift must be 3 finite numbers, got {shift!r}")
+        moved = object.__new__(type(self))
+        moved.__dict__.update(self.__dict__)
+        moved.vertices = self.vertices + shift
+        moved._corners = moved.vertices[self.faces]
+        moved.bounds = (self.bounds[0] + shift, self.bounds[1] + shift)
+        moved.plane_offsets = self.plane_offsets - self.plane_normals @ shift
+        if self.is_box:
+            moved.lo, moved.hi = self.lo + shift, self.hi + shift
+        for name in ("vertices", "plane_offsets", "lo", "hi"):
+            if hasattr(moved, name):
+                getattr(moved, name).flags.writeable = False
+        for array in moved.bounds:
+            array.flags.writeable = False
+        return moved
+
     @staticmethod
     def _as_points(points):
         points = np.asarray(points, dtype=np.float64)
