@@ -8,7 +8,7 @@ A configuration has these tables (every key optional but ``objective.type``; def
     sites = 3                   # random sites (seeded), or a list of [x, y, z] in m, or use lattice
     lattice = ""                # "sc", "bcc" or "fcc" instead of random sites
     metric = "icosahedron"      # one library metric for every site, or a list, one per site
-    size = 0.01                 # cell side a, m
+    size = 0.01                 # cell side a, m (the mechanics depend on thickness / size only)
     seed = 0                    # sites, then random rotations
     min_separation = 0.05       # random sites, x size
     euler = []                  # per-site Euler angles (radians); default uniformly random rotations
