@@ -90,3 +90,28 @@ def test_domain_faces_in_one_plane_facing_opposite_ways():
     exact = (d.domain_jacobian() @ direction.ravel()).reshape(-1, 3)
     fd = (moved[0] - moved[1]) / (2 * step)
     assert np.abs(fd - exact).max() < 1e-6 * np.abs(exact).max()
+
+
+def test_domain_far_from_the_origin():
+    # At 1e4 x its size from the origin a coordinate carries 1e-12 x size of rounding, a tenth of the clip
+    # tolerance: planes through such points cut pieces inconsistently (T-junctions, triangles repeating a
+    # vertex). The construction works about the domain's centre; the diagram is the same at every offset.
+    from starvoronoi.geometry.shapes import holed_box_domain
+
+    base = holed_box_domain(1.0)
+    sites = np.array([[0.048083, 0.207439, 0.849866], [0.186336, 0.497268, 0.759467],
+                      [0.275983, 0.89479, 0.361856], [0.198584, 0.57282, 0.313625],
+                      [0.764126, 0.227891, 0.755952]])
+    euler = np.array([[6.033908, 5.40674, 2.536192], [3.515937, 0.38017, 5.911783], [0.946089, 4.512497, 4.253139],
+                      [5.794882, 5.917013, 4.718258], [3.645019, 3.340119, 1.082264]])
+    metrics = [sv.Metric.octahedron().rotated(e) for e in euler]
+    reference = sv.voronoi(sites, metrics, base)
+    for offset in (1e4, -1e4):
+        domain = sv.Domain(base.vertices + offset, base.faces)
+        d = sv.voronoi(sites + offset, metrics, domain)
+        naive.check_diagram(d, sites + offset, metrics, domain)
+        assert len(d.vertices) == len(reference.vertices)
+        assert np.abs(np.sort(d.vertices - offset, axis=0) - np.sort(reference.vertices, axis=0)).max() < 1e-10
+        assert np.array_equal(d.sites, sites + offset) and d.domain is domain
+        inputs = jm.vertex_plane_inputs(d)
+        assert np.abs(jm.solve_vertices(inputs, jm.diagram_inputs(d)) - d.vertices).max() < 1e-9
