@@ -297,9 +297,9 @@ def voronoi(sites, metrics, domain):
     """
     sites, metrics, scale = _validate(sites, metrics, domain)
     user_sites, user_domain = sites, domain
-    # built about the domain's centre: coordinates far from the origin (a domain at 1e4 x its size) would
-    # carry the offset's rounding (1e-12 x size there), close to the clip tolerance; moved back at the end
-    centre = 0.5 * (domain.bounds[0] + domain.bounds[1])
+    # built near the origin: coordinates far from it (a domain at 1e4 x its size) would carry the offset's
+    # rounding (1e-12 x size there), close to the clip tolerance; moved back at the end
+    centre = _frame_origin(*domain.bounds)
     sites, domain = sites - centre, domain.translated(-centre)
     tol = config.CLIP_TOLERANCE * scale
     weld_tol = config.VERTEX_WELD_TOLERANCE * scale
@@ -327,6 +327,19 @@ def voronoi(sites, metrics, domain):
     result = assemble(soup, weld_tol, protected_fn, _triangulate)
     d = _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol)
     return _moved_back(d, centre, user_sites, user_domain)
+
+
+def _frame_origin(lo, hi):
+    """A point near the centre of the box ``[lo, hi]`` by which every point of the box moves exactly.
+
+    Per axis: 0 unless the box is farther than 4x its extent ``E`` from the origin; then the centre
+    rounded to a multiple of the power of two ``2^e >= E``. Points ``x`` of the box then satisfy
+    ``|x - c| <= 1.5 E <= |c| / 2``, so ``x - c`` is exact (Sterbenz): exact ties between sites survive.
+    """
+    extent = float(np.max(hi - lo))
+    unit = 2.0 ** np.ceil(np.log2(extent))
+    centre = 0.5 * (lo + hi)
+    return np.where(np.abs(centre) >= 4.0 * extent, np.round(centre / unit) * unit, 0.0)
 
 
 def _moved_back(d, centre, sites, domain):
@@ -362,7 +375,9 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
 
     # cells are independent and the kernels release the GIL: one thread per core
     with ThreadPoolExecutor(max_workers=max(1, min(len(sites), os.cpu_count() or 1))) as pool:
-        faces = list(pool.map(cell_faces, range(len(sites))))
+        # in the site grid's order, so that everything built from the faces is numbered cell by
+        # neighbouring cell (memory locality for the global passes, which matters from thousands of sites)
+        faces = list(pool.map(cell_faces, grid[4]))
     faces.append(_domain_faces(domain, ids) + (-1,))
     start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = _concatenate_faces(faces)
     cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
