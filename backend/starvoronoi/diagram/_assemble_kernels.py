@@ -26,19 +26,31 @@ def _cell_hash(cx, cy, cz):
 
 
 @njit(cache=True)
-def _union_with_cell(pos, cells, order, keys, p, cx, cy, cz, tol2, parent):
-    """Join point ``p`` with every point of grid cell ``(cx, cy, cz)`` within the weld distance."""
+def _union_close(sorted_pos, cells, parent, p, q, tol2):
+    """Join sorted points ``p`` and ``q`` if they lie in the same grid cell and within the weld distance."""
+    if cells[q, 0] != cells[p, 0] or cells[q, 1] != cells[p, 1] or cells[q, 2] != cells[p, 2]:
+        return
+    if (sorted_pos[p, 0] - sorted_pos[q, 0]) ** 2 + (sorted_pos[p, 1] - sorted_pos[q, 1]) ** 2 \
+            + (sorted_pos[p, 2] - sorted_pos[q, 2]) ** 2 <= tol2:
+        a, b = _find_root(parent, p), _find_root(parent, q)
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+
+
+@njit(cache=True)
+def _union_with_neighbour_cell(sorted_pos, cells, keys, parent, p, cx, cy, cz, tol2):
+    """Join sorted point ``p`` with the points of grid cell ``(cx, cy, cz)`` within the weld distance
+    (``p``'s coordinates are compared as if it were in that cell)."""
     key = _cell_hash(cx, cy, cz)
     r = np.searchsorted(keys, key)
     while r < keys.shape[0] and keys[r] == key:
-        q = order[r]
-        r += 1
-        if q == p or cells[q, 0] != cx or cells[q, 1] != cy or cells[q, 2] != cz:
-            continue
-        if (pos[p, 0] - pos[q, 0]) ** 2 + (pos[p, 1] - pos[q, 1]) ** 2 + (pos[p, 2] - pos[q, 2]) ** 2 <= tol2:
-            a, b = _find_root(parent, p), _find_root(parent, q)
+        if cells[r, 0] == cx and cells[r, 1] == cy and cells[r, 2] == cz and \
+                (sorted_pos[p, 0] - sorted_pos[r, 0]) ** 2 + (sorted_pos[p, 1] - sorted_pos[r, 1]) ** 2 \
+                + (sorted_pos[p, 2] - sorted_pos[r, 2]) ** 2 <= tol2:
+            a, b = _find_root(parent, p), _find_root(parent, r)
             if a != b:
                 parent[max(a, b)] = min(a, b)
+        r += 1
 
 
 @njit(cache=True)
@@ -46,8 +58,9 @@ def weld_points(pos, tol):
     """Label points closer than ``tol`` (transitively) with one component id, numbered in order of each
     component's first point. Returns ``(n_components, component)``.
 
-    Points are hashed into a grid of cells much larger than ``tol``, so a point meets its partners in its
-    own cell, and in a neighbouring cell only when it lies within ``tol`` of the border between them.
+    Points are hashed into a grid of cells much larger than ``tol`` and sorted by cell, so a point meets
+    its partners among the points next to it in that order, and looks up a neighbouring cell only when it
+    lies within ``tol`` of the border between them (a few percent of points).
     """
     n = pos.shape[0]
     component = np.empty(n, dtype=np.int64)
@@ -57,37 +70,55 @@ def weld_points(pos, tol):
     lo = np.empty(3)
     for d in range(3):
         lo[d] = pos[:, d].min()
-    cells = np.empty((n, 3), dtype=np.int64)
     keys = np.empty(n, dtype=np.int64)
     for p in range(n):
-        for d in range(3):
-            cells[p, d] = np.int64((pos[p, d] - lo[d]) / spacing)
-        keys[p] = _cell_hash(cells[p, 0], cells[p, 1], cells[p, 2])
+        keys[p] = _cell_hash(np.int64((pos[p, 0] - lo[0]) / spacing), np.int64((pos[p, 1] - lo[1]) / spacing),
+                             np.int64((pos[p, 2] - lo[2]) / spacing))
     order = np.argsort(keys)
+    # everything below works on the sorted copy, so memory is read in order
     keys = keys[order]
+    sorted_pos = pos[order]
+    cells = np.empty((n, 3), dtype=np.int64)
+    for r in range(n):
+        for d in range(3):
+            cells[r, d] = np.int64((sorted_pos[r, d] - lo[d]) / spacing)
     parent = np.arange(n)
     tol2 = tol * tol
+    run_start = 0
+    for r in range(n):
+        if keys[r] != keys[run_start]:
+            run_start = r
+        for q in range(run_start, r):
+            _union_close(sorted_pos, cells, parent, r, q, tol2)
     low = np.empty(3, dtype=np.int64)
     high = np.empty(3, dtype=np.int64)
-    for p in range(n):
-        # the neighbouring cells this point can reach: -1 / +1 along an axis only when near that border
+    for r in range(n):
+        near_border = False
         for d in range(3):
-            offset = pos[p, d] - lo[d] - cells[p, d] * spacing
+            offset = sorted_pos[r, d] - lo[d] - cells[r, d] * spacing
             low[d] = -1 if offset <= tol else 0
             high[d] = 1 if offset >= spacing - tol else 0
+            near_border = near_border or low[d] != 0 or high[d] != 0
+        if not near_border:
+            continue
         for dx in range(low[0], high[0] + 1):
             for dy in range(low[1], high[1] + 1):
                 for dz in range(low[2], high[2] + 1):
-                    _union_with_cell(pos, cells, order, keys, p, cells[p, 0] + dx, cells[p, 1] + dy,
-                                     cells[p, 2] + dz, tol2, parent)
+                    if dx != 0 or dy != 0 or dz != 0:
+                        _union_with_neighbour_cell(sorted_pos, cells, keys, parent, r, cells[r, 0] + dx,
+                                                   cells[r, 1] + dy, cells[r, 2] + dz, tol2)
+    # number the components in order of their first point (in the input order)
+    root_label = np.full(n, -1, dtype=np.int64)
+    root_of = np.empty(n, dtype=np.int64)
+    for r in range(n):
+        root_of[order[r]] = _find_root(parent, r)
     n_components = 0
     for p in range(n):
-        root = _find_root(parent, p)
-        if root == p:
-            component[p] = n_components
+        root = root_of[p]
+        if root_label[root] < 0:
+            root_label[root] = n_components
             n_components += 1
-        else:
-            component[p] = component[root]
+        component[p] = root_label[root]
     return n_components, component
 
 

@@ -63,8 +63,13 @@ def _group_keys(labels, cell):
     key[boundary, 2] = -1
     key[boundary, 3] = -1
     key[boundary, 4] = -1
-    uniq, group = np.unique(key, axis=0, return_inverse=True)
-    return uniq, group.ravel()
+    uniq, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    # groups numbered in order of appearance: the soup's order is spatially coherent, keep it so
+    rank = np.empty(len(uniq), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(uniq))
+    by_appearance = np.empty_like(uniq)
+    by_appearance[rank] = uniq
+    return by_appearance, rank[group.ravel()]
 
 
 def assemble(soup, tolerance, protected_fn, triangulate):
