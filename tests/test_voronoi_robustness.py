@@ -115,3 +115,18 @@ def test_domain_far_from_the_origin():
         assert np.array_equal(d.sites, sites + offset) and d.domain is domain
         inputs = jm.vertex_plane_inputs(d)
         assert np.abs(jm.solve_vertices(inputs, jm.diagram_inputs(d)) - d.vertices).max() < 1e-9
+
+
+def test_tilted_domain_far_from_the_origin():
+    # A polytope of 1 mm at 10 m from the origin: its plane offsets shifted by n . (shift) kept the rounding
+    # of n . x at 10 m (1e-12 of the domain's size, near the clip tolerance): collinear triangles and vertices
+    # stored twice. The moved domain's planes are recomputed from its moved corners.
+    rng = np.random.default_rng(99)
+    p = rng.standard_normal((30, 3))
+    vertices, faces = naive.convex_hull_mesh(0.5 * p / np.linalg.norm(p, axis=1)[:, None])
+    domain = sv.Domain((vertices + 0.5) * 1e-3 + 10.0, faces)
+    rng = np.random.default_rng(0)
+    sites = naive.random_sites(12, domain, rng, margin=1e-6, separation=1e-6)
+    metrics = [sv.Metric.tetrahedron().rotated(rng.uniform(0.0, 2.0 * np.pi, 3)) for _ in sites]
+    d = sv.voronoi(sites, metrics, domain)
+    naive.check_diagram(d, sites, metrics, domain)

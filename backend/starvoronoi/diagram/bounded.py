@@ -345,9 +345,10 @@ def _frame_origin(lo, hi):
 def _moved_back(d, centre, sites, domain):
     """Diagram ``d``, built about ``centre``, in the caller's frame (its own sites and domain)."""
     p = d.planes
+    mesh_planes = len(p.domain_offset) > 0
     planes = PlaneTable(p.ids, p.cones, sites, p.box_normal, p.box_offset - p.box_normal @ centre,
-                        p.domain_normal, domain.plane_offsets if len(p.domain_offset) else p.domain_offset,
-                        p.scale)
+                        domain.plane_normals if mesh_planes else p.domain_normal,
+                        domain.plane_offsets if mesh_planes else p.domain_offset, p.scale)
     return replace(d, vertices=d.vertices + centre, sites=sites, domain=domain, planes=planes)
 
 

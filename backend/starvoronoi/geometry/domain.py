@@ -87,17 +87,9 @@ class Domain:
             i, j = crossings[0]
             raise ValueError(f"domain mesh self-intersects: triangles {i} and {j} cross")
 
-        normals = np.cross(b - a, c - a)
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        offsets = -np.einsum("ij,ij->i", normals, a)
+        normals, offsets = _face_planes(self._corners)
         self.face_plane = _group_planes(normals, offsets / self._scale)
-        # Each plane is the mean of its members, which agree within tolerance.
-        count = np.bincount(self.face_plane)
-        plane_normals = np.stack(
-            [np.bincount(self.face_plane, weights=normals[:, k]) for k in range(3)], axis=1
-        )
-        self.plane_normals = plane_normals / np.linalg.norm(plane_normals, axis=1, keepdims=True)
-        self.plane_offsets = np.bincount(self.face_plane, weights=offsets) / count
+        self.plane_normals, self.plane_offsets = _mean_planes(normals, offsets, self.face_plane)
         # Locally convex everywhere and as large as its hull: the same as every
         # vertex lying behind every face plane, in O(F log F) instead of O(F V).
         self.is_convex = _is_locally_convex(
@@ -155,10 +147,12 @@ class Domain:
         moved.vertices = self.vertices + shift
         moved._corners = moved.vertices[self.faces]
         moved.bounds = (self.bounds[0] + shift, self.bounds[1] + shift)
-        moved.plane_offsets = self.plane_offsets - self.plane_normals @ shift
+        # recomputed from the moved corners rather than shifted: near the origin the offsets carry less
+        # rounding than ``n . shift`` would add
+        moved.plane_normals, moved.plane_offsets = _mean_planes(*_face_planes(moved._corners), self.face_plane)
         if self.is_box:
             moved.lo, moved.hi = self.lo + shift, self.hi + shift
-        for name in ("vertices", "plane_offsets", "lo", "hi"):
+        for name in ("vertices", "plane_normals", "plane_offsets", "lo", "hi"):
             if hasattr(moved, name):
                 getattr(moved, name).flags.writeable = False
         for array in moved.bounds:
@@ -202,6 +196,22 @@ def _is_locally_convex(vertices, faces, face_edges, normals, offsets, tolerance)
     height_2 = np.einsum("ij,ij->i", normals[face_1], vertices[apex[half_2]]) + offsets[face_1]
     height_1 = np.einsum("ij,ij->i", normals[face_2], vertices[apex[half_1]]) + offsets[face_2]
     return bool(np.all(height_1 <= tolerance) and np.all(height_2 <= tolerance))
+
+
+def _face_planes(corners):
+    """Unit normals ``(F, 3)`` and offsets ``(F,)`` of the triangles ``corners (F, 3, 3)``."""
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    normals = np.cross(b - a, c - a)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return normals, -np.einsum("ij,ij->i", normals, a)
+
+
+def _mean_planes(normals, offsets, face_plane):
+    """Each plane as the mean of its triangles' planes (which agree within tolerance)."""
+    count = np.bincount(face_plane)
+    plane_normals = np.stack([np.bincount(face_plane, weights=normals[:, k]) for k in range(3)], axis=1)
+    return (plane_normals / np.linalg.norm(plane_normals, axis=1, keepdims=True),
+            np.bincount(face_plane, weights=offsets) / count)
 
 
 def _group_planes(normals, scaled_offsets):
