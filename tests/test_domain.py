@@ -84,6 +84,8 @@ def test_box_rejects_bad_corners():
         Box([0, 0], [1, 1])
     with pytest.raises(ValueError, match="finite"):
         Box([0, 0, np.nan], [1, 1, 1])
+    with pytest.raises(ValueError, match="lo and hi must be 3 numbers"):
+        Box("a", [1, 1, 1])
 
 
 # ---------------------------------------------------------------- non-convex domains

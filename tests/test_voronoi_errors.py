@@ -90,6 +90,8 @@ def test_wrong_number_of_metrics(count):
 def test_not_a_metric():
     with pytest.raises((ValueError, TypeError), match=r"(?i)metric"):
         sv.voronoi(GOOD, [ICO, ICO, "octahedron"], BOX)
+    with pytest.raises(ValueError, match="metrics must be a starvoronoi.Metric or a sequence"):
+        sv.voronoi(GOOD, None, BOX)
 
 
 def _octahedron():

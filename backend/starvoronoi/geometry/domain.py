@@ -265,8 +265,11 @@ class Box(Domain):
     is_box = True
 
     def __init__(self, lo, hi):
-        lo = np.array(lo, dtype=np.float64)
-        hi = np.array(hi, dtype=np.float64)
+        try:
+            lo = np.array(lo, dtype=np.float64)
+            hi = np.array(hi, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"box corners lo and hi must be 3 numbers each, got {lo!r} and {hi!r}") from None
         if lo.shape != (3,) or hi.shape != (3,):
             raise ValueError(f"box corners must have shape (3,), got {lo.shape} and {hi.shape}")
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):

@@ -313,7 +313,11 @@ def metrics_per_site(metrics, n_sites):
     """
     if isinstance(metrics, Metric):
         return [metrics] * n_sites
-    metrics = list(metrics)
+    try:
+        metrics = list(metrics)
+    except TypeError:
+        raise ValueError(f"metrics must be a starvoronoi.Metric or a sequence of {n_sites} Metric, got "
+                         f"{type(metrics).__name__}") from None
     if len(metrics) != n_sites:
         raise ValueError(f"got {len(metrics)} metrics for {n_sites} sites: give one, or one per site")
     for k, m in enumerate(metrics):

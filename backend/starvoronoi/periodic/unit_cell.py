@@ -212,11 +212,7 @@ class UnitCell:
             k = int(outside[0])
             raise ValueError(f"site {k} at {sites[k].tolist()} is not in the cell [-size/2, size/2)^3 "
                              f"(size {a})")
-        try:
-            metrics = metrics_per_site(metrics, len(sites))
-        except TypeError:
-            raise ValueError(f"metrics must be a Metric or a sequence of {len(sites)} Metric, got "
-                             f"{type(metrics).__name__}") from None
+        metrics = metrics_per_site(metrics, len(sites))
         for i in range(len(sites)):
             delta = sites[i + 1:] - sites[i]
             delta -= a * np.round(delta / a)
