@@ -5,7 +5,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from starvoronoi.diagram._assemble_kernels import split_edges_at_vertices, split_edges_within_groups, weld_points
+from starvoronoi.diagram._assemble_kernels import (split_edges_at_vertices, split_edges_within_groups,
+                                                 surplus_half_edges, weld_points)
 
 
 def _brute_force_weld(pos, tol):
@@ -104,3 +105,21 @@ def test_split_edges_within_groups_matches_brute_force(seed):
     assert len(sf) > len(he_from)
     assert list(zip(sf, st)) == expected
     assert list(sg) == expected_group
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_opposite_half_edges_cancel_within_groups(seed):
+    rng = np.random.default_rng(seed)
+    group = np.sort(rng.integers(0, 8, 400))
+    he_from = rng.integers(0, 6, 400)
+    he_to = (he_from + rng.integers(1, 6, 400)) % 6
+    keep = surplus_half_edges(he_from, he_to, group)
+    for g in np.unique(group):
+        members = np.flatnonzero(group == g)
+        pairs = list(zip(he_from[members], he_to[members]))
+        for k, (u, v) in zip(members, pairs):
+            same = [m for m, p in zip(members, pairs) if p == (u, v)]
+            surplus = len(same) - min(len(same), pairs.count((v, u)))
+            # the first ``surplus`` copies of each directed edge remain
+            assert keep[k] == (same.index(k) < surplus)
+    assert 0 < keep.sum() < len(keep)

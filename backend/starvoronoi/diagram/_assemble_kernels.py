@@ -543,3 +543,33 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
             m = _emit_split(out_from, out_to, out_group, m, a, b, he_group[e], found_v, found_t, n_found)
         g0 = g1
     return out_from[:m].copy(), out_to[:m].copy(), out_group[:m].copy()
+
+
+@njit(cache=True)
+def surplus_half_edges(he_from, he_to, he_group):
+    """Which half-edges remain when, within each group, opposite half-edges cancel one for one (the edges
+    the group's polygons share); of several equal half-edges, the first ones in input order remain.
+
+    Input sorted by group. Groups are small, so each half-edge is compared with its group directly.
+    """
+    n = he_from.shape[0]
+    keep = np.zeros(n, dtype=np.bool_)
+    g0 = 0
+    while g0 < n:
+        g1 = g0
+        while g1 < n and he_group[g1] == he_group[g0]:
+            g1 += 1
+        for e in range(g0, g1):
+            same = 0
+            earlier = 0
+            opposite = 0
+            for c in range(g0, g1):
+                if he_from[c] == he_from[e] and he_to[c] == he_to[e]:
+                    same += 1
+                    if c < e:
+                        earlier += 1
+                elif he_from[c] == he_to[e] and he_to[c] == he_from[e]:
+                    opposite += 1
+            keep[e] = earlier < same - min(same, opposite)
+        g0 = g1
+    return keep

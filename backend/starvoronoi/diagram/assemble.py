@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
-                                triangulate_loops, weld_points)
+                                surplus_half_edges, triangulate_loops, weld_points)
 
 
 @dataclass
@@ -109,7 +109,8 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     by_group = np.argsort(he_group, kind="stable")
     he_from, he_to, he_group = split_edges_within_groups(welded_pos, he_from[by_group], he_to[by_group],
                                                          he_group[by_group], tolerance)
-    he_from, he_to, he_group = _cancel_twins(he_from, he_to, he_group)
+    keep = surplus_half_edges(he_from, he_to, he_group)
+    he_from, he_to, he_group = he_from[keep], he_to[keep], he_group[keep]
 
     group_normal = _group_normals(welded_pos, he_from, he_to, he_group, n_groups)
     loops_start, loops_vertex, loops_group = chain_loops(welded_pos, he_from, he_to, he_group, group_normal)
@@ -188,40 +189,12 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
     return triangles, groups
 
 
-def _cancel_twins(he_from, he_to, he_group):
-    """Remove pairs of opposite half-edges within a group (shared edges of the group's polygons)."""
-    edge, n_edges = _undirected_edge_ids(he_from, he_to)
-    forward = (he_from > he_to).astype(np.int64)
-    fwd = (he_group * n_edges + edge) * 2 + forward
-    bwd = (he_group * n_edges + edge) * 2 + (1 - forward)
-    # count each directed edge; opposite pairs cancel one for one
-    keys, inverse, counts = np.unique(fwd, return_inverse=True, return_counts=True)
-    rev_pos = np.searchsorted(keys, bwd)
-    rev_pos = np.minimum(rev_pos, len(keys) - 1)
-    rev_count = np.where(keys[rev_pos] == bwd, counts[rev_pos], 0)
-    own = counts[inverse.ravel()]
-    # keep an edge if its direction outnumbers the opposite one (a surplus of one normally)
-    rank = _rank_within(fwd)
-    keep = rank < own - np.minimum(own, rev_count)
-    return he_from[keep], he_to[keep], he_group[keep]
-
-
 def _undirected_edge_ids(a, b):
     """An id per unordered vertex pair (so that keys built from it stay far below int64 limits)."""
     n = np.int64(max(a.max(), b.max()) + 1) if len(a) else np.int64(1)
     _, edge = np.unique(np.minimum(a, b) * n + np.maximum(a, b), return_inverse=True)
     edge = edge.ravel().astype(np.int64)
     return edge, np.int64(edge.max() + 1 if len(edge) else 1)
-
-
-def _rank_within(keys):
-    order = np.argsort(keys, kind="stable")
-    sorted_keys = keys[order]
-    starts = np.searchsorted(sorted_keys, sorted_keys, side="left")
-    rank_sorted = np.arange(len(keys)) - starts
-    rank = np.empty_like(rank_sorted)
-    rank[order] = rank_sorted
-    return rank
 
 
 def _group_normals(pos, he_from, he_to, he_group, n_groups):
