@@ -15,6 +15,7 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _cells, _faces
+from ._planes import plane_coefficients
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
 
@@ -204,32 +205,12 @@ class PlaneTable:
 
     def coefficients(self, plane_ids):
         """``(normals (m, 3), offsets (m,))`` of the planes ``plane_ids`` (not normalised)."""
-        plane_ids = np.asarray(plane_ids, dtype=np.int64).ravel()
-        normal = np.zeros((len(plane_ids), 3))
-        offset = np.zeros(len(plane_ids))
-        kind = self.ids.kind(plane_ids)
-        b = kind == PLANE_BOUNDARY
-        box = b & (plane_ids < 6)
-        normal[box] = self.box_normal[plane_ids[box]]
-        offset[box] = self.box_offset[plane_ids[box]]
-        dom = b & (plane_ids >= 6)
-        normal[dom] = self.domain_normal[plane_ids[dom] - 6]
-        offset[dom] = self.domain_offset[plane_ids[dom] - 6]
-        s = kind == PLANE_SEPARATOR
-        sep = self.ids.separator(plane_ids[s])
-        site = self.sites[self.cones.sep_site[sep]]
-        # a separator's normal is a x b of its metric edge, in the site's frame
-        edge_cone, edge_k = _separator_cone(self.cones, sep)
-        n_sep = self.cones.sep_normal[edge_cone, edge_k]
-        normal[s] = n_sep
-        offset[s] = -np.einsum("ij,ij->i", n_sep, site)
-        v = kind == PLANE_BISECTOR
-        ca, cb = self.ids.bisector_cones(plane_ids[v])
-        ga, gb = self.cones.grad[ca], self.cones.grad[cb]
-        sa, sb = self.sites[self.cones.cone_site[ca]], self.sites[self.cones.cone_site[cb]]
-        normal[v] = ga - gb
-        offset[v] = -np.einsum("ij,ij->i", ga, sa) + np.einsum("ij,ij->i", gb, sb)
-        return normal, offset
+        plane_ids = np.ascontiguousarray(plane_ids, dtype=np.int64).ravel()
+        cone, slot = _separator_cone(self.cones, np.arange(self.ids.n_separators))
+        return plane_coefficients(plane_ids, self.ids.n_boundary, self.ids.n_separators, self.ids.n_cones,
+                                  self.box_normal, self.box_offset, self.domain_normal.reshape(-1, 3),
+                                  self.domain_offset.ravel(), cone, slot, self.cones.sep_normal,
+                                  self.cones.sep_site, self.cones.grad, self.cones.cone_site, self.sites)
 
 
 def _separator_cone(cones, sep):
