@@ -15,6 +15,7 @@ plane ``face_plane``.
 import numpy as np
 from numba import njit
 
+from ._planes import plane_of
 from ._polytope import _find_face_with_edge, face_normal
 
 KIND_INTERFACE = 0
@@ -112,9 +113,22 @@ def _clip_polygon(src_p, src_v, src_e, m, normal, offset, plane_id, face_plane, 
 
 
 @njit(cache=True)
-def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p, buf_v, buf_e):
+def _unit_plane(p, tables):
+    nx, ny, nz, b = plane_of(p, tables)
+    length = np.sqrt(nx * nx + ny * ny + nz * nz)
+    return nx / length, ny / length, nz / length, b / length
+
+
+@njit(cache=True)
+def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p, buf_v, buf_e, tables):
     """``A ∩ B`` for coplanar convex polygons; ``b_normal`` is B's own normal (B is counter-clockwise
     around it). Vertices and edges keep their planes.
+
+    Each edge of B cuts along its line in the face plane: the line through its end points, or where the
+    closed-form plane across the edge meets A's plane, whichever is better conditioned. Through two nearly
+    coincident end points the line's direction is badly determined (it would pass far from the plane the
+    new vertices are labelled with); a plane across at a grazing angle to the face (nearly coplanar domain
+    triangles) places the line badly instead.
 
     Works in the two ping-pong slots of ``buf_*`` (first axis 2, rows at least ``len(A) + len(B)``).
     Returns ``(count, slot)``: the result is the first ``count`` rows of slot ``slot``; ``slot == -1``
@@ -124,20 +138,45 @@ def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p,
     slot = -1
     normal = np.empty(3)
     mb = b_pts.shape[0]
+    fx, fy, fz, fb = _unit_plane(a_plane, tables)
+    extent2 = 0.0
+    for j in range(1, mb):
+        extent2 = max(extent2, (b_pts[j, 0] - b_pts[0, 0]) ** 2 + (b_pts[j, 1] - b_pts[0, 1]) ** 2
+                      + (b_pts[j, 2] - b_pts[0, 2]) ** 2)
     for k in range(mb):
         nxt = k + 1 if k + 1 < mb else 0
-        ex = b_pts[nxt, 0] - b_pts[k, 0]
-        ey = b_pts[nxt, 1] - b_pts[k, 1]
-        ez = b_pts[nxt, 2] - b_pts[k, 2]
-        # inside B is to the left of its edges seen from b_normal: (b_normal x edge) . (x - q) >= 0
-        ix = b_normal[1] * ez - b_normal[2] * ey
-        iy = b_normal[2] * ex - b_normal[0] * ez
-        iz = b_normal[0] * ey - b_normal[1] * ex
-        length = np.sqrt(ix * ix + iy * iy + iz * iz)
-        if length == 0.0:
-            continue
-        normal[0], normal[1], normal[2] = -ix / length, -iy / length, -iz / length
-        offset = (ix * b_pts[k, 0] + iy * b_pts[k, 1] + iz * b_pts[k, 2]) / length
+        edge = np.sqrt((b_pts[nxt, 0] - b_pts[k, 0]) ** 2 + (b_pts[nxt, 1] - b_pts[k, 1]) ** 2
+                       + (b_pts[nxt, 2] - b_pts[k, 2]) ** 2)
+        px, py, pz, pb = _unit_plane(b_epl[k], tables)
+        # the plane across, projected into the face plane: (p - (p.f) f) . x + pb - (p.f) fb = 0 on the line
+        c = px * fx + py * fy + pz * fz
+        mx, my, mz = px - c * fx, py - c * fy, pz - c * fz
+        length = np.sqrt(mx * mx + my * my + mz * mz)
+        # rounding moves the plane line by about eps / length, the end points' line by eps * extent / edge
+        if length * np.sqrt(extent2) > edge:
+            normal[0], normal[1], normal[2] = mx / length, my / length, mz / length
+            offset = (pb - c * fb) / length
+            # B lies on the non-positive side: orient by its vertex farthest from the line
+            far = 0.0
+            for j in range(mb):
+                side = normal[0] * b_pts[j, 0] + normal[1] * b_pts[j, 1] + normal[2] * b_pts[j, 2] + offset
+                if abs(side) > abs(far):
+                    far = side
+            if far > 0.0:
+                normal[0], normal[1], normal[2], offset = -normal[0], -normal[1], -normal[2], -offset
+        else:
+            ex = b_pts[nxt, 0] - b_pts[k, 0]
+            ey = b_pts[nxt, 1] - b_pts[k, 1]
+            ez = b_pts[nxt, 2] - b_pts[k, 2]
+            # inside B is to the left of its edges seen from b_normal: (b_normal x edge) . (x - q) >= 0
+            ix = b_normal[1] * ez - b_normal[2] * ey
+            iy = b_normal[2] * ex - b_normal[0] * ez
+            iz = b_normal[0] * ey - b_normal[1] * ex
+            length = np.sqrt(ix * ix + iy * iy + iz * iz)
+            if length == 0.0:
+                continue
+            normal[0], normal[1], normal[2] = -ix / length, -iy / length, -iz / length
+            offset = (ix * b_pts[k, 0] + iy * b_pts[k, 1] + iz * b_pts[k, 2]) / length
         dst = 0 if slot != 0 else 1
         if slot < 0:
             n = _clip_polygon(a_pts, a_vpl, a_epl, m, normal, offset, b_epl[k], a_plane, tol,
@@ -163,8 +202,9 @@ def _bbox_overlap(lo, hi, a, b, tol):
 
 @njit(cache=True, nogil=True)
 def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, face_cluster, face_sign,
-                order, first, last, tol):
-    """Interface and boundary polygons from faces grouped by geometric plane.
+                order, first, last, tol, tables):
+    """Interface and boundary polygons from faces grouped by geometric plane (``tables``: the plane
+    tables, see ``_planes``).
 
     Faces are piece faces (``face_cell >= 0``) and domain triangles (``face_cell == -1``); ``face_cluster``
     names the geometric plane a face lies on and ``face_sign`` (+1/-1) its orientation relative to that
@@ -235,7 +275,8 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
                 s_l, e_l = start[lower], start[lower + 1]
                 s_u, e_u = start[upper], start[upper + 1]
                 count, slot = _intersect(pts[s_l:e_l], vpl[s_l:e_l], epl[s_l:e_l], face_plane[lower],
-                                         pts[s_u:e_u], epl[s_u:e_u], normal[upper], tol, buf_p, buf_v, buf_e)
+                                         pts[s_u:e_u], epl[s_u:e_u], normal[upper], tol, buf_p, buf_v, buf_e,
+                                         tables)
                 if count < 3:
                     continue
                 if n_rows + count > poly_pts.shape[0]:

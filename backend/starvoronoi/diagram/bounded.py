@@ -205,12 +205,14 @@ class PlaneTable:
 
     def coefficients(self, plane_ids):
         """``(normals (m, 3), offsets (m,))`` of the planes ``plane_ids`` (not normalised)."""
-        plane_ids = np.ascontiguousarray(plane_ids, dtype=np.int64).ravel()
+        return plane_coefficients(np.ascontiguousarray(plane_ids, dtype=np.int64).ravel(), self.kernel_tables())
+
+    def kernel_tables(self):
+        """The plane tables as the Numba kernels take them (see ``_planes``)."""
         cone, slot = _separator_cone(self.cones, np.arange(self.ids.n_separators))
-        return plane_coefficients(plane_ids, self.ids.n_boundary, self.ids.n_separators, self.ids.n_cones,
-                                  self.box_normal, self.box_offset, self.domain_normal.reshape(-1, 3),
-                                  self.domain_offset.ravel(), cone, slot, self.cones.sep_normal,
-                                  self.cones.sep_site, self.cones.grad, self.cones.cone_site, self.sites)
+        return (self.ids.n_boundary, self.ids.n_separators, self.ids.n_cones, self.box_normal, self.box_offset,
+                self.domain_normal.reshape(-1, 3), self.domain_offset.ravel(), cone, slot, self.cones.sep_normal,
+                self.cones.sep_site, self.cones.grad, self.cones.cone_site, self.sites)
 
 
 def _separator_cone(cones, sep):
@@ -370,9 +372,11 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
                                                            .astype(np.int64)[1:-1]])
     bounds = np.concatenate([[0], bounds, [len(order)]]).astype(np.int64)
 
+    tables = planes.kernel_tables()
+
     def match(r):
         return _faces.match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster,
-                                  sign, order, bounds[r], bounds[r + 1], tol)
+                                  sign, order, bounds[r], bounds[r + 1], tol, tables)
 
     with ThreadPoolExecutor(max_workers=n_threads) as pool:
         parts = list(pool.map(match, range(n_threads)))
