@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
-# Numba compilation makes first calls slow, so no per-example deadline; CI runs
-# a fixed, derandomized set of examples so that failures reproduce.
-settings.register_profile("dev", deadline=None, max_examples=40)
+# Numba compilation makes first calls slow, so no per-example deadline. By default every run draws the
+# same derandomized examples, so that a failure reproduces on any machine; SV_HYPOTHESIS=explore draws
+# new random examples (and replays the failures Hypothesis has saved locally).
+settings.register_profile("explore", deadline=None, max_examples=40)
 settings.register_profile(
     "ci", deadline=None, max_examples=40, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
-settings.load_profile("ci" if os.environ.get("CI") else "dev")
+settings.load_profile("explore" if os.environ.get("SV_HYPOTHESIS") == "explore" else "ci")
 
 LIBRARY_SHAPES = {
     "tetrahedron": (4, 4),
