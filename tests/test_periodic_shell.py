@@ -440,6 +440,7 @@ def test_merge_tolerance_zero_is_exact_and_larger_merges_more(random_cell):
     (np.zeros((0, 3)), M.octahedron(), 1.0, "shape"),
     ([[0.1, np.nan, 0]], M.octahedron(), 1.0, "NaN"),
     ([["a", 0, 0]], M.octahedron(), 1.0, "array of coordinates"),
+    ([[0.1 + 0.1j, 0, 0]], M.octahedron(), 1.0, "complex"),
 ])
 def test_bad_cells_are_rejected(sites, metrics, size, match):
     with pytest.raises(ValueError, match=match):

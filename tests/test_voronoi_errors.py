@@ -81,6 +81,12 @@ def test_non_numeric_sites():
 # ---------------------------------------------------------------- metrics
 
 
+def test_complex_sites():
+    # (NumPy would drop the imaginary part with only a warning)
+    with pytest.raises(ValueError, match="complex"):
+        sv.voronoi(GOOD + 0.1j, ICO, BOX)
+
+
 @pytest.mark.parametrize("count", [2, 4])
 def test_wrong_number_of_metrics(count):
     with pytest.raises(ValueError, match=r"(?i)metric"):

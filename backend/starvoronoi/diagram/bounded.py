@@ -226,6 +226,8 @@ def _separator_cone(cones, sep):
 
 
 def _validate(sites, metrics, domain):
+    if np.iscomplexobj(sites):
+        raise ValueError("sites must be real coordinates, got complex numbers")
     try:
         sites = np.array(sites, dtype=float)
     except (TypeError, ValueError) as error:

@@ -199,6 +199,8 @@ class UnitCell:
 
     def __init__(self, sites, metrics, size=0.01):
         a = positive_number(size, "size")
+        if np.iscomplexobj(sites):
+            raise ValueError("sites must be real coordinates, got complex numbers")
         try:
             sites = np.array(sites, dtype=float)
         except (TypeError, ValueError):
