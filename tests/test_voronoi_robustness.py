@@ -172,3 +172,15 @@ def test_face_cut_by_a_nearly_degenerate_edge_keeps_its_plane():
     d = sv.voronoi(sites, [cube, icosahedron], domain)
     assert (d.vertex_planes >= 0).all()  # every vertex lies on the planes it is labelled with
     naive.check_diagram(d, sites, [cube, icosahedron], domain)
+
+
+def test_ear_whose_apex_lies_on_its_diagonal_is_not_cut():
+    # Two sites 1e-6 x the size apart: a boundary loop had a vertex 4e-12 off the line of its neighbours
+    # (within the weld tolerance, though its corner was not flat by area). Ear clipping cut that corner,
+    # leaving a flat triangle and a T-junction on the new diagonal.
+    sites = np.array([[-2.37653837469281, -2.12196252979023, -2.69497002905665],
+                      [-2.37653797627738, -2.12196344324488, -2.69497011191639]])
+    domain = sv.Box([-3.0] * 3, [-2.0] * 3)
+    metric = sv.Metric.subdivided_octahedron()
+    d = sv.voronoi(sites, metric, domain)
+    naive.check_diagram(d, sites, metric, domain)

@@ -423,8 +423,8 @@ def _clip_ears(pos, ring, normal, tris, tri_group, g, tol):
             a, b, c = ring[prev[k]], ring[k], ring[nxt[k]]
             area2 = _turn(pos, a, b, c, normal, g)
             longest = max(_distance2(pos, a, b), max(_distance2(pos, b, c), _distance2(pos, c, a)))
-            if area2 <= 1e-12 * longest:
-                continue  # flat or reflex corner
+            if area2 <= 1e-12 * longest or _straight(pos, a, b, c, tol):
+                continue  # flat (within the weld tolerance too) or reflex corner
             quality = area2 / longest
             if quality <= best_quality:
                 continue
