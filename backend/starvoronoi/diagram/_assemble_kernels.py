@@ -26,31 +26,13 @@ def _cell_hash(cx, cy, cz):
 
 
 @njit(cache=True)
-def _union_close(sorted_pos, cells, parent, p, q, tol2):
-    """Join sorted points ``p`` and ``q`` if they lie in the same grid cell and within the weld distance."""
-    if cells[q, 0] != cells[p, 0] or cells[q, 1] != cells[p, 1] or cells[q, 2] != cells[p, 2]:
-        return
+def _union_if_close(sorted_pos, parent, p, q, tol2):
+    """Join sorted points ``p`` and ``q`` if they lie within the weld distance."""
     if (sorted_pos[p, 0] - sorted_pos[q, 0]) ** 2 + (sorted_pos[p, 1] - sorted_pos[q, 1]) ** 2 \
             + (sorted_pos[p, 2] - sorted_pos[q, 2]) ** 2 <= tol2:
         a, b = _find_root(parent, p), _find_root(parent, q)
         if a != b:
             parent[max(a, b)] = min(a, b)
-
-
-@njit(cache=True)
-def _union_with_neighbour_cell(sorted_pos, cells, keys, parent, p, cx, cy, cz, tol2):
-    """Join sorted point ``p`` with the points of grid cell ``(cx, cy, cz)`` within the weld distance
-    (``p``'s coordinates are compared as if it were in that cell)."""
-    key = _cell_hash(cx, cy, cz)
-    r = np.searchsorted(keys, key)
-    while r < keys.shape[0] and keys[r] == key:
-        if cells[r, 0] == cx and cells[r, 1] == cy and cells[r, 2] == cz and \
-                (sorted_pos[p, 0] - sorted_pos[r, 0]) ** 2 + (sorted_pos[p, 1] - sorted_pos[r, 1]) ** 2 \
-                + (sorted_pos[p, 2] - sorted_pos[r, 2]) ** 2 <= tol2:
-            a, b = _find_root(parent, p), _find_root(parent, r)
-            if a != b:
-                parent[max(a, b)] = min(a, b)
-        r += 1
 
 
 @njit(cache=True)
@@ -84,12 +66,13 @@ def weld_points(pos, tol):
             cells[r, d] = np.int64((sorted_pos[r, d] - lo[d]) / spacing)
     parent = np.arange(n)
     tol2 = tol * tol
+    # (a run of equal keys may mix cells whose hashes collide: joining by distance alone is still right)
     run_start = 0
     for r in range(n):
         if keys[r] != keys[run_start]:
             run_start = r
         for q in range(run_start, r):
-            _union_close(sorted_pos, cells, parent, r, q, tol2)
+            _union_if_close(sorted_pos, parent, r, q, tol2)
     low = np.empty(3, dtype=np.int64)
     high = np.empty(3, dtype=np.int64)
     for r in range(n):
@@ -105,8 +88,11 @@ def weld_points(pos, tol):
             for dy in range(low[1], high[1] + 1):
                 for dz in range(low[2], high[2] + 1):
                     if dx != 0 or dy != 0 or dz != 0:
-                        _union_with_neighbour_cell(sorted_pos, cells, keys, parent, r, cells[r, 0] + dx,
-                                                   cells[r, 1] + dy, cells[r, 2] + dz, tol2)
+                        key = _cell_hash(cells[r, 0] + dx, cells[r, 1] + dy, cells[r, 2] + dz)
+                        q = np.searchsorted(keys, key)
+                        while q < n and keys[q] == key:
+                            _union_if_close(sorted_pos, parent, r, q, tol2)
+                            q += 1
     # number the components in order of their first point (in the input order)
     root_label = np.full(n, -1, dtype=np.int64)
     root_of = np.empty(n, dtype=np.int64)
@@ -186,6 +172,25 @@ def _add_found(found_v, found_t, n_found, v, t):
     return n_found + 1
 
 
+@njit(cache=True, inline="always")
+def _vertices_on_edge(pos, a, b, abx, aby, abz, length2, cand_vertex, cand_pos, k0, k1, tol2, found_v, found_t,
+                      n_found):
+    """Record the candidates ``k0 <= k < k1`` (vertex ``cand_vertex[k]`` at ``cand_pos[k]``) lying inside the
+    edge ``a -> b`` (direction ``ab``, squared length ``length2 > 0``); returns the new count.
+
+    Inlined: it runs once per edge and grid cell, and a real call passing arrays pays reference counting.
+    """
+    for k in range(k0, k1):
+        v = cand_vertex[k]
+        if v == a or v == b:
+            continue
+        t = _parameter_on_segment(pos[a, 0], pos[a, 1], pos[a, 2], abx, aby, abz, length2, cand_pos[k, 0],
+                                  cand_pos[k, 1], cand_pos[k, 2], tol2)
+        if t > 0.0:
+            n_found = _add_found(found_v, found_t, n_found, v, t)
+    return n_found
+
+
 @njit(cache=True)
 def _grid_keys(cells, dims):
     return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
@@ -259,14 +264,9 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
                 for y in range(c_lo[1], c_hi[1] + 1):
                     for z in range(c_lo[2], c_hi[2] + 1):
                         key = (x * dims[1] + y) * dims[2] + z
-                        for k in range(cell_start[key], cell_start[key + 1]):
-                            v = grid_vertex[k]
-                            if v == a or v == b:
-                                continue
-                            t = _parameter_on_segment(pos[a, 0], pos[a, 1], pos[a, 2], abx, aby, abz, length2,
-                                                      grid_pos[k, 0], grid_pos[k, 1], grid_pos[k, 2], tol2)
-                            if t > 0.0:
-                                n_found = _add_found(found_v, found_t, n_found, v, t)
+                        n_found = _vertices_on_edge(pos, a, b, abx, aby, abz, length2, grid_vertex, grid_pos,
+                                                    cell_start[key], cell_start[key + 1], tol2, found_v, found_t,
+                                                    n_found)
         if m + n_found + 1 > out_from.shape[0]:
             out_from, out_to, out_tag = _grown(out_from, out_to, out_tag, n_found + 1)
         m = _emit_split(out_from, out_to, out_tag, m, a, b, he_tag[e], found_v, found_t, n_found)
@@ -509,6 +509,7 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
     found_v = np.empty(64, dtype=np.int64)
     found_t = np.empty(64)
     # the group's candidate vertices, copied contiguously: each is tested against every edge of the group
+    group_vertex = np.empty(64, dtype=np.int64)
     group_pos = np.empty((64, 3))
     tol2 = tol * tol
     g0 = 0
@@ -517,10 +518,12 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
         while g1 < n and he_group[g1] == he_group[g0]:
             g1 += 1
         if g1 - g0 > group_pos.shape[0]:
+            group_vertex = np.empty(2 * (g1 - g0), dtype=np.int64)
             group_pos = np.empty((2 * (g1 - g0), 3))
             found_v = np.empty(2 * (g1 - g0), dtype=np.int64)
             found_t = np.empty(2 * (g1 - g0))
         for c in range(g0, g1):
+            group_vertex[c - g0] = he_from[c]
             for d in range(3):
                 group_pos[c - g0, d] = pos[he_from[c], d]
         for e in range(g0, g1):
@@ -529,15 +532,8 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
             abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
             length2 = abx * abx + aby * aby + abz * abz
             if length2 > 0.0:
-                for c in range(g0, g1):
-                    v = he_from[c]
-                    if v == a or v == b:
-                        continue
-                    t = _parameter_on_segment(pos[a, 0], pos[a, 1], pos[a, 2], abx, aby, abz, length2,
-                                              group_pos[c - g0, 0], group_pos[c - g0, 1], group_pos[c - g0, 2],
-                                              tol2)
-                    if t > 0.0:
-                        n_found = _add_found(found_v, found_t, n_found, v, t)
+                n_found = _vertices_on_edge(pos, a, b, abx, aby, abz, length2, group_vertex, group_pos, 0, g1 - g0,
+                                            tol2, found_v, found_t, 0)
             if m + n_found + 1 > out_from.shape[0]:
                 out_from, out_to, out_group = _grown(out_from, out_to, out_group, n_found + 1)
             m = _emit_split(out_from, out_to, out_group, m, a, b, he_group[e], found_v, found_t, n_found)

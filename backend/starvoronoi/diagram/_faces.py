@@ -145,8 +145,10 @@ def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p,
                       + (b_pts[j, 2] - b_pts[0, 2]) ** 2)
     for k in range(mb):
         nxt = k + 1 if k + 1 < mb else 0
-        edge = np.sqrt((b_pts[nxt, 0] - b_pts[k, 0]) ** 2 + (b_pts[nxt, 1] - b_pts[k, 1]) ** 2
-                       + (b_pts[nxt, 2] - b_pts[k, 2]) ** 2)
+        ex = b_pts[nxt, 0] - b_pts[k, 0]
+        ey = b_pts[nxt, 1] - b_pts[k, 1]
+        ez = b_pts[nxt, 2] - b_pts[k, 2]
+        edge = np.sqrt(ex * ex + ey * ey + ez * ez)
         px, py, pz, pb = _unit_plane(b_epl[k], tables)
         # the plane across, projected into the face plane: (p - (p.f) f) . x + pb - (p.f) fb = 0 on the line
         c = px * fx + py * fy + pz * fz
@@ -165,9 +167,6 @@ def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p,
             if far > 0.0:
                 normal[0], normal[1], normal[2], offset = -normal[0], -normal[1], -normal[2], -offset
         else:
-            ex = b_pts[nxt, 0] - b_pts[k, 0]
-            ey = b_pts[nxt, 1] - b_pts[k, 1]
-            ez = b_pts[nxt, 2] - b_pts[k, 2]
             # inside B is to the left of its edges seen from b_normal: (b_normal x edge) . (x - q) >= 0
             ix = b_normal[1] * ez - b_normal[2] * ey
             iy = b_normal[2] * ex - b_normal[0] * ez

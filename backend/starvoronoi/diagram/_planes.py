@@ -1,6 +1,6 @@
 """The closed-form plane of every plane id (Numba kernels behind ``PlaneTable.coefficients``).
 
-``tables`` is the tuple ``PlaneTable.kernel_tables()`` returns: ``(n_boundary, n_separators, n_cones,
+``tables`` is the tuple ``PlaneTable.kernel_tables``: ``(n_boundary, n_separators, n_cones,
 box_normal, box_offset, domain_normal, domain_offset, separator_cone, separator_slot, sep_normal, sep_site,
 grad, cone_site, sites)``. Ids below ``n_boundary`` are the six box planes and then the domain's planes;
 then the cone separators (``separator_cone/slot``: one cone and edge slot holding each); then the bisectors

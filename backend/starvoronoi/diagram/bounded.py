@@ -3,6 +3,7 @@
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import manifold3d
 import numpy as np
@@ -205,24 +206,23 @@ class PlaneTable:
 
     def coefficients(self, plane_ids):
         """``(normals (m, 3), offsets (m,))`` of the planes ``plane_ids`` (not normalised)."""
-        return plane_coefficients(np.ascontiguousarray(plane_ids, dtype=np.int64).ravel(), self.kernel_tables())
+        return plane_coefficients(np.ascontiguousarray(plane_ids, dtype=np.int64).ravel(), self.kernel_tables)
 
+    @cached_property
     def kernel_tables(self):
-        """The plane tables as the Numba kernels take them (see ``_planes``)."""
-        cone, slot = _separator_cone(self.cones, np.arange(self.ids.n_separators))
+        """The plane tables as the Numba kernels take them (see ``_planes``); built once per table."""
+        cone, slot = _separator_cone(self.cones)
         return (self.ids.n_boundary, self.ids.n_separators, self.ids.n_cones, self.box_normal, self.box_offset,
                 self.domain_normal.reshape(-1, 3), self.domain_offset.ravel(), cone, slot, self.cones.sep_normal,
                 self.cones.sep_site, self.cones.grad, self.cones.cone_site, self.sites)
 
 
-def _separator_cone(cones, sep):
+def _separator_cone(cones):
     """For each separator, one (cone, edge slot) that has it."""
     flat = cones.sep_id.ravel()
     order = np.argsort(flat, kind="stable")
-    idx = np.searchsorted(flat[order], np.arange(cones.sep_site.shape[0]))
-    first = order[idx]
-    slot = first[sep]
-    return slot // 3, slot % 3
+    first = order[np.searchsorted(flat[order], np.arange(cones.sep_site.shape[0]))]
+    return first // 3, first % 3
 
 
 def _validate(sites, metrics, domain):
@@ -374,7 +374,7 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
                                                            .astype(np.int64)[1:-1]])
     bounds = np.concatenate([[0], bounds, [len(order)]]).astype(np.int64)
 
-    tables = planes.kernel_tables()
+    tables = planes.kernel_tables
 
     def match(r):
         return _faces.match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster,
