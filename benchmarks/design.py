@@ -26,7 +26,7 @@ import numpy as np
 from starvoronoi.design import DesignProblem, build, load_config, run_optimization
 from starvoronoi.design.measure import build_shell
 
-from mechanics import best_of  # benchmarks/mechanics.py (this directory is on sys.path when run as a script)
+from timing import best_of  # benchmarks/timing.py (this directory is on sys.path when run as a script)
 
 SAMPLES = Path(__file__).parents[1] / "sample_files" / "design"
 

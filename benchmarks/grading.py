@@ -38,27 +38,12 @@ import starvoronoi as sv  # noqa: E402
 from starvoronoi import grading  # noqa: E402
 from starvoronoi.grading.run import build_field, build_layout, build_stiffness_settings  # noqa: E402
 from starvoronoi.io import read_mesh  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 FIG1 = ROOT / "sample_files" / "grading" / "fig1_beam.toml"
 PART = ROOT / "sample_files" / "meshes" / "holed_box.obj"
 EQ20_KNOTS = np.array([-4.0, -0.5, 0.5, 4.0])
 """Eq. 20's range ends on the beam x in [-6, 6]; mapped linearly onto other parts."""
-
-
-def best_of(repeats, function, cpu=None):
-    """``(best wall time, last result)`` of ``repeats`` calls; the best call's CPU time (all threads of
-    the process) is appended to the list ``cpu`` if given (the machine is shared: wall time includes
-    waiting for a core)."""
-    best, best_cpu, result = np.inf, np.inf, None
-    for _ in range(repeats):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        result = function()
-        wall = time.perf_counter() - start
-        if wall < best:
-            best, best_cpu = wall, time.process_time() - start_cpu
-    if cpu is not None:
-        cpu.append(best_cpu)
-    return best, result
 
 
 def fig1_metrics(config):

@@ -21,15 +21,7 @@ sys.path.insert(0, str(ROOT / "backend"))
 
 import starvoronoi as sv  # noqa: E402
 from starvoronoi.diagram.jacobian import design_metrics  # noqa: E402
-
-
-def best_time(fn, repeats):
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 
 def case(n, seed=0):
@@ -58,14 +50,14 @@ def main(argv=None):
 
     sites, base, euler, metrics = case(args.n)
     box = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
-    t_build, d = best_time(lambda: sv.voronoi(sites, metrics, box), args.repeats)
+    t_build, d = best_of(args.repeats, lambda: sv.voronoi(sites, metrics, box))
     print(f"\n{args.n} sites, rotated icosahedra, unit box: {len(d.vertices)} vertices")
     print(f"      sv.voronoi               {t_build:8.3f} s")
     rows = [("d.jacobian()", d.jacobian),
             ("d.domain_jacobian()", d.domain_jacobian),
             ("d.parameter_jacobian(...)", lambda: d.parameter_jacobian(base, euler))]
     for name, fn in rows:
-        seconds, j = best_time(fn, 3)
+        seconds, j = best_of(3, fn)
         print(f"      {name:26s} {seconds:8.3f} s   {j.shape[0]} x {j.shape[1]}, {j.nnz:,} nonzeros;"
               f"  ratio to construction {seconds / t_build:.3f}x")
 

@@ -23,17 +23,9 @@ import numpy as np
 
 import starvoronoi as sv
 from starvoronoi.jobs import run
+from timing import best_of  # benchmarks/timing.py
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def best(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        value = function()
-        times.append(time.perf_counter() - start)
-    return min(times), value
 
 
 def direct_cell(k):
@@ -102,12 +94,12 @@ def blender_times(k, repeats):
     def build():
         return scene_objects.cell_object(context, "bench", arrays, {"lattice": "bcc"}, k, 100.0)
 
-    build_time, obj = best(build, repeats)
+    build_time, obj = best_of(repeats, build)
 
     def keys():
         return scene_objects.add_strain_shape_keys(obj, 0.1 * np.arange(1, 6) / 5, positions, 1, 5)
 
-    keys_time, _ = best(keys, repeats)
+    keys_time, _ = best_of(repeats, keys)
     return build_time, keys_time, len(vertices)
 
 
@@ -124,8 +116,8 @@ def main():
     rows = []
     for name, kind, params, direct in (("unit_cell", "unit_cell", cell_params, direct_cell),
                                        ("stretch", "stretch", stretch_params, direct_stretch)):
-        a, _ = best(lambda: direct(k), args.repeats)
-        b, _ = best(lambda: in_process(kind, params), args.repeats)
+        a, _ = best_of(args.repeats, lambda: direct(k))
+        b, _ = best_of(args.repeats, lambda: in_process(kind, params))
         fresh, warm = [], []
         for _ in range(args.repeats):
             first, second = through_server([(kind, params), (kind, params)])

@@ -27,16 +27,7 @@ from starvoronoi.mechanics import Homogenization, PeriodicShell, sphere_directio
 from starvoronoi.mechanics.homogenization import strain_parametrization
 from starvoronoi.mechanics.meshes import cubic_foam
 from starvoronoi.mechanics.solvers import Factorization
-
-
-def best_of(repeats, fn):
-    """Smallest wall time of ``repeats`` calls (s), and the last result."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - start)
-    return min(times), out
+from timing import best_of  # benchmarks/timing.py
 
 
 def solver_table(hessian, threads):

@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "backend"))
 
 import starvoronoi as sv  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 
 # --------------------------------------------------------------------------- inputs
@@ -59,16 +60,6 @@ def random_case(n, seed=0, pool=None):
     return sites, metrics, sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
 
 
-def best_time(fn, repeats):
-    best = np.inf
-    out = None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
-
-
 # --------------------------------------------------------------------------- voro++
 
 
@@ -80,7 +71,7 @@ def time_voropp(sites, repeats):
     def run():
         return pyvoro2.compute(sites, domain=box, return_adjacency=False, output="cells")
 
-    t, cells = best_time(run, repeats)
+    t, cells = best_of(repeats, run)
     vol = sum(c["volume"] for c in cells)
     return t, vol
 
@@ -209,7 +200,7 @@ def time_raster(sites, metrics, res, repeats):
     inv, offset, rmax = cone_tables(metrics)
     lo, hi = np.zeros(3), np.ones(3)
     rasterize(sites[:8], inv, offset[:9], rmax[:8], lo, hi, 4)  # JIT warm-up
-    return best_time(lambda: rasterize(sites, inv, offset, rmax, lo, hi, res), repeats)
+    return best_of(repeats, lambda: rasterize(sites, inv, offset, rmax, lo, hi, res))
 
 
 def cell_volumes(d, n):
@@ -308,7 +299,7 @@ def main(argv=None):
     print(f"      warm-up call {time.perf_counter() - t:.2f} s")
 
     sites, metrics, box = random_case(n, seed=0)
-    t_sv, d = best_time(lambda: sv.voronoi(sites, metrics, box), repeats)
+    t_sv, d = best_of(repeats, lambda: sv.voronoi(sites, metrics, box))
     vols = cell_volumes(d, n)
     figures["sv_time"] = t_sv
     print(f"\n(i) {n} sites, rotated icosahedra, unit box")
@@ -340,7 +331,7 @@ def main(argv=None):
         times = []
         for m in sizes:
             s, mm, b = random_case(m, seed=m, pool=512)
-            t_m, _ = best_time(lambda: sv.voronoi(s, mm, b), 1 if m > 5000 else repeats)
+            t_m, _ = best_of(1 if m > 5000 else repeats, lambda: sv.voronoi(s, mm, b))
             times.append(t_m)
             print(f"      n = {m:6d}   {t_m:8.3f} s   {1e3 * t_m / m:7.3f} ms/site", flush=True)
         p = np.polyfit(np.log(sizes), np.log(times), 1)[0] if len(sizes) > 1 else float("nan")
