@@ -178,3 +178,78 @@ def test_on_iteration_sees_every_iteration():
 def test_bad_settings_are_named(bad, message):
     with pytest.raises(ValueError, match=message):
         OptimizerSettings(**bad)
+
+
+def two_wells(z):
+    """Residuals ``(4 (x - 0.2)(x - 0.8), 0.5 (x - 0.8), y - 0.5)``: a local minimum near x = 0.2 (objective
+    ~0.09) and the global one, 0, at (0.8, 0.5); the barrier between them is near x = 0.5."""
+    x, y = z
+    r = np.array([4.0 * (x - 0.2) * (x - 0.8), 0.5 * (x - 0.8), y - 0.5])
+    J = np.array([[4.0 * (2.0 * x - 1.0), 0.0], [0.5, 0.0], [0.0, 1.0]])
+    return Evaluation(float(r @ r), 2.0 * r @ J, r, J)
+
+
+def test_hops_leave_a_local_minimum_and_keep_the_best():
+    plain = run(two_wells, z0=(0.1, 0.1), max_iterations=200)
+    assert plain.stop_reason in ("converged", "no_progress") and plain.z[0] < 0.5  # stuck in the near well
+    assert plain.best_objective == plain.objective and np.array_equal(plain.best_z, plain.z)
+    hopped = run(two_wells, z0=(0.1, 0.1), max_iterations=400, hops=10, hop_size=1.0, objective_tolerance=1e-10)
+    steps = [h["step"] for h in hopped.history]
+    assert 1 <= steps.count("hop") == hopped.hops <= 10
+    np.testing.assert_allclose(hopped.best_z, [0.8, 0.5], atol=1e-4)
+    assert hopped.best_objective < 1e-3 * plain.objective
+    # the best is the lowest point ever visited, and the history's objectives are the current points'
+    assert hopped.best_objective == min(h["objective"] for h in hopped.history)
+    assert hopped.best_objective == pytest.approx(two_wells(hopped.best_z).objective)
+    initial = OptimizerSettings().initial_move
+    assert all(h["moves"] == {"gn": initial, "mma": initial} for h in hopped.history if h["step"] == "hop")
+
+
+def test_hops_are_bounded_land_near_the_best_and_the_run_stops_after_the_last():
+    seen = []  # (step, z, best_z) after every iteration
+    state = optimize(Evaluator(two_wells), np.array([0.1, 0.1]),
+                     OptimizerSettings(max_iterations=1000, hops=3, hop_size=0.05),
+                     on_iteration=lambda s: seen.append((s.history[-1]["step"], s.z.copy(), s.best_z.copy())))
+    assert state.hops == 3 and state.stop_reason in ("converged", "no_progress")
+    hops = [i for i, (step, _, _) in enumerate(seen) if step == "hop"]
+    assert len(hops) == 3
+    for i in hops:
+        jump = seen[i][1] - seen[i - 1][2]
+        assert 0 < np.max(np.abs(jump)) <= 0.05
+
+
+def test_stop_and_resume_across_hops_gives_the_same_continuation():
+    settings = OptimizerSettings(max_iterations=80, hops=4, hop_size=0.5, hop_seed=3)
+    straight = optimize(Evaluator(two_wells), np.array([0.1, 0.1]), settings)
+    first_hop = next(h["iteration"] for h in straight.history if h["step"] == "hop")
+    seen = []
+    stopped = optimize(Evaluator(two_wells, lambda: len(seen) > first_hop + 2), np.array([0.1, 0.1]), settings,
+                       on_iteration=lambda s: seen.append(s.iteration))
+    assert stopped.stop_reason == "stopped" and stopped.hops >= 1
+    saved = json.loads(json.dumps(stopped.to_dict()))
+    resumed = optimize(Evaluator(two_wells), settings=settings, state=OptimizerState.from_dict(saved))
+    assert [(h["step"], h["objective"]) for h in resumed.history] == [(h["step"], h["objective"])
+                                                                        for h in straight.history]
+    np.testing.assert_array_equal(resumed.best_z, straight.best_z)
+    assert resumed.hops == straight.hops
+
+
+def test_a_checkpoint_without_best_point_resumes_at_its_current_point():
+    state = run(rosenbrock, max_iterations=2)
+    old = {k: v for k, v in json.loads(json.dumps(state.to_dict())).items()
+           if k not in ("best_z", "best_objective", "hops")}
+    restored = OptimizerState.from_dict(old)
+    np.testing.assert_array_equal(restored.best_z, state.z)
+    assert (restored.best_objective, restored.hops) == (state.objective, 0)
+
+
+@pytest.mark.parametrize("bad, message", [
+    ({"hops": -1}, "optimizer.hops"),
+    ({"hops": 1.5}, "optimizer.hops"),
+    ({"hop_seed": True}, "optimizer.hop_seed"),
+    ({"hop_size": 0.0}, "optimizer.hop_size"),
+    ({"hop_size": 1.5}, "optimizer.hop_size"),
+])
+def test_bad_hop_settings_are_named(bad, message):
+    with pytest.raises(ValueError, match=message):
+        OptimizerSettings(**bad)

@@ -6,6 +6,7 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from starvoronoi.design import load_config, run_optimization, validate_config
@@ -108,6 +109,71 @@ def test_resume_can_extend_the_iteration_limit(finished, tmp_path):
                                 out, resume=True)
     assert extended["iterations"] == 4
     assert extended["history"][:4] == result["history"]
+
+
+MULTI = with_changes(SMALL, optimizer={"max_iterations": 2, "starts": 3})
+"""Three starts (seeds 3, 4, 5) of two iterations."""
+
+
+@pytest.fixture(scope="module")
+def multi(tmp_path_factory):
+    out = tmp_path_factory.mktemp("multi")
+    messages = []
+    return out, run_optimization(MULTI, out, progress=lambda i, f, m: messages.append(m)), messages
+
+
+def test_multi_start_runs_each_seed_and_keeps_the_best(multi):
+    out, result, messages = multi
+    starts = result["starts"]
+    assert [s["seed"] for s in starts] == [3, 4, 5] and [s["start"] for s in starts] == [0, 1, 2]
+    singles = [json.loads((out / f"start_{k}" / "result.json").read_text()) for k in range(3)]
+    for summary, single in zip(starts, singles, strict=True):
+        assert single["config"]["cell"]["seed"] == summary["seed"] and single["iterations"] == 2
+        assert summary["objective"] == {"initial": single["objective"]["initial"],
+                                        "final": single["objective"]["final"]}
+        assert summary["poisson_ratios"] == single["properties"]["final"]["poisson_ratios"]
+    finals = [single["objective"]["final"] for single in singles]
+    assert len(set(finals)) == 3  # the seeds give different designs
+    best = int(np.argmin(finals))
+    assert result["best_start"] == best
+    assert result["parameters"] == singles[best]["parameters"] and result["history"] == singles[best]["history"]
+    assert result["config"]["optimizer"]["starts"] == 3
+    assert result["total_seconds"] == pytest.approx(sum(single["seconds"] for single in singles))
+    assert json.loads((out / "result.json").read_text()) == result
+    assert (out / "final.obj").read_bytes() == (out / f"start_{best}" / "final.obj").read_bytes()
+    assert sum(m.startswith("start 2/3 (seed 4): ") for m in messages) == 3  # its start and two iterations
+
+
+def test_multi_start_stop_and_resume_continue_like_one_run(multi, tmp_path):
+    """Stopped (as by a kill) in the second start: the resume keeps the first, continues the second from its
+    checkpoint and runs the third; everything as in the uninterrupted run."""
+    _, straight, _ = multi
+    seen = []
+    stopped = run_optimization(MULTI, tmp_path, progress=lambda i, f, m: seen.append(m),
+                               should_stop=lambda: len(seen) > 4)
+    assert stopped["status"] == "stopped" and [s["status"] for s in stopped["starts"]] == ["finished", "stopped"]
+    first = (tmp_path / "start_0" / "result.json").read_text()
+    resumed = run_optimization(MULTI, tmp_path, resume=True)
+    assert (tmp_path / "start_0" / "result.json").read_text() == first  # not run again
+    assert resumed["best_start"] == straight["best_start"]
+    for a, b in zip(resumed["starts"], straight["starts"], strict=True):
+        assert {k: v for k, v in a.items() if k != "seconds"} == {k: v for k, v in b.items() if k != "seconds"}
+    assert resumed["z"] == straight["z"] and resumed["parameters"] == straight["parameters"]
+    assert [h["objective"] for h in resumed["history"]] == [h["objective"] for h in straight["history"]]
+    with pytest.raises(ValueError, match="already holds a run"):
+        run_optimization(MULTI, tmp_path)
+
+
+def test_multi_start_configuration_errors(tmp_path, finished):
+    with pytest.raises(ValueError, match="optimizer.starts"):
+        validate_config(with_changes(SMALL, optimizer={"starts": 0}))
+    fixed = with_changes(SMALL, cell={"sites": [[0.0, 0.0, 0.0], [0.005, 0.005, 0.005]], "euler": [[0.0] * 3] * 2},
+                         optimizer={"starts": 2})
+    with pytest.raises(ValueError, match="optimizer.starts > 1 needs a random initial design"):
+        validate_config(fixed)
+    single_run, _, _ = finished
+    with pytest.raises(ValueError, match="single-start run"):
+        run_optimization(MULTI, single_run, resume=True)
 
 
 def test_profile_and_stress_strain_runs_write_their_plots(tmp_path):

@@ -33,7 +33,8 @@ A configuration has these tables (every key optional but ``objective.type``; def
 
     [objective]                 # type = "profile" | "stress_strain" | "auxetic_l1" | "auxetic_l2" (objectives.py)
 
-    [optimizer]                 # OptimizerSettings (optimize.py)
+    [optimizer]                 # OptimizerSettings (optimize.py), and:
+    starts = 1                  # independent runs from seeds cell.seed, cell.seed + 1, ...; the best is kept (run.py)
 
     [newton]
     tolerance = 1e-9            # NewtonOptions.tolerance
@@ -66,7 +67,8 @@ DEFAULTS = {
     "material": {"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4},
     "parameters": {"sites": True, "euler": True, "radii": True, "site_move": 0.5, "euler_move": math.pi,
                    "radius_bounds": [0.5, 2.0]},
-    "optimizer": {name: getattr(OptimizerSettings(), name) for name in OptimizerSettings.__dataclass_fields__},
+    "optimizer": {**{name: getattr(OptimizerSettings(), name) for name in OptimizerSettings.__dataclass_fields__},
+                  "starts": 1},
     "newton": {"tolerance": NewtonOptions().tolerance, "max_iterations": NewtonOptions().max_iterations},
     "output": {"tiling": 2, "surface_model": "", "surface_resolution": 8, "plots": True},
 }
@@ -196,6 +198,13 @@ def build(config):
         raise ValueError(f'output.surface_model must be "", "linear" or "nonlinear", got {output["surface_model"]!r}')
     if output["tiling"] < 1 or output["surface_resolution"] < 2:
         raise ValueError("output.tiling must be >= 1 and output.surface_resolution >= 2")
+    optimizer = dict(config["optimizer"])
+    starts = optimizer.pop("starts")
+    if starts < 1:
+        raise ValueError(f"optimizer.starts must be at least 1, got {starts}")
+    if starts > 1 and (cell["lattice"] or isinstance(cell["sites"], list)) and cell["euler"]:
+        raise ValueError("optimizer.starts > 1 needs a random initial design (random sites or rotations): with "
+                         "given sites and cell.euler every seed starts from the same design")
     newton = config["newton"]
     if not (newton["tolerance"] > 0 and newton["max_iterations"] >= 1):
         raise ValueError("newton.tolerance must be positive and newton.max_iterations at least 1")
@@ -205,5 +214,5 @@ def build(config):
         "material": Material(**config["material"]),
         "mesh": mesh_settings,
         "newton": NewtonOptions(tolerance=newton["tolerance"], max_iterations=newton["max_iterations"]),
-        "optimizer": OptimizerSettings(**config["optimizer"]),
+        "optimizer": OptimizerSettings(**optimizer),
     }

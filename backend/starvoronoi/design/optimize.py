@@ -15,15 +15,26 @@ One *iteration* is one step of the current kind, tried inside that kind's trust 
   exact.
 
 Iterations alternate GN and MMA as in the paper; a GN step that fails falls back to MMA in the same
-iteration. A step is accepted only if it lowers the objective, so the current design is always the best one
-found. Each kind keeps its own trust box (a rough landscape can defeat one kind at a scale where the other
+iteration. A step is accepted only if it lowers the objective. Each kind keeps its own trust box (a rough landscape can defeat one kind at a scale where the other
 still works): an accepted step grows it by 1.5 (up to ``max_move``), a rejected one halves it. Evaluations
 that fail (no valid shell, a mechanism, a stretch test that does not converge, see :class:`EvaluationError`)
 count as rejected points.
 
+Hops (basin hopping)
+--------------------
+The rebuilt shell makes the objective piecewise smooth: it jumps where the mesh changes combinatorics, and
+both kinds of step stall at such a wall although the gradient of the current piece still points downhill.
+With ``hops > 0`` a stall (``converged`` or ``no_progress``) is not the end: the next iteration (step
+``"hop"``) jumps from the best design found so far to a point drawn uniformly within ``hop_size`` of it in
+every variable (clipped to the box; up to ``lm_tries`` draws until one can be evaluated), resets the trust
+boxes and the damping, and descent continues from there, ``hops`` times at most. The draws come from
+``numpy.random.default_rng((hop_seed, hop))``, so a run and its resumed continuation hop identically. The
+best design (``state.best_z``) is kept throughout; without hops it is the current one.
+
 Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
-``converged`` (relative decrease below ``relative_tolerance`` over the last ``patience`` iterations);
-``no_progress`` (every trust box in use shrank below ``min_move``); ``stopped`` (``should_stop()`` returned True).
+``converged`` (relative decrease below ``relative_tolerance`` over the last ``patience`` iterations since the
+start or the last hop); ``no_progress`` (every trust box in use shrank below ``min_move``); ``stopped``
+(``should_stop()`` returned True).
 """
 
 import time
@@ -55,6 +66,9 @@ class OptimizerSettings:
     objective_tolerance: float = 0.0
     relative_tolerance: float = 1e-4
     patience: int = 6
+    hops: int = 0
+    hop_size: float = 0.1
+    hop_seed: int = 0
 
     def __post_init__(self):
         if self.algorithm not in ALGORITHMS:
@@ -63,6 +77,12 @@ class OptimizerSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "max_iterations" else 1):
                 raise ValueError(f"optimizer.{name} must be a positive integer, got {value!r}")
+        for name in ("hops", "hop_seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"optimizer.{name} must be a non-negative integer, got {value!r}")
+        if isinstance(self.hop_size, bool) or not 0 < self.hop_size <= 1:
+            raise ValueError(f"optimizer.hop_size must be in (0, 1] (unit box), got {self.hop_size!r}")
         if not 0 < self.min_move <= self.initial_move <= self.max_move <= 1:
             raise ValueError("optimizer moves must satisfy 0 < min_move <= initial_move <= max_move <= 1, got "
                              f"{self.min_move}, {self.initial_move}, {self.max_move}")
@@ -103,9 +123,15 @@ class OptimizerState:
     Attributes
     ----------
     z : (n,) float array
-        Current (= best) point.
+        Current point.
     objective : float
         Its objective.
+    best_z : (n,) float array
+        The best point found (the current one until a hop moves away from it).
+    best_objective : float
+        Its objective.
+    hops : int
+        Hops made (module notes).
     iteration : int
         Completed iterations.
     moves : dict
@@ -118,7 +144,7 @@ class OptimizerState:
         Objective evaluations so far.
     history : list of dict
         One record per iteration (plus the start): ``iteration, objective, step, accepted, moves,
-        evaluations, seconds``.
+        evaluations, seconds`` (``objective`` is the current point's).
     stop_reason : str or None
     """
 
@@ -131,17 +157,30 @@ class OptimizerState:
     evaluations: int = 0
     history: list = field(default_factory=list)
     stop_reason: str = None
+    best_z: np.ndarray = None
+    best_objective: float = None
+    hops: int = 0
+
+    def __post_init__(self):
+        self.z = np.array(self.z, dtype=float)
+        self.best_z = self.z.copy() if self.best_z is None else np.array(self.best_z, dtype=float)
+        if self.best_objective is None:
+            self.best_objective = self.objective
+
+    def keep_if_best(self):
+        """Record the current point as the best if it is."""
+        if self.objective < self.best_objective:
+            self.best_z, self.best_objective = self.z.copy(), self.objective
 
     def to_dict(self):
         out = asdict(self)
         out["z"] = self.z.tolist()
+        out["best_z"] = self.best_z.tolist()
         return out
 
     @classmethod
     def from_dict(cls, data):
-        data = dict(data)
-        data["z"] = np.array(data["z"], dtype=float)
-        return cls(**data)
+        return cls(**data)  # checkpoints written before hops existed lack the best_* keys: the current point
 
 
 class Stop(Exception):
@@ -264,11 +303,40 @@ def mma_step(evaluate, state, settings):
     return best[0], best[1]
 
 
+def hop(evaluate, state, settings):
+    """Jump from the best point to a seeded random one near it (module notes); True if one was evaluated."""
+    rng = np.random.default_rng((settings.hop_seed, state.hops))
+    state.hops += 1
+    state.moves = {kind: settings.initial_move for kind in _kinds(settings)}
+    state.damping = settings.damping
+    state.next_step = "gn" if settings.gauss_newton else "mma"
+    for _ in range(settings.lm_tries):
+        trial = np.clip(state.best_z + rng.uniform(-settings.hop_size, settings.hop_size, len(state.z)), 0.0, 1.0)
+        evaluation = evaluate(trial)
+        if evaluation is not None:
+            state.z, state.objective = trial, evaluation.objective
+            return True
+    return False
+
+
+def _record(evaluator, state, settings, kind, accepted, t0, before):
+    state.iteration += 1
+    state.evaluations += evaluator.count - before
+    state.keep_if_best()
+    state.history.append({"iteration": state.iteration, "objective": state.objective, "step": kind,
+                          "accepted": accepted, "moves": dict(state.moves), "evaluations": evaluator.count - before,
+                          "seconds": time.perf_counter() - t0})
+    decide(state, settings)
+
+
 def iterate(evaluator, state, settings):
     """One iteration in place (module notes); returns the state."""
     t0 = time.perf_counter()
     before = evaluator.count
     kind = state.next_step
+    if kind == "hop":
+        _record(evaluator, state, settings, "hop", hop(evaluator, state, settings), t0, before)
+        return state
     steps = {"gn": gauss_newton_step, "mma": mma_step}
     outcome = None
     tried = ("gn", "mma") if kind == "gn" else ("mma",)  # a failed Gauss-Newton step falls back to MMA
@@ -280,27 +348,35 @@ def iterate(evaluator, state, settings):
             state.z, state.objective = outcome
             break
     kind = "+".join(tried[:tried.index(step) + 1])  # the kinds actually tried
-    accepted = outcome is not None
-    state.iteration += 1
-    state.evaluations += evaluator.count - before
     if settings.gauss_newton:
         state.next_step = "mma" if state.next_step == "gn" else "gn"
-    state.history.append({"iteration": state.iteration, "objective": state.objective, "step": kind,
-                          "accepted": accepted, "moves": dict(state.moves), "evaluations": evaluator.count - before,
-                          "seconds": time.perf_counter() - t0})
-    state.stop_reason = stop_reason(state, settings)
+    _record(evaluator, state, settings, kind, outcome is not None, t0, before)
     return state
+
+
+STALLS = ("converged", "no_progress")
+"""Stop reasons that a hop overrides while hops remain."""
+
+
+def decide(state, settings):
+    """Set ``state.stop_reason`` after an iteration, or schedule a hop instead of stopping at a stall."""
+    state.stop_reason = stop_reason(state, settings)
+    if state.stop_reason in STALLS and state.hops < settings.hops:
+        state.stop_reason, state.next_step = None, "hop"
 
 
 def stop_reason(state, settings):
     """Why to stop after the last iteration, or None (module notes)."""
-    if state.objective <= settings.objective_tolerance:
+    if state.best_objective <= settings.objective_tolerance:
         return "objective_tolerance"
     if state.iteration >= settings.max_iterations:
         return "max_iterations"
+    if state.next_step == "hop" and state.hops < settings.hops:
+        return None  # a hop is due (scheduled before a resume that may have raised max_iterations)
     if max(state.moves.values()) < settings.min_move:
         return "no_progress"
-    past = [h["objective"] for h in state.history]
+    since = max([i for i, h in enumerate(state.history) if h["step"] == "hop"], default=0)
+    past = [h["objective"] for h in state.history[since:]]
     if len(past) > settings.patience:
         old = past[-1 - settings.patience]
         if old - state.objective <= settings.relative_tolerance * abs(old):
@@ -328,12 +404,13 @@ def optimize(evaluator, z0=None, settings=OptimizerSettings(), state=None, on_it
     Returns
     -------
     OptimizerState
+        Its ``best_z`` and ``best_objective`` are the result.
     """
     if state is None:
         state = start(evaluator, z0, settings)
         if on_iteration is not None:
             on_iteration(state)
-    state.stop_reason = stop_reason(state, settings)
+    decide(state, settings)
     while state.stop_reason is None:
         snapshot = OptimizerState.from_dict(state.to_dict())
         try:

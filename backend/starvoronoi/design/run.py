@@ -14,10 +14,19 @@ A killed run resumes from its checkpoint (``resume=True``) and loses at most the
 optimizer's state is all in the checkpoint and every evaluation is deterministic, so the continuation is the
 one the uninterrupted run would have taken. A stopped run (``should_stop``) writes ``result.json`` with status
 ``"stopped"``, the best design and its meshes, without the extra measurements.
+
+Multi-start (``optimizer.starts = N > 1``): ``N`` complete runs from the initial designs of seeds
+``cell.seed, cell.seed + 1, ...``, one after the other, each in its own ``DIR/start_k/`` with the files above.
+``DIR/result.json`` is then the best start's result (lowest final objective; its files are copied to ``DIR``)
+with ``best_start``, ``starts`` (a summary of every start) and ``total_seconds``; a stopped one's is the
+interrupted start's. A resumed multi-start run reuses the finished starts (re-running one only if its
+configuration changed, e.g. a raised ``max_iterations``) and continues the interrupted one from its checkpoint.
 """
 
+import copy
 import json
 import os
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -99,12 +108,13 @@ def progress_message(state):
         return f"start: objective {state.objective:.6g} ({last['seconds']:.1f} s)"
     verdict = "accepted" if last["accepted"] else "rejected"
     moves = ", ".join(f"{kind} {move:.3g}" for kind, move in last["moves"].items())
-    return (f"iteration {state.iteration}: objective {state.objective:.6g} ({last['step']} {verdict}; moves "
+    best = f", best {state.best_objective:.6g} (hop {state.hops})" if state.hops else ""
+    return (f"iteration {state.iteration}: objective {state.objective:.6g}{best} ({last['step']} {verdict}; moves "
             f"{moves}; {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
 
 
 def run_optimization(config, out_dir, resume=False, progress=None, should_stop=None):
-    """Run (or resume) a design optimization job.
+    """Run (or resume) a design optimization job (several, for ``optimizer.starts > 1``: module notes).
 
     Parameters
     ----------
@@ -116,7 +126,8 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
         Continue from ``out_dir/checkpoint.json`` (a fresh start if there is none). Without it, an existing
         checkpoint is an error, so a finished run is never overwritten by accident.
     progress : callable, optional
-        ``progress(iteration, objective, message)``, once per iteration (iteration 0 is the start).
+        ``progress(iteration, objective, message)``, once per iteration (iteration 0 is the start; with
+        several starts, the iterations of each, the message naming the start).
     should_stop : callable, optional
         ``should_stop() -> bool``, polled every iteration and before every evaluation; True stops cleanly
         (the checkpoint keeps the last completed iteration, ``result.json`` is written).
@@ -135,6 +146,60 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
         If the initial design cannot be evaluated.
     """
     config = validate_config(config) if isinstance(config, dict) else load_config(config)
+    if config["optimizer"]["starts"] > 1:
+        return _run_starts(config, Path(out_dir), resume, progress, should_stop)
+    return _run_one(config, out_dir, resume, progress, should_stop)
+
+
+def start_config(config, k):
+    """The single-start configuration of start ``k`` of a multi-start one: seed ``cell.seed + k``."""
+    single = copy.deepcopy(config)
+    single["cell"]["seed"] = config["cell"]["seed"] + k
+    single["optimizer"]["starts"] = 1
+    return single
+
+
+def start_summary(k, config, result):
+    """One start's line in a multi-start ``result.json``."""
+    summary = {"start": k, "seed": config["cell"]["seed"], "directory": f"start_{k}", "status": result["status"],
+               "stop_reason": result["stop_reason"], "iterations": result.get("iterations", 0),
+               "seconds": result.get("seconds", 0.0)}
+    if "objective" in result:
+        summary["objective"] = {"initial": result["objective"]["initial"], "final": result["objective"]["final"]}
+    if "properties" in result:
+        summary["poisson_ratios"] = result["properties"]["final"]["poisson_ratios"]
+    return summary
+
+
+def _run_starts(config, out, resume, progress, should_stop):
+    if (out / "checkpoint.json").exists():
+        raise ValueError(f"{out} holds a single-start run (checkpoint.json): choose another directory")
+    out.mkdir(parents=True, exist_ok=True)
+    results, summaries = [], []
+    for k in range(config["optimizer"]["starts"]):
+        single = start_config(config, k)
+        directory = out / f"start_{k}"
+        done = directory / "result.json"
+        result = json.loads(done.read_text()) if resume and done.exists() else None
+        if result is None or result["status"] != "finished" or result["config"] != single:
+            tag = f"start {k + 1}/{config['optimizer']['starts']} (seed {single['cell']['seed']}): "
+            result = _run_one(single, directory, resume, progress and (lambda i, f, m: progress(i, f, tag + m)),
+                              should_stop)
+        results.append(result)
+        summaries.append(start_summary(k, single, result))
+        if result["status"] == "stopped":
+            break
+    finished = [k for k, r in enumerate(results) if r["status"] == "finished"]
+    best = min(finished, key=lambda k: results[k]["objective"]["final"]) if len(finished) == len(results) else -1
+    combined = {**results[best], "config": config, "best_start": summaries[best]["start"], "starts": summaries,
+                "total_seconds": float(sum(s["seconds"] for s in summaries))}
+    for name in combined.get("files", {}).values():
+        shutil.copyfile(out / summaries[best]["directory"] / name, out / name)
+    write_json(out / "result.json", combined)
+    return combined
+
+
+def _run_one(config, out_dir, resume, progress, should_stop):
     parts = build(config)
     problem = DesignProblem(parts["space"], parts["objective"], parts["material"], parts["mesh"], parts["newton"])
     out = Path(out_dir)
@@ -174,7 +239,7 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
 def finish(problem, config, state, out):
     """Meshes, measurements and plots of the initial and best designs; the result dictionary."""
     space = problem.space
-    designs = {"initial": space.from_unit(space.to_unit(space.initial)), "final": space.from_unit(state.z)}
+    designs = {"initial": space.from_unit(space.to_unit(space.initial)), "final": space.from_unit(state.best_z)}
     k = config["output"]["tiling"]
     files = {}
     for label, design in designs.items():
@@ -188,13 +253,14 @@ def finish(problem, config, state, out):
         "stop_reason": state.stop_reason,
         "name": config["name"],
         "objective": {"type": problem.objective.name, **problem.objective.settings,
-                      "initial": history[0]["objective"], "final": state.objective},
+                      "initial": history[0]["objective"], "final": state.best_objective},
         "iterations": state.iteration,
         "evaluations": state.evaluations,
         "seconds": float(sum(h["seconds"] for h in history)),
         "history": history,
         "parameters": {label: design.to_dict() for label, design in designs.items()},
-        "z": state.z.tolist(),
+        "z": state.best_z.tolist(),
+        "hops": state.hops,
         "files": files,
         "config": config,
         "code_version": code_version(),
