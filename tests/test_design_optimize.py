@@ -196,6 +196,10 @@ def test_hops_leave_a_local_minimum_and_keep_the_best():
     hopped = run(two_wells, z0=(0.1, 0.1), max_iterations=400, hops=10, hop_size=1.0, objective_tolerance=1e-10)
     steps = [h["step"] for h in hopped.history]
     assert 1 <= steps.count("hop") == hopped.hops <= 10
+    # up to the stall the two runs are the same run: a hop only replaces the stop
+    first_hop = steps.index("hop")
+    assert hopped.history[:first_hop] == [{**h, "seconds": hopped.history[i]["seconds"]}
+                                          for i, h in enumerate(plain.history)]
     np.testing.assert_allclose(hopped.best_z, [0.8, 0.5], atol=1e-4)
     assert hopped.best_objective < 1e-3 * plain.objective
     # the best is the lowest point ever visited, and the history's objectives are the current points'
