@@ -494,7 +494,7 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
     return out[:m], out_group[:m], handled & present
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
     """Split every half-edge at the vertices of its own group lying strictly inside it (within ``tol``).
 
@@ -541,7 +541,7 @@ def split_edges_within_groups(pos, he_from, he_to, he_group, tol):
     return out_from[:m].copy(), out_to[:m].copy(), out_group[:m].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def surplus_half_edges(he_from, he_to, he_group):
     """Which half-edges remain when, within each group, opposite half-edges cancel one for one (the edges
     the group's polygons share); of several equal half-edges, the first ones in input order remain.

@@ -127,8 +127,12 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
     for face_plane in region[2]:
         if face_plane <= -2:
             bounding[-face_plane - 2] = True
-    rest = poly
+    last = -1
     for c in range(n):
+        if bounding[c]:
+            last = c
+    rest = poly
+    for c in range(last + 1):
         if not bounding[c]:
             continue
         st, part = clip(rest, normals[c], offsets[c], plane_ids[c], tol, workspace)
@@ -139,6 +143,8 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
             out_cone.append(f)
             out_q.append(resume_q)
             out_h.append(resume_h)
+        if c == last:
+            break  # what is left is R's part of the piece: removed
         st, rest = clip(rest, inward[c], -offsets[c], plane_ids[c], tol, workspace)
         if st < 0:
             return -1

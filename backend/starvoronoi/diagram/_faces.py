@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from ._planes import plane_of
-from ._polytope import _find_face_with_edge, face_normal
+from ._polytope import face_normal
 
 KIND_INTERFACE = 0
 KIND_BOUNDARY = 1
@@ -43,8 +43,19 @@ def piece_faces(pieces, piece_cone, tol):
     normals = np.empty((n_faces, 3))
     row = 0
     nf = 0
+    # the face left of each directed edge u -> w of a piece, as a dense table over its vertex pairs
+    edge_face = np.empty(0, dtype=np.int64)
     for p in range(len(pieces)):
         pos, vplanes, fplane, fstart, fverts = pieces[p]
+        nv = pos.shape[0]
+        if nv * nv > edge_face.shape[0]:
+            edge_face = np.empty(2 * nv * nv, dtype=np.int64)
+        for k in range(nv * nv):
+            edge_face[k] = -1
+        for face in range(fplane.shape[0]):
+            s, e = fstart[face], fstart[face + 1]
+            for k in range(s, e):
+                edge_face[fverts[k] * nv + fverts[k + 1 if k + 1 < e else s]] = face
         for face in range(fplane.shape[0]):
             n = face_normal(pos, fstart, fverts, face)
             length = np.sqrt(np.sum(n ** 2))
@@ -55,9 +66,11 @@ def piece_faces(pieces, piece_cone, tol):
             for k in range(m):
                 u = fverts[s + k]
                 w = fverts[s + (k + 1) % m]
-                pts[row] = pos[u]
-                vpl[row] = vplanes[u]
-                other = _find_face_with_edge(fstart, fverts, w, u)
+                for d in range(3):
+                    pts[row, d] = pos[u, d]
+                    vpl[row, d] = vplanes[u, d]
+                # the reverse edge belongs to the neighbouring face (a closed polytope has one)
+                other = edge_face[w * nv + u]
                 epl[row] = fplane[other] if other >= 0 else fplane[face]
                 row += 1
             face_plane[nf] = fplane[face]
@@ -67,6 +80,237 @@ def piece_faces(pieces, piece_cone, tol):
             start[nf] = row
     return (start[:nf + 1].copy(), pts[:row].copy(), vpl[:row].copy(), epl[:row].copy(),
             face_plane[:nf].copy(), face_cone[:nf].copy(), normals[:nf].copy())
+
+
+# Coverage is decided on at most this many convex fragments of a face, of at most this many vertices
+# each; a face needing more is kept (matching it is always correct, only slower).
+_MAX_FRAGMENTS = 64
+_MAX_FRAGMENT_VERTICES = 64
+
+
+@njit(cache=True, inline="always")
+def _cut_fragment(src, m, ax, ay, bx, by, orient, tol, keep_left, dst):
+    """The part of a 2D convex polygon (first ``m`` rows of ``src``) on the left of the line ``a -> b``
+    (``keep_left``) or on its right, the sides swapped if ``orient < 0``, written into ``dst``. Points within
+    ``tol`` of the line count as on it. Returns the vertex count (0 if nothing lies beyond ``tol`` on the
+    kept side)."""
+    length = np.sqrt((bx - ax) ** 2 + (by - ay) ** 2)
+    sign = orient / length if keep_left else -orient / length
+    n = 0
+    beyond = False
+    for k in range(m):
+        nxt = k + 1 if k + 1 < m else 0
+        sp = sign * ((bx - ax) * (src[k, 1] - ay) - (by - ay) * (src[k, 0] - ax))
+        sq = sign * ((bx - ax) * (src[nxt, 1] - ay) - (by - ay) * (src[nxt, 0] - ax))
+        beyond = beyond or sp > tol
+        if sp >= -tol:
+            dst[n, 0], dst[n, 1] = src[k, 0], src[k, 1]
+            n += 1
+        if (sp > tol and sq < -tol) or (sp < -tol and sq > tol):
+            t = sp / (sp - sq)
+            dst[n, 0] = src[k, 0] + t * (src[nxt, 0] - src[k, 0])
+            dst[n, 1] = src[k, 1] + t * (src[nxt, 1] - src[k, 1])
+            n += 1
+    return n if beyond and n >= 3 else 0
+
+
+@njit(cache=True, inline="always")
+def _reversed_twin(pts, sa, sb, m, tol):
+    """Whether the polygons of ``m`` rows at ``sa`` and ``sb`` have the same vertices in reverse order."""
+    for shift in range(m):
+        if abs(pts[sb + shift, 0] - pts[sa, 0]) <= tol and abs(pts[sb + shift, 1] - pts[sa, 1]) <= tol \
+                and abs(pts[sb + shift, 2] - pts[sa, 2]) <= tol:
+            for k in range(1, m):
+                r = sb + (shift - k) % m
+                for d in range(3):
+                    if abs(pts[r, d] - pts[sa + k, d]) > tol:
+                        return False
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _outside_some_edge(p, m, q, mq, orient, tol):
+    """Whether no point of polygon ``q`` lies more than ``tol`` inside some edge line of polygon ``p``
+    (``orient > 0``: ``p`` counter-clockwise, inside on the left)."""
+    for e in range(m):
+        nxt = e + 1 if e + 1 < m else 0
+        ex, ey = p[nxt, 0] - p[e, 0], p[nxt, 1] - p[e, 1]
+        length = np.sqrt(ex * ex + ey * ey)
+        if length == 0.0:
+            continue
+        inside = False
+        for k in range(mq):
+            if orient * (ex * (q[k, 1] - p[e, 1]) - ey * (q[k, 0] - p[e, 0])) > tol * length:
+                inside = True
+                break
+        if not inside:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _separated(frag, m, other, mb, orient, tol):
+    """Whether two convex polygons overlap by no more than ``tol`` (separating-axis test on the edges of
+    both; ``other`` counter-clockwise if ``orient > 0``, ``frag`` of either orientation)."""
+    twice_area = 0.0
+    for k in range(m):
+        nxt = k + 1 if k + 1 < m else 0
+        twice_area += frag[k, 0] * frag[nxt, 1] - frag[nxt, 0] * frag[k, 1]
+    return _outside_some_edge(other, mb, frag, m, orient, tol) or \
+        _outside_some_edge(frag, m, other, mb, 1.0 if twice_area > 0.0 else -1.0, tol)
+
+
+@njit(cache=True, inline="always")
+def _subtract_polygon(frags, counts, n_frags, other, mb, orient, tol, out, out_counts, scratch):
+    """Remove the convex polygon ``other`` (``mb`` rows, counter-clockwise if ``orient > 0``) from each of
+    the convex fragments ``frags[:n_frags]``; what is left, cut into convex fragments, goes to ``out``.
+    Returns the number of fragments left, or -1 if they would exceed the buffers."""
+    n_out = 0
+    for r in range(n_frags):
+        m = counts[r]
+        if n_out == out.shape[0]:
+            return -1
+        if _separated(frags[r], m, other, mb, orient, tol):
+            # cutting along the other polygon's edges would only split this fragment
+            out[n_out, :m] = frags[r, :m]
+            out_counts[n_out] = m
+            n_out += 1
+            continue
+        for k in range(m):
+            scratch[0, k, 0], scratch[0, k, 1] = frags[r, k, 0], frags[r, k, 1]
+        slot = 0
+        for e in range(mb):
+            nxt = e + 1 if e + 1 < mb else 0
+            if n_out == out.shape[0] or m + 1 > out.shape[1]:
+                return -1
+            outside = _cut_fragment(scratch[slot], m, other[e, 0], other[e, 1], other[nxt, 0], other[nxt, 1],
+                                    orient, tol, False, out[n_out])
+            if outside > 0:
+                out_counts[n_out] = outside
+                n_out += 1
+            m = _cut_fragment(scratch[slot], m, other[e, 0], other[e, 1], other[nxt, 0], other[nxt, 1],
+                              orient, tol, True, scratch[1 - slot])
+            slot = 1 - slot
+            if m == 0:
+                break  # the rest lies outside this edge: it was kept whole as the outside part
+        # what is still left lies inside every edge: inside the other polygon, removed
+    return n_out
+
+
+@njit(cache=True, nogil=True)
+def covered_faces(start, pts, face_plane, normal, tol):
+    """Faces of one cell that its other faces cover from the other side (same plane id, facing the other
+    way), as a boolean mask.
+
+    Such a face has the cell on both sides, so no face of another cell or of the domain overlaps it and
+    matching it could only give internal polygons: it can be left out of the global matching. Most piece
+    faces are of this kind (the cuts between a cell's own pieces), so this shrinks the global data
+    severalfold. The covering faces are subtracted from the face, in the plane of its dominant axis, as
+    the clipping does in 3D: a remainder within ``tol`` of a cut line (a sliver no clip resolves) is
+    empty, a remainder of any other size keeps the face.
+    """
+    nf = face_plane.shape[0]
+    covered = np.zeros(nf, dtype=np.bool_)
+    if nf < 2:
+        return covered
+    max_m = 0
+    lo = np.empty((nf, 3))
+    hi = np.empty((nf, 3))
+    for f in range(nf):
+        max_m = max(max_m, start[f + 1] - start[f])
+        for d in range(3):
+            lo[f, d] = pts[start[f], d]
+            hi[f, d] = pts[start[f], d]
+            for k in range(start[f] + 1, start[f + 1]):
+                lo[f, d] = min(lo[f, d], pts[k, d])
+                hi[f, d] = max(hi[f, d], pts[k, d])
+    if max_m > _MAX_FRAGMENT_VERTICES:
+        return covered
+    frags = np.empty((2, _MAX_FRAGMENTS, _MAX_FRAGMENT_VERTICES + 1, 2))
+    counts = np.empty((2, _MAX_FRAGMENTS), dtype=np.int64)
+    scratch = np.empty((2, _MAX_FRAGMENT_VERTICES + 1, 2))
+    other = np.empty((max_m, 2))
+    order = np.argsort(face_plane)
+    r0 = 0
+    while r0 < nf:
+        r1 = r0 + 1
+        while r1 < nf and face_plane[order[r1]] == face_plane[order[r0]]:
+            r1 += 1
+        for ia in range(r0, r1):
+            a = order[ia]
+            axis = 0
+            for d in range(1, 3):
+                if abs(normal[a, d]) > abs(normal[a, axis]):
+                    axis = d
+            u, v = (axis + 1) % 3, (axis + 2) % 3
+            # distances to lines shrink by at most |normal[axis]| in the projection: so does the band
+            band = tol * abs(normal[a, axis])
+            sa, ma = start[a], start[a + 1] - start[a]
+            for k in range(ma):
+                frags[0, 0, k, 0], frags[0, 0, k, 1] = pts[sa + k, u], pts[sa + k, v]
+            counts[0, 0] = ma
+            n_frags, slot = 1, 0
+            for ib in range(r0, r1):
+                b = order[ib]
+                if normal[a, 0] * normal[b, 0] + normal[a, 1] * normal[b, 1] + normal[a, 2] * normal[b, 2] >= 0.0:
+                    continue
+                if not _bbox_overlap(lo, hi, a, b, tol):
+                    continue
+                sb, mb = start[b], start[b + 1] - start[b]
+                if n_frags == 1 and counts[slot, 0] == ma and mb == ma and _reversed_twin(pts, sa, sb, ma, tol):
+                    n_frags = 0  # the two sides of one cut, not split further since: the common case
+                    break
+                twice_area = 0.0
+                for k in range(mb):
+                    other[k, 0], other[k, 1] = pts[sb + k, u], pts[sb + k, v]
+                for k in range(mb):
+                    nxt = k + 1 if k + 1 < mb else 0
+                    twice_area += other[k, 0] * other[nxt, 1] - other[nxt, 0] * other[k, 1]
+                orient = 1.0 if twice_area > 0.0 else -1.0
+                n_frags = _subtract_polygon(frags[slot], counts[slot], n_frags, other, mb, orient, band,
+                                            frags[1 - slot], counts[1 - slot], scratch)
+                slot = 1 - slot
+                if n_frags <= 0:
+                    break
+            covered[a] = n_frags == 0
+        r0 = r1
+    return covered
+
+
+@njit(cache=True, nogil=True)
+def select_faces(start, pts, vpl, epl, face_plane, face_cone, normal, keep):
+    """The face records (as :func:`piece_faces` returns them) of the faces where ``keep`` is true."""
+    n_rows = 0
+    for f in range(face_plane.shape[0]):
+        if keep[f]:
+            n_rows += start[f + 1] - start[f]
+    n_faces = int(keep.sum())
+    out_start = np.zeros(n_faces + 1, dtype=np.int64)
+    out_pts = np.empty((n_rows, 3))
+    out_vpl = np.empty((n_rows, 3), dtype=np.int64)
+    out_epl = np.empty(n_rows, dtype=np.int64)
+    out_plane = np.empty(n_faces, dtype=np.int64)
+    out_cone = np.empty(n_faces, dtype=np.int64)
+    out_normal = np.empty((n_faces, 3))
+    row = 0
+    nf = 0
+    for f in range(face_plane.shape[0]):
+        if not keep[f]:
+            continue
+        for r in range(start[f], start[f + 1]):
+            for d in range(3):
+                out_pts[row, d] = pts[r, d]
+                out_vpl[row, d] = vpl[r, d]
+            out_epl[row] = epl[r]
+            row += 1
+        out_plane[nf] = face_plane[f]
+        out_cone[nf] = face_cone[f]
+        for d in range(3):
+            out_normal[nf, d] = normal[f, d]
+        nf += 1
+        out_start[nf] = row
+    return out_start, out_pts, out_vpl, out_epl, out_plane, out_cone, out_normal
 
 
 @njit(cache=True)

@@ -42,18 +42,6 @@ def box_polytope(lo, hi, plane_ids):
 
 
 @njit(cache=True)
-def _find_face_with_edge(face_start, face_vertices, a, b):
-    """Index of the face whose loop contains the directed edge a -> b, or -1."""
-    for f in range(face_start.shape[0] - 1):
-        s, e = face_start[f], face_start[f + 1]
-        for k in range(s, e):
-            nxt = k + 1 if k + 1 < e else s
-            if face_vertices[k] == a and face_vertices[nxt] == b:
-                return f
-    return -1
-
-
-@njit(cache=True)
 def clip_workspace(rows):
     """Scratch arrays for :func:`clip`, reused across calls: a clip runs thousands of times per cell, and
     allocating its temporaries each time would cost more than its arithmetic. ``rows`` bounds the vertex

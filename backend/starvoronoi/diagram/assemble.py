@@ -18,6 +18,7 @@ import numpy as np
 
 from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
                                 surplus_half_edges, triangulate_loops, weld_points)
+from ._threads import map_ranges, whole_run_ranges
 
 
 @dataclass
@@ -107,10 +108,17 @@ def assemble(soup, tolerance, protected_fn, triangulate):
 
     # within a group, polygons meet edge to edge only once split at each other's vertices
     by_group = np.argsort(he_group, kind="stable")
-    he_from, he_to, he_group = split_edges_within_groups(welded_pos, he_from[by_group], he_to[by_group],
-                                                         he_group[by_group], tolerance)
-    keep = surplus_half_edges(he_from, he_to, he_group)
-    he_from, he_to, he_group = he_from[keep], he_to[keep], he_group[keep]
+    he_from, he_to, he_group = he_from[by_group], he_to[by_group], he_group[by_group]
+
+    def merge_groups(first, last):
+        # groups are independent: ranges of whole groups run in parallel
+        f, t, g = split_edges_within_groups(welded_pos, he_from[first:last], he_to[first:last],
+                                            he_group[first:last], tolerance)
+        keep = surplus_half_edges(f, t, g)
+        return f[keep], t[keep], g[keep]
+
+    parts = map_ranges(merge_groups, whole_run_ranges(he_group, 50_000))
+    he_from, he_to, he_group = (np.concatenate(column) for column in zip(*parts))
 
     group_normal = _group_normals(welded_pos, he_from, he_to, he_group, n_groups)
     loops_start, loops_vertex, loops_group = chain_loops(welded_pos, he_from, he_to, he_group, group_normal)
@@ -204,8 +212,7 @@ def _group_normals(pos, he_from, he_to, he_group, n_groups):
     contrib = np.column_stack([(p[:, 1] - q[:, 1]) * (p[:, 2] + q[:, 2]),
                                (p[:, 2] - q[:, 2]) * (p[:, 0] + q[:, 0]),
                                (p[:, 0] - q[:, 0]) * (p[:, 1] + q[:, 1])])
-    normal = np.zeros((n_groups, 3))
-    np.add.at(normal, he_group, contrib)
+    normal = np.column_stack([np.bincount(he_group, weights=contrib[:, d], minlength=n_groups) for d in range(3)])
     length = np.linalg.norm(normal, axis=1)
     length[length == 0] = 1.0
     return normal / length[:, None]

@@ -16,6 +16,8 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _cells, _faces
+from ._threads import map_ranges, whole_run_ranges
+from ._definitions import vertex_definitions
 from ._planes import plane_coefficients
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
@@ -310,7 +312,7 @@ def voronoi(sites, metrics, domain):
     soup = _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol)
     protected_fn = _protect_boundary_cone_changes(soup, ids, cones)
     result = assemble(soup, weld_tol, protected_fn, _triangulate)
-    d = _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol)
+    d = _diagram(result, soup, sites, metrics, domain, planes, cones, weld_tol)
     return _moved_back(d, centre, user_sites, user_domain)
 
 
@@ -357,7 +359,10 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
             pieces, piece_cone = _cells.clip_to_leaves(pieces, piece_cone, leaves.start, leaves.normal,
                                                        leaves.offset, leaves.plane_id, leaves.lo, leaves.hi,
                                                        tol)
-        return _faces.piece_faces(pieces, piece_cone, tol) + (i,)
+        records = _faces.piece_faces(pieces, piece_cone, tol)
+        start, pts, _, _, face_plane, _, normal = records
+        internal = _faces.covered_faces(start, pts, face_plane, normal, tol)
+        return _faces.select_faces(*records, ~internal) + (i,)
 
     # cells are independent and the kernels release the GIL: one thread per core
     with ThreadPoolExecutor(max_workers=max(1, min(len(sites), os.cpu_count() or 1))) as pool:
@@ -367,21 +372,15 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
     faces.append(_domain_faces(domain, ids) + (-1,))
     start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = _concatenate_faces(faces)
     cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
-    # planes are matched independently: split the clusters into one range per thread
+    # planes are matched independently: the clusters in ranges, one per thread
     order = np.argsort(cluster, kind="stable").astype(np.int64)
-    n_threads = max(1, min(os.cpu_count() or 1, len(order) // 10_000))
-    bounds = np.searchsorted(cluster[order], cluster[order][np.linspace(0, len(order), n_threads + 1)
-                                                           .astype(np.int64)[1:-1]])
-    bounds = np.concatenate([[0], bounds, [len(order)]]).astype(np.int64)
-
     tables = planes.kernel_tables
 
-    def match(r):
+    def match(first, last):
         return _faces.match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster,
-                                  sign, order, bounds[r], bounds[r + 1], tol, tables)
+                                  sign, order, first, last, tol, tables)
 
-    with ThreadPoolExecutor(max_workers=n_threads) as pool:
-        parts = list(pool.map(match, range(n_threads)))
+    parts = map_ranges(match, whole_run_ranges(cluster[order], 10_000))
     poly_start, poly_pts, poly_vpl, labels = _concatenate_polygons(parts)
     # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
     soup = FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
@@ -579,7 +578,7 @@ def _flip_flat_triangles(pts, tri, max_rounds=100):
     return tri
 
 
-def _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol):
+def _diagram(result, soup, sites, metrics, domain, planes, cones, weld_tol):
     tri = result.group_triangles
     groups = result.triangle_group
     labels = result.group_labels[groups]  # (kind, other, cone_i, cone_other, plane)
@@ -599,8 +598,7 @@ def _diagram(result, soup, sites, metrics, domain, planes, ids, cones, weld_tol)
 
     incidence = _vertex_incidence(len(used), interfaces, interface_sites, interface_cones, boundary,
                                   boundary_sites, boundary_planes, cones)
-    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, ids, cones, incidence,
-                                                  weld_tol)
+    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, cones, incidence, weld_tol)
     vertex_types = _vertex_types(len(used), incidence)
     return Diagram(vertices=vertices, interfaces=interfaces, interface_sites=interface_sites,
                    interface_cones=interface_cones, boundary=boundary, boundary_sites=boundary_sites,
@@ -668,77 +666,14 @@ def _vertex_types(nv, inc):
     return types
 
 
-def _vertex_definitions(result, used, soup, planes, ids, cones, inc, weld_tol):
-    """Three independent planes per vertex, and the vertex recomputed from them.
-
-    Among the plane triples of the welded piece vertices, prefer triples whose planes all belong to what
-    meets at the vertex (not another site's cone separator that merely split a piece), then the best
-    conditioned one.
-    """
-    # every soup point welded into a used vertex is a member of that vertex
+def _vertex_definitions(result, used, soup, planes, cones, inc, weld_tol):
+    """Three independent planes per vertex and the vertex recomputed from them (``_definitions``): every
+    soup point welded into a used vertex is a member of that vertex."""
     position = -np.ones(len(result.vertices), dtype=np.int64)
     position[used] = np.arange(len(used))
     member_vertex = position[result.representative]
     members = np.flatnonzero(member_vertex >= 0)
-    member_vertex = member_vertex[members]
-    triples = soup.vertex_planes[members]
-    normal, offset = planes.coefficients(triples.ravel())
-    normal = normal.reshape(-1, 3, 3)
-    offset = offset.reshape(-1, 3)
-    unit = normal / np.maximum(np.linalg.norm(normal, axis=2, keepdims=True), 1e-300)
-    det = np.abs(np.linalg.det(unit))
-    relevant = _planes_relevant(triples, member_vertex, ids, cones, inc)
-    # a triple qualifies only if the welded vertex lies on all three planes
-    welded = result.vertices[used][member_vertex]
-    residual = np.abs(np.einsum("mkj,mj->mk", unit, welded)
-                      + offset / np.maximum(np.linalg.norm(normal, axis=2), 1e-300)).max(axis=1)
-    on_planes = residual <= weld_tol
-    # a triple repeating one plane (a domain vertex on fewer than three planes, two names of one plane)
-    # defines no point: it is taken only when nothing else holds the vertex
-    independent = det > 1e-9
-    score = np.where(on_planes, np.where(independent, relevant.sum(axis=1) * 10.0 + np.minimum(det, 1.0), -0.5),
-                     -1.0)
-    order = np.lexsort((-score, member_vertex))
-    first = np.searchsorted(member_vertex[order], np.arange(len(used)))
-    best = order[first]
-    vertex_planes = triples[best]
-    vertices = result.vertices[used].copy()
-    # the position: least squares over every plane of every qualifying triple, so that a vertex whose
-    # best triple is ill-conditioned (nearly parallel planes) is still pinned down by the others
-    length = np.maximum(np.linalg.norm(normal, axis=2), 1e-300)
-    b_unit = offset / length
-    ok = on_planes[:, None] & (length > 1e-300)
-    gram = _sum_per_vertex(np.einsum("mki,mkj->mij", unit * ok[..., None], unit), member_vertex, len(used))
-    rhs = _sum_per_vertex(-np.einsum("mki,mk->mi", unit * ok[..., None], b_unit), member_vertex, len(used))
-    eig_min = np.linalg.eigvalsh(gram)[:, 0]
-    good = eig_min > 1e-8
-    vertices[good] = np.linalg.solve(gram[good], rhs[good][..., None])[..., 0]
-    # a well-conditioned best triple alone is more exact (least squares squares the conditioning)
-    sharp = (det[best] > 0.1) & on_planes[best]
-    vertices[sharp] = np.linalg.solve(normal[best][sharp], -offset[best][sharp][..., None])[..., 0]
-    vertex_planes[~on_planes[best]] = -1
-    return vertex_planes, vertices
-
-
-def _sum_per_vertex(values, vertex, nv):
-    """Sum of ``values (m, ...)`` per ``vertex (m,)`` (``np.add.at``, by ``bincount``: many times faster)."""
-    flat = values.reshape(len(values), -1)
-    out = np.column_stack([np.bincount(vertex, weights=flat[:, c], minlength=nv) for c in range(flat.shape[1])])
-    return out.reshape((nv,) + values.shape[1:])
-
-
-def _planes_relevant(triples, member_vertex, ids, cones, inc):
-    """Whether each plane of each triple belongs to what meets at its vertex."""
-    kind = ids.kind(triples)
-    v = np.repeat(member_vertex[:, None], 3, axis=1)
-    rel = np.zeros(triples.shape, dtype=bool)
-    b = kind == PLANE_BOUNDARY
-    rel[b] = np.isin(v[b] * inc.n_boundary + triples[b], inc.boundary_keys)
-    s = kind == PLANE_SEPARATOR
-    sep_site = cones.sep_site[ids.separator(triples[s])]
-    rel[s] = np.isin(v[s] * inc.n_sites + sep_site, inc.site_keys)
-    bi = kind == PLANE_BISECTOR
-    ca, cb = ids.bisector_cones(triples[bi])
-    rel[bi] = np.isin(v[bi] * inc.n_cones + ca, inc.cone_keys) & np.isin(v[bi] * inc.n_cones + cb,
-                                                                           inc.cone_keys)
-    return rel
+    return vertex_definitions(member_vertex[members], np.ascontiguousarray(soup.vertex_planes[members]),
+                              np.ascontiguousarray(result.vertices[used]), planes.kernel_tables,
+                              cones.sep_site, inc.site_keys, inc.cone_keys, inc.boundary_keys, inc.n_sites,
+                              inc.n_cones, inc.n_boundary, float(weld_tol))
