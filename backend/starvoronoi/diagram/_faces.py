@@ -22,6 +22,14 @@ KIND_INTERFACE = 0
 KIND_BOUNDARY = 1
 
 
+@njit(cache=True)
+def _face_records(n_rows, n_faces):
+    """Empty face records ``(start, pts, vpl, epl, face_plane, face_cone, normal)`` (``start[0] = 0``)."""
+    return (np.zeros(n_faces + 1, dtype=np.int64), np.empty((n_rows, 3)), np.empty((n_rows, 3), dtype=np.int64),
+            np.empty(n_rows, dtype=np.int64), np.empty(n_faces, dtype=np.int64), np.empty(n_faces, dtype=np.int64),
+            np.empty((n_faces, 3)))
+
+
 @njit(cache=True, nogil=True)
 def piece_faces(pieces, piece_cone, tol):
     """Every face of every piece as a face record.
@@ -34,13 +42,7 @@ def piece_faces(pieces, piece_cone, tol):
     for p in range(len(pieces)):
         n_rows += pieces[p][4].shape[0]
         n_faces += pieces[p][2].shape[0]
-    start = np.zeros(n_faces + 1, dtype=np.int64)
-    pts = np.empty((n_rows, 3))
-    vpl = np.empty((n_rows, 3), dtype=np.int64)
-    epl = np.empty(n_rows, dtype=np.int64)
-    face_plane = np.empty(n_faces, dtype=np.int64)
-    face_cone = np.empty(n_faces, dtype=np.int64)
-    normals = np.empty((n_faces, 3))
+    start, pts, vpl, epl, face_plane, face_cone, normals = _face_records(n_rows, n_faces)
     row = 0
     nf = 0
     # the face left of each directed edge u -> w of a piece, as a dense table over its vertex pairs
@@ -219,12 +221,7 @@ def covered_faces(start, pts, face_plane, normal, tol):
     hi = np.empty((nf, 3))
     for f in range(nf):
         max_m = max(max_m, start[f + 1] - start[f])
-        for d in range(3):
-            lo[f, d] = pts[start[f], d]
-            hi[f, d] = pts[start[f], d]
-            for k in range(start[f] + 1, start[f + 1]):
-                lo[f, d] = min(lo[f, d], pts[k, d])
-                hi[f, d] = max(hi[f, d], pts[k, d])
+        _face_bounds(start, pts, f, lo, hi)
     if max_m > _MAX_FRAGMENT_VERTICES:
         return covered
     frags = np.empty((2, _MAX_FRAGMENTS, _MAX_FRAGMENT_VERTICES + 1, 2))
@@ -285,14 +282,7 @@ def select_faces(start, pts, vpl, epl, face_plane, face_cone, normal, keep):
     for f in range(face_plane.shape[0]):
         if keep[f]:
             n_rows += start[f + 1] - start[f]
-    n_faces = int(keep.sum())
-    out_start = np.zeros(n_faces + 1, dtype=np.int64)
-    out_pts = np.empty((n_rows, 3))
-    out_vpl = np.empty((n_rows, 3), dtype=np.int64)
-    out_epl = np.empty(n_rows, dtype=np.int64)
-    out_plane = np.empty(n_faces, dtype=np.int64)
-    out_cone = np.empty(n_faces, dtype=np.int64)
-    out_normal = np.empty((n_faces, 3))
+    out_start, out_pts, out_vpl, out_epl, out_plane, out_cone, out_normal = _face_records(n_rows, int(keep.sum()))
     row = 0
     nf = 0
     for f in range(face_plane.shape[0]):
@@ -435,6 +425,17 @@ def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p,
     return m, slot
 
 
+@njit(cache=True, inline="always")
+def _face_bounds(start, pts, f, lo, hi):
+    """Write face ``f``'s bounding box into ``lo[f]``, ``hi[f]``."""
+    for d in range(3):
+        lo[f, d] = pts[start[f], d]
+        hi[f, d] = pts[start[f], d]
+        for k in range(start[f] + 1, start[f + 1]):
+            lo[f, d] = min(lo[f, d], pts[k, d])
+            hi[f, d] = max(hi[f, d], pts[k, d])
+
+
 @njit(cache=True)
 def _bbox_overlap(lo, hi, a, b, tol):
     for d in range(3):
@@ -470,12 +471,7 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
         f = order[r]
         max_m = max(max_m, start[f + 1] - start[f])
         range_rows += start[f + 1] - start[f]
-        for d in range(3):
-            lo[f, d] = pts[start[f], d]
-            hi[f, d] = pts[start[f], d]
-            for k in range(start[f] + 1, start[f + 1]):
-                lo[f, d] = min(lo[f, d], pts[k, d])
-                hi[f, d] = max(hi[f, d], pts[k, d])
+        _face_bounds(start, pts, f, lo, hi)
     buf_p = np.empty((2, 2 * max_m + 2, 3))
     buf_v = np.empty((2, 2 * max_m + 2, 3), dtype=np.int64)
     buf_e = np.empty((2, 2 * max_m + 2), dtype=np.int64)
