@@ -179,3 +179,19 @@ def test_small_linear_algebra_of_vertex_definitions():
         assert np.allclose(solve(a, b), expected, rtol=0, atol=1e-14 * cond * (1 + np.abs(expected).max()))
         g = a.T @ a
         assert abs(smallest(g) - np.linalg.eigvalsh(g)[0]) <= 1e-13 * np.abs(g).max()
+
+
+def test_a_covering_face_with_a_repeated_vertex():
+    """Coincident vertices (jittered lattices put them within rounding of each other) give an edge of no
+    length: it cuts nothing, and the faces still cover each other."""
+    square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    across = square[[0, 3, 3, 2, 1]]  # reversed, one corner twice
+    start = np.array([0, 4, 9], dtype=np.int64)
+    pts = np.vstack([square, across])
+    normal = np.array([[0.0, 0, 1], [0, 0, -1]])
+    covered = covered_faces(start, pts, np.array([7, 7], dtype=np.int64), normal, TOL)
+    assert covered.all()
+    half = np.array([[0.0, 0, 0], [0, 1, 0], [0, 1, 0], [0.5, 1, 0], [0.5, 0, 0]])
+    pts = np.vstack([square, half])
+    covered = covered_faces(start, pts, np.array([7, 7], dtype=np.int64), normal, TOL)
+    assert not covered[0] and covered[1]

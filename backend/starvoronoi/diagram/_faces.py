@@ -184,6 +184,8 @@ def _subtract_polygon(frags, counts, n_frags, other, mb, orient, tol, out, out_c
         slot = 0
         for e in range(mb):
             nxt = e + 1 if e + 1 < mb else 0
+            if other[e, 0] == other[nxt, 0] and other[e, 1] == other[nxt, 1]:
+                continue  # an edge of no length (in the projection) has no line to cut along
             if n_out == out.shape[0] or m + 1 > out.shape[1]:
                 return -1
             outside = _cut_fragment(scratch[slot], m, other[e, 0], other[e, 1], other[nxt, 0], other[nxt, 1],
