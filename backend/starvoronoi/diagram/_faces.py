@@ -5,7 +5,9 @@ the pieces across it (coplanar, facing the other way) or by domain triangles (co
 way). Intersecting each face with those gives convex polygons whose far side is known exactly: the same
 cell (internal, dropped), another cell (an interface) or the outside (the boundary). No sampling is
 involved, so exact ties between sites, whose regions end at cone separators a face never saw, and domain
-leaves that continue past a domain triangle are labelled as correctly as the generic case.
+leaves that continue past a domain triangle are labelled as correctly as the generic case. Most faces are
+cuts between a cell's own pieces; those that the cell covers from the other side are recognised per cell
+(``covered_faces``) and never reach the global matching.
 
 A face is a convex polygon ``pts (m, 3)`` with the planes of its vertices ``vpl (m, 3)`` and of its edges
 ``epl (m,)`` (edge ``k`` runs from vertex ``k`` to ``k + 1``; its plane is the neighbouring face's), lying on
