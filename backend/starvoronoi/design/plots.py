@@ -103,12 +103,14 @@ def plot_stress_strain(path, strains, target, curves):
 
 
 def plot_history(path, history):
-    """Objective per iteration (log scale), accepted steps marked by kind."""
+    """Objective per iteration (log scale), accepted steps marked by kind; with hops also the best so far."""
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     it = [h["iteration"] for h in history]
     obj = [h["objective"] for h in history]
     ax.semilogy(it, obj, "-", color="0.5")
-    for kind, marker in (("gn", "o"), ("mma", "s"), ("gn+mma", "^"), ("start", "*")):
+    if any(h["step"] == "hop" for h in history):
+        ax.semilogy(it, np.minimum.accumulate(obj), "-", color="k", linewidth=1.5, label="best")
+    for kind, marker in (("gn", "o"), ("mma", "s"), ("gn+mma", "^"), ("hop", "x"), ("start", "*")):
         sel = [(h["iteration"], h["objective"]) for h in history if h["step"] == kind and h["accepted"]]
         if sel:
             ax.semilogy(*zip(*sel), marker, linestyle="none", label=kind)
