@@ -12,7 +12,7 @@ split into shell construction, mechanics (stretch tests) and derivatives, each a
 construction (the floor of any evaluation: the mesh is rebuilt every time); for profiles also the linear
 path's evaluation and the nonlinear/linear ratio. Then wall time per iteration of a short run. With
 ``--results``, the full runs' iterations, evaluations, wall time to their stop and time per iteration, read
-from each ``result.json`` (or ``checkpoint.json`` of a run still going).
+from each ``result.json`` (or ``checkpoint.json`` of a run still going; of a multi-start run, its best start's).
 """
 
 import argparse
@@ -86,9 +86,13 @@ def report_runs(root):
     for directory in sorted(Path(root).iterdir()):
         result = directory / "result.json"
         checkpoint = directory / "checkpoint.json"
+        starts = ""
         if result.exists():
             data = json.loads(result.read_text())
             history, status = data.get("history", []), f"{data['status']} ({data['stop_reason']})"
+            if "starts" in data:  # a multi-start run: the best start's history, and the time of all
+                starts = (f"; best of {len(data['starts'])} starts (start {data['best_start']}), all "
+                          f"{data['total_seconds'] / 60:.1f} min")
         elif checkpoint.exists():
             history, status = json.loads(checkpoint.read_text())["state"]["history"], "running"
         else:
@@ -100,7 +104,7 @@ def report_runs(root):
         print(f"  {directory.name:22s} {status:28s} {len(steps):3d} iterations, "
               f"{sum(h['evaluations'] for h in steps):4d} evaluations, {seconds / 60:6.1f} min "
               f"({seconds / len(steps):5.1f} s per iteration; start {history[0]['seconds']:.0f} s); objective "
-              f"{history[0]['objective']:.4g} -> {history[-1]['objective']:.4g}")
+              f"{history[0]['objective']:.4g} -> best {min(h['objective'] for h in history):.4g}{starts}")
 
 
 def main():
