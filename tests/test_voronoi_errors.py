@@ -219,3 +219,35 @@ def test_sites_given_as_lists_and_ints():
     # array-likes are accepted (converted to float64)
     d = sv.voronoi([[0, 0, 0], [1, 1, 1]], ICO, sv.Box([-1, -1, -1], [2, 2, 2]))
     naive.check_diagram(d, np.array([[0, 0, 0], [1, 1, 1]], float), ICO, sv.Box([-1, -1, -1], [2, 2, 2]))
+
+
+# ---------------------------------------------------------------- magnitudes
+
+
+@pytest.mark.parametrize("make", [
+    lambda: sv.voronoi([[5e300] * 3], ICO, sv.Box([0.0] * 3, [1e301] * 3)),
+    lambda: sv.Box([-1e60, 0.0, 0.0], [1.0, 1.0, 1.0]),
+    lambda: sv.Domain(BOX.vertices * 1e200, BOX.faces),
+    lambda: sv.Metric(ICO.vertices * 1e301, ICO.faces),
+])
+def test_coordinates_too_large_to_square(make):
+    # areas and volumes of lengths near 1e301 overflow to inf (and the hull test fails from 1e80): named, not
+    # a RuntimeWarning followed by an OverflowError or a Qhull error
+    with np.errstate(all="raise"):
+        with pytest.raises(ValueError, match=r"MAX_COORDINATE"):
+            make()
+
+
+@pytest.mark.parametrize("far", [1e301, -1e308])
+def test_site_far_outside_the_domain(far):
+    with np.errstate(all="raise"):  # rejected before any distance to it is computed
+        with pytest.raises(ValueError, match="outside"):
+            sv.voronoi(np.vstack([GOOD, [[0.5, far, 0.5]]]), ICO, BOX)
+
+
+def test_large_but_representable_domain():
+    sites = GOOD * 1e40
+    domain = sv.Box([0.0] * 3, [1e40] * 3)
+    with np.errstate(over="raise"):
+        d = sv.voronoi(sites, ICO, domain)
+    naive.check_diagram(d, sites, ICO, domain)

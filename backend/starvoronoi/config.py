@@ -22,6 +22,11 @@ their plane offsets divided by the domain size, differ by less than this."""
 MAX_METRIC_VERTICES = 10_000
 """Largest accepted number of metric vertices; metrics are meant to be small."""
 
+MAX_COORDINATE = 1e50
+"""Largest accepted magnitude of a domain or metric coordinate (length units): products of up to a few
+lengths (areas, volumes, the convex hull's determinants) must stay far below the float range (1e308);
+the hull of a box 1e80 across already fails."""
+
 MAX_DOMAIN_TRIANGLES = 1_000_000
 """Largest accepted number of domain triangles."""
 

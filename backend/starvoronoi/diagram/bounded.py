@@ -244,11 +244,14 @@ def _validate(sites, metrics, domain):
     lo, hi = domain.bounds
     scale = float(np.linalg.norm(hi - lo))
     tol = config.WELD_TOLERANCE * scale
-    gap = domain.distance_to_boundary(sites)
-    if np.any(gap <= tol * 10):
-        k = int(np.flatnonzero(gap <= tol * 10)[0])
-        raise ValueError(f"site {k} at {sites[k].tolist()} lies on the domain boundary")
-    inside = domain.contains(sites)
+    # outside the bounding box is outside: tested first, as distances to sites far beyond it can overflow
+    inside = np.all((sites >= lo) & (sites <= hi), axis=1)
+    if np.all(inside):
+        gap = domain.distance_to_boundary(sites)
+        if np.any(gap <= tol * 10):
+            k = int(np.flatnonzero(gap <= tol * 10)[0])
+            raise ValueError(f"site {k} at {sites[k].tolist()} lies on the domain boundary")
+        inside = domain.contains(sites)
     if not np.all(inside):
         k = int(np.flatnonzero(~inside)[0])
         raise ValueError(f"site {k} at {sites[k].tolist()} lies outside the domain")

@@ -82,6 +82,17 @@ def as_mesh_arrays(vertices, faces, what):
     return vertices, faces
 
 
+def _check_magnitude(vertices, what):
+    """Coordinates small enough that the areas and volumes computed from them stay finite."""
+    too_large = np.abs(vertices) > config.MAX_COORDINATE
+    if np.any(too_large):
+        v, axis = (int(i) for i in np.argwhere(too_large)[0])
+        raise ValueError(
+            f"{what} vertex {v} has coordinate {vertices[v, axis]:.3g}, beyond config.MAX_COORDINATE = "
+            f"{config.MAX_COORDINATE:g} (areas and volumes would overflow); choose a larger unit of length"
+        )
+
+
 def validate_closed_mesh(vertices, faces, what):
     """Check that a triangle mesh is closed, manifold and consistently oriented.
 
@@ -102,12 +113,13 @@ def validate_closed_mesh(vertices, faces, what):
     Raises
     ------
     ValueError
-        Bad arrays (see :func:`as_mesh_arrays`), a degenerate (zero-area) face,
-        an unused vertex, an edge not shared by exactly two faces, two faces
+        Bad arrays (see :func:`as_mesh_arrays`), a coordinate beyond
+        ``config.MAX_COORDINATE``, a degenerate (zero-area) face, an unused vertex, an edge not shared by exactly two faces, two faces
         traversing an edge in the same direction, or a vertex whose faces do not
         form a single fan.
     """
     vertices, faces = as_mesh_arrays(vertices, faces, what)
+    _check_magnitude(vertices, what)
     _check_nondegenerate(vertices, faces, what)
     used = np.zeros(len(vertices), dtype=bool)
     used[faces.ravel()] = True
