@@ -1,12 +1,15 @@
-"""Assembly kernels against brute force: vertex welding and splitting edges at the vertices on them."""
+"""Assembly kernels against brute force: vertex welding, splitting edges at the vertices on them, untangling
+loops and resolving repeated triangles."""
 
 import numpy as np
 import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from starvoronoi.diagram._assemble_kernels import (split_edges_at_vertices, split_edges_within_groups,
-                                                 surplus_half_edges, weld_points)
+from starvoronoi.diagram._assemble_kernels import (repeated_triangles, split_edges_at_vertices,
+                                                 split_edges_within_groups, surplus_half_edges, untangle_loops,
+                                                 weld_points)
+from starvoronoi.diagram.assemble import _resolve_repeated_triangles
 
 
 def _brute_force_weld(pos, tol):
@@ -123,3 +126,74 @@ def test_opposite_half_edges_cancel_within_groups(seed):
             # the first ``surplus`` copies of each directed edge remain
             assert keep[k] == (same.index(k) < surplus)
     assert 0 < keep.sum() < len(keep)
+
+
+def _net_half_edges(loops):
+    """``count(a -> b) - count(b -> a)`` per vertex pair with ``a < b``, over closed loops."""
+    net = {}
+    for ring in loops:
+        for a, b in zip(ring, list(ring[1:]) + [ring[0]]):
+            if a != b:
+                key, step = ((a, b), 1) if a < b else ((b, a), -1)
+                net[key] = net.get(key, 0) + step
+    return {k: v for k, v in net.items() if v}
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_untangled_loops_are_simple_and_keep_their_half_edges(seed):
+    # loops through a vertex twice (pinches), back and forth along an edge (spikes), repeated vertices
+    rng = np.random.default_rng(seed)
+    loops = [[0, 1, 2, 3], [4, 5, 6, 5, 7], [8, 9, 10, 8, 11, 12], [13, 14, 15, 16, 14, 17, 13, 18],
+             [19, 19, 20, 21], [22, 23, 22], [24, 25, 26, 27, 26]]
+    loops += [list(rng.integers(30, 38, rng.integers(3, 12))) for _ in range(30)]
+    start = np.cumsum([0] + [len(lp) for lp in loops]).astype(np.int64)
+    out_start, out_vertex, origin = untangle_loops(start, np.concatenate(loops).astype(np.int64), 40)
+    parts = [list(out_vertex[s:e]) for s, e in zip(out_start[:-1], out_start[1:])]
+    for ring in parts:
+        assert len(ring) >= 3 and len(set(ring)) == len(ring)
+    for k, ring in enumerate(loops):
+        assert _net_half_edges([p for p, o in zip(parts, origin) if o == k]) == _net_half_edges([ring])
+    assert [p for p, o in zip(parts, origin) if o == 0] == [[0, 1, 2, 3]]  # a simple loop is kept as it is
+    assert sorted(map(sorted, (p for p, o in zip(parts, origin) if o == 2))) == [[8, 9, 10], [8, 11, 12]]
+    assert not any(o == 5 for o in origin)  # a lone spike vanishes
+
+
+def _coverage(triangles, groups, group_key):
+    """Net oriented coverage of each vertex triple per side (cell, or -1 for outside the domain)."""
+    net = {}
+    for tri, g in zip(triangles.tolist(), groups.tolist()):
+        cell, kind, other = group_key[g][:3]
+        base = tuple(sorted(tri))
+        sign = 1 if tuple(tri) in {base, base[1:] + base[:1], base[2:] + base[:2]} else -1
+        for side, s in ((cell, sign), (other if kind == 0 else -1, -sign)):
+            net[(base, side)] = net.get((base, side), 0) + s
+    return {k: v for k, v in net.items() if v}
+
+
+def test_a_fin_of_no_volume_becomes_the_face_between_its_neighbours():
+    # rows (cell, kind, other, cone, other_cone, plane); kind 0 an interface, 1 the boundary
+    group_key = np.array([[0, 0, 1, 5, 7, 100], [0, 0, 2, 6, 9, 101], [0, 1, -1, -1, -1, 3], [1, 0, 2, 8, 9, 102],
+                          [2, 1, -1, -1, -1, 3]])
+    triangles = np.array([[0, 1, 2], [2, 1, 0],  # cell 0 back to back between cells 1 and 2
+                          [3, 4, 5], [5, 4, 3],  # cell 0 back to back between cell 1 and the outside
+                          [6, 7, 8], [8, 7, 6],  # cell 0 folded against itself (both sides cell 1)
+                          [9, 10, 11]])  # an ordinary triangle of cells 1 | 2
+    groups = np.array([0, 1, 0, 2, 0, 0, 3])
+    tris, grp, key = _resolve_repeated_triangles(triangles, groups, group_key)
+    assert _coverage(tris, grp, key) == _coverage(triangles, groups, group_key)  # every cell stays closed
+    assert len(np.unique(np.sort(tris, axis=1), axis=0)) == len(tris) == 3  # each place once; the fold is gone
+    rows = {tuple(sorted(t)): tuple(key[g][:3]) for t, g in zip(tris.tolist(), grp.tolist())}
+    assert rows[(0, 1, 2)] == (1, 0, 2)  # now the interface 1 | 2
+    assert rows[(3, 4, 5)] == (1, 1, -1) and key[grp[np.flatnonzero(np.sort(tris, axis=1)[:, 0] == 3)[0]]][5] == 3
+    assert rows[(9, 10, 11)] == (1, 0, 2)
+
+
+def test_repeated_triangles_match_sorting():
+    rng = np.random.default_rng(3)
+    triangles = rng.integers(0, 30, (4000, 3))
+    triangles = triangles[(triangles[:, 0] != triangles[:, 1]) & (triangles[:, 1] != triangles[:, 2])
+                          & (triangles[:, 0] != triangles[:, 2])]
+    _, inverse, counts = np.unique(np.sort(triangles, axis=1), axis=0, return_inverse=True, return_counts=True)
+    expected = counts[inverse.ravel()] > 1
+    assert 0 < expected.sum() < len(triangles)
+    assert np.array_equal(repeated_triangles(triangles), expected)

@@ -392,6 +392,91 @@ def simplify_loops(pos, loops_start, loops_vertex, protected, tol):
 
 
 @njit(cache=True)
+def untangle_loops(loops_start, loops_vertex, n_vertices):
+    """Loops made simple again after their edges were split at the vertices lying on them.
+
+    Splitting an edge at a vertex within the weld distance of it can route a loop through a vertex it already
+    visits (the face is narrower than the weld distance there): back and forth along one edge (a spike,
+    ``a -> b -> a``) or through one vertex twice (a pinch). Each stretch of a loop from a vertex back to it is
+    cut off as a loop of its own; one of two vertices is a spike, whose half-edges cancel, and is dropped.
+    The loops keep their half-edges (up to the cancelled pairs), so the cells stay closed.
+
+    Returns ``(start, vertex, origin)``: the simple loops and the input loop each came from.
+    """
+    out_start = [0]
+    out_vertex = []
+    out_origin = []
+    on_stack = np.full(n_vertices, -1, dtype=np.int64)  # position of each vertex on the stack, -1 if absent
+    stack = np.empty(max(1, loops_vertex.shape[0]), dtype=np.int64)
+    for loop in range(loops_start.shape[0] - 1):
+        n = 0
+        for k in range(loops_start[loop], loops_start[loop + 1]):
+            v = loops_vertex[k]
+            j = on_stack[v]
+            if j < 0:
+                stack[n] = v
+                on_stack[v] = n
+                n += 1
+                continue
+            # back at v: the stretch since is a loop of its own (none for a repeated vertex, a spike for two)
+            if n - j >= 3:
+                for q in range(j, n):
+                    out_vertex.append(stack[q])
+                out_start.append(len(out_vertex))
+                out_origin.append(loop)
+            for q in range(j + 1, n):
+                on_stack[stack[q]] = -1
+            n = j + 1
+        for q in range(n):
+            on_stack[stack[q]] = -1
+        if n >= 3:
+            for q in range(n):
+                out_vertex.append(stack[q])
+            out_start.append(len(out_vertex))
+            out_origin.append(loop)
+    return np.array(out_start, dtype=np.int64), np.array(out_vertex, dtype=np.int64), \
+        np.array(out_origin, dtype=np.int64)
+
+
+@njit(cache=True)
+def _sorted3(a, b, c):
+    """The three integers in increasing order."""
+    if a > b:
+        a, b = b, a
+    if b > c:
+        b, c = c, b
+    if a > b:
+        a, b = b, a
+    return a, b, c
+
+
+@njit(cache=True)
+def repeated_triangles(triangles):
+    """Whether each triangle's vertex set is that of another triangle too (an open-addressing hash table of
+    the sorted vertex triples: one pass, as this runs on every diagram and repeats are rare)."""
+    nt = triangles.shape[0]
+    size = 16
+    while size < 2 * nt:
+        size *= 2
+    table = np.full(size, -1, dtype=np.int64)
+    repeated = np.zeros(nt, dtype=np.bool_)
+    for t in range(nt):
+        a, b, c = _sorted3(triangles[t, 0], triangles[t, 1], triangles[t, 2])
+        slot = _cell_hash(a, b, c) & (size - 1)
+        while True:
+            other = table[slot]
+            if other < 0:
+                table[slot] = t
+                break
+            if _sorted3(triangles[other, 0], triangles[other, 1], triangles[other, 2]) == (a, b, c):
+                repeated[t] = True
+                repeated[other] = True
+                break
+            slot = (slot + 1) & (size - 1)
+    return repeated
+
+
+@njit(cache=True)
 def _in_triangle(pos, p, a, b, c, normal, g):
     """Whether vertex ``p`` lies inside or on triangle ``abc`` (counter-clockwise around ``normal[g]``)."""
     return (_turn(pos, a, b, p, normal, g) >= 0.0 and _turn(pos, b, c, p, normal, g) >= 0.0

@@ -17,7 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
-                                surplus_half_edges, triangulate_loops, weld_points)
+                                repeated_triangles, surplus_half_edges, triangulate_loops, untangle_loops,
+                                weld_points)
+
+KIND_INTERFACE, KIND_BOUNDARY = 0, 1
+"""Label kinds of the face soup (as ``_faces`` names them)."""
 
 
 @dataclass
@@ -59,7 +63,7 @@ def _group_keys(labels, cell):
     cell are grouped per domain plane, whatever the cone.
     """
     key = np.column_stack([cell, labels[:, 0], labels[:, 1], labels[:, 2], labels[:, 3], labels[:, 4]])
-    boundary = labels[:, 0] == 1
+    boundary = labels[:, 0] == KIND_BOUNDARY
     key[boundary, 2] = -1
     key[boundary, 3] = -1
     key[boundary, 4] = -1
@@ -125,9 +129,12 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     order = np.argsort(lg, kind="stable")
     final_vertex = lf[order]
     final_start = np.searchsorted(lg[order], np.arange(len(loops_start))).astype(np.int64)
+    final_start, final_vertex, origin = untangle_loops(final_start, final_vertex, n_welded)
+    final_vertex, loops_group, group_normal, part_group = _pinched_parts_as_groups(
+        welded_pos, final_start, final_vertex, loops_group[origin], origin, group_normal)
 
     triangles, triangle_group, handled = triangulate_loops(
-        welded_pos, final_start, final_vertex, loops_group, group_normal, n_groups, tolerance)
+        welded_pos, final_start, final_vertex, loops_group, group_normal, len(group_normal), tolerance)
     # the rest (holes, several components, reflex corners) by the general triangulator
     rest_tris, rest_groups = [triangles], [triangle_group]
     loop_ids = np.flatnonzero(~handled[loops_group] & (np.diff(final_start) >= 3))
@@ -141,12 +148,106 @@ def assemble(soup, tolerance, protected_fn, triangulate):
         if len(tri):
             rest_tris.append(ids[tri])
             rest_groups.append(np.full(len(tri), g, dtype=np.int64))
-    triangles, triangle_group = _split_triangles_at_vertices(
-        welded_pos, np.concatenate(rest_tris), np.concatenate(rest_groups), tolerance)
+    triangles, triangle_group = np.concatenate(rest_tris), np.concatenate(rest_groups)
+    # the parts cut off a pinched loop go back into their group, the clockwise ones (reversed) turned back
+    part = np.flatnonzero(triangle_group >= n_groups)
+    part_of = triangle_group[part] - n_groups
+    turned = part[part_group[part_of, 1] == 1]
+    triangles[turned] = triangles[turned][:, ::-1]
+    triangle_group[part] = part_group[part_of, 0]
+    triangles, triangle_group = _split_triangles_at_vertices(welded_pos, triangles, triangle_group, tolerance)
+    triangles, triangle_group, group_key = _resolve_repeated_triangles(triangles, triangle_group, group_key)
 
     group_cell = group_key[:, 0]
     group_labels = group_key[:, 1:].copy()
     return Assembled(welded_pos, rep, triangles, triangle_group, group_labels, group_cell)
+
+
+def _resolve_repeated_triangles(triangles, triangle_group, group_key):
+    """One triangle per place: a triangle that several groups produced (a face narrower than the weld
+    distance, where two faces of a cell met back to back: a fin of no volume) is replaced by what its cells
+    see of it.
+
+    Each copy adds the triangle, oriented, to the two sides it separates (a cell, or the outside of the
+    domain); summed per side, every side keeps its net coverage, so closed cells stay closed: a side left
+    with +1 meets one left with -1 across a single triangle (an interface of the two cells, or boundary).
+    Returns ``(triangles, triangle_group, group_key)``, with groups appended for new cell pairs.
+    """
+    repeated = np.flatnonzero(repeated_triangles(triangles))
+    if len(repeated) == 0:
+        return triangles, triangle_group, group_key
+    ordered = np.sort(triangles[repeated], axis=1)
+    _, key = np.unique(ordered, axis=0, return_inverse=True)
+    key = key.ravel()
+    by_key = np.argsort(key, kind="stable")
+    repeated, ordered, key = repeated[by_key], ordered[by_key], key[by_key]
+    outside = -1
+    labels = {tuple(row): g for g, row in enumerate(group_key.tolist())}
+    new_labels = []
+    keep = np.ones(len(triangles), dtype=bool)
+    new_tris, new_groups = [], []
+    for run in np.split(np.arange(len(repeated)), np.flatnonzero(np.diff(key)) + 1):
+        rows, base = repeated[run], ordered[run[0]]
+        net, cone, plane, domain_plane = {}, {}, {}, -1
+        for r in rows:
+            # +1 if the copy runs like ``base``, whose normal points out of the copy's cell
+            sign = 1 if tuple(triangles[r]) in {tuple(np.roll(base, k)) for k in range(3)} else -1
+            cell, kind, other, cone_i, cone_o, pl = group_key[triangle_group[r]]
+            if kind == KIND_BOUNDARY:
+                other, domain_plane = outside, pl
+            net[cell] = net.get(cell, 0) + sign
+            net[other] = net.get(other, 0) - sign
+            cone.setdefault(cell, cone_i)
+            cone.setdefault(other, cone_o)
+            plane.setdefault((cell, other), pl)
+        positive = sorted(c for c, v in net.items() for _ in range(max(v, 0)))
+        negative = sorted(c for c, v in net.items() for _ in range(max(-v, 0)))
+        keep[rows] = False
+        for p, q in zip(positive, negative):
+            # p sees the triangle as base (normal out of p), q the other way
+            first, second, tri = (p, q, base) if (q == outside or (p != outside and p < q)) else (q, p, base[::-1])
+            if second == outside:
+                label = (first, KIND_BOUNDARY, -1, -1, -1, domain_plane)
+            else:
+                label = (first, KIND_INTERFACE, second, cone[first], cone[second], plane.get((first, second), -1))
+            if label not in labels:
+                labels[label] = len(group_key) + len(new_labels)
+                new_labels.append(label)
+            new_tris.append(tri)
+            new_groups.append(labels[label])
+    triangles = np.vstack([triangles[keep], np.array(new_tris, dtype=np.int64).reshape(-1, 3)])
+    triangle_group = np.concatenate([triangle_group[keep], np.array(new_groups, dtype=np.int64)])
+    group_key = np.vstack([group_key, np.array(new_labels, dtype=np.int64).reshape(-1, group_key.shape[1])])
+    return triangles, triangle_group, group_key
+
+
+def _pinched_parts_as_groups(pos, loops_start, loops_vertex, loops_group, origin, group_normal):
+    """The loops cut from one pinched loop (``untangle_loops``), bar the largest, each in a group of its own
+    after the real ones (with its group's normal), reversed if clockwise, to be triangulated alone.
+
+    The largest part keeps the pinched loop's role (an outer loop or a hole of its group); the others are
+    the narrow stretches at the weld resolution, lobes or folds (clockwise), not holes of the group.
+    Returns ``(loops_vertex, loops_group, group_normal, part_group)``; row ``k`` of ``part_group`` is the
+    group of part group ``len(group_normal) + k`` and 1 if its loop was reversed.
+    """
+    loops_vertex, loops_group = loops_vertex.copy(), loops_group.copy()
+    part_group = []
+    # (the parts of one loop are consecutive: origin does not decrease)
+    for o in np.flatnonzero(np.bincount(origin) > 1):
+        parts = np.arange(np.searchsorted(origin, o), np.searchsorted(origin, o, side="right"))
+        g = loops_group[parts[0]]
+        rings = [slice(loops_start[q], loops_start[q + 1]) for q in parts]
+        area = np.array([np.cross(pos[loops_vertex[r]], np.roll(pos[loops_vertex[r]], -1, axis=0)).sum(axis=0)
+                         @ group_normal[g] for r in rings])
+        for q, r, a in zip(parts, rings, area):
+            if q == parts[np.argmax(np.abs(area))]:
+                continue
+            if a < 0.0:
+                loops_vertex[r] = loops_vertex[r][::-1]
+            loops_group[q] = len(group_normal) + len(part_group)
+            part_group.append((g, int(a < 0.0)))
+    part_group = np.array(part_group, dtype=np.int64).reshape(-1, 2)
+    return loops_vertex, loops_group, np.vstack([group_normal, group_normal[part_group[:, 0]]]), part_group
 
 
 def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8):

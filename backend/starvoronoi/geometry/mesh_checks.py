@@ -114,9 +114,10 @@ def validate_closed_mesh(vertices, faces, what):
     ------
     ValueError
         Bad arrays (see :func:`as_mesh_arrays`), a coordinate beyond
-        ``config.MAX_COORDINATE``, a degenerate (zero-area) face, an unused vertex, an edge not shared by exactly two faces, two faces
-        traversing an edge in the same direction, or a vertex whose faces do not
-        form a single fan.
+        ``config.MAX_COORDINATE``, a degenerate (zero-area) face, an unused
+        vertex, an edge not shared by exactly two faces, two faces traversing an
+        edge in the same direction, or a vertex whose faces do not form a single
+        fan.
     """
     vertices, faces = as_mesh_arrays(vertices, faces, what)
     _check_magnitude(vertices, what)
