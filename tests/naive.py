@@ -1170,3 +1170,17 @@ def may_tie_on_regions(sites, metrics, rtol=1e-9):
                 if abs(G[fa] @ dc) <= rtol * scale[fa] * np.linalg.norm(dc):
                     return True
     return False
+
+
+def clip_polygon(poly, signed):
+    """Sutherland–Hodgman: the part of a polygon (a list of points) where ``signed(point) >= 0``, for a
+    ``signed`` affine in the point (a half-plane or half-space)."""
+    out = []
+    for j in range(len(poly)):
+        s, e = poly[j], poly[(j + 1) % len(poly)]
+        ss, se = signed(s), signed(e)
+        if ss >= 0:
+            out.append(s)
+        if ss * se < 0:
+            out.append(s + ss / (ss - se) * (e - s))
+    return out

@@ -8,6 +8,8 @@ from numba.typed import List
 from starvoronoi.diagram._faces import covered_faces, piece_faces, select_faces
 from starvoronoi.diagram._polytope import box_polytope, clip, clip_workspace
 
+from naive import clip_polygon
+
 TOL = 1e-11 * np.sqrt(3.0)
 
 
@@ -134,16 +136,7 @@ def _overlap_area(a, b, normal):
     poly = list(pa)
     for k in range(len(pb)):
         p, q = pb[k], pb[(k + 1) % len(pb)]
-        out = []
-        for j in range(len(poly)):
-            s, e = poly[j], poly[(j + 1) % len(poly)]
-            ss = (q[0] - p[0]) * (s[1] - p[1]) - (q[1] - p[1]) * (s[0] - p[0])
-            se = (q[0] - p[0]) * (e[1] - p[1]) - (q[1] - p[1]) * (e[0] - p[0])
-            if ss >= 0:
-                out.append(s)
-            if ss * se < 0:
-                out.append(s + ss / (ss - se) * (e - s))
-        poly = out
+        poly = clip_polygon(poly, lambda s: (q[0] - p[0]) * (s[1] - p[1]) - (q[1] - p[1]) * (s[0] - p[0]))
         if len(poly) < 3:
             return 0.0
     return abs(_signed(np.array(poly)))

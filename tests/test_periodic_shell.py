@@ -12,6 +12,8 @@ from starvoronoi.mechanics import PeriodicShell
 from starvoronoi.periodic import MERGE_TOLERANCE, UnitCell
 from starvoronoi.periodic._quotient import CAP_ANGLE, triangle_angles
 
+from naive import clip_polygon
+
 M = sv.Metric
 EXACT = dict(merge_tolerance=0.0)  # the exact diagram, for the oracles that compare to 1e-10
 
@@ -31,16 +33,7 @@ def clipped_area(vertices, triangles, lo, hi):
                 if side < 0 and all(abs(p[k] - bound) <= 1e-12 * scale for p in poly):
                     poly = []
                     break
-                out = []
-                for i in range(len(poly)):
-                    p, q = poly[i], poly[(i + 1) % len(poly)]
-                    sp, sq = side * (p[k] - bound), side * (q[k] - bound)
-                    sp, sq = (0.0 if abs(v) <= 1e-12 * scale else v for v in (sp, sq))
-                    if sp >= 0:
-                        out.append(p)
-                    if sp * sq < 0:
-                        out.append(p + sp / (sp - sq) * (q - p))
-                poly = out
+                poly = clip_polygon(poly, lambda p: _snapped(side * (p[k] - bound), 1e-12 * scale))
                 if len(poly) < 3:
                     break
             if len(poly) < 3:
@@ -49,6 +42,10 @@ def clipped_area(vertices, triangles, lo, hi):
             c = np.array(poly)
             total += 0.5 * np.linalg.norm(np.cross(c[1:-1] - c[0], c[2:] - c[0]).sum(axis=0))
     return total
+
+
+def _snapped(value, tol):
+    return 0.0 if abs(value) <= tol else value
 
 
 def tiled_block(cell, lo, hi):
