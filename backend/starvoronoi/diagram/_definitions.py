@@ -83,13 +83,12 @@ def _smallest_eigenvalue(g):
 
 
 @njit(cache=True, nogil=True)
-def vertex_definitions(member_vertex, triples, welded, tables, sep_site, site_keys, cone_keys,
+def vertex_definitions(member_vertex, triples, welded, tables, site_keys, cone_keys,
                        boundary_keys, n_sites, n_cones, n_boundary, weld_tol):
     """Three independent planes per vertex, and the vertex recomputed from them.
 
     ``member_vertex (m,)``/``triples (m, 3)``: the vertex each member (a welded soup point) belongs to and
-    its plane ids; ``welded (nv, 3)`` the welded positions; ``tables`` the plane tables (``_planes``);
-    ``sep_site`` the site of each separator.
+    its plane ids; ``welded (nv, 3)`` the welded positions; ``tables`` the plane tables (``_planes``).
 
     A member's triple qualifies if the welded vertex lies within ``weld_tol`` of its three planes. Among
     the qualifying triples, prefer those whose planes belong to what meets at the vertex (not another
@@ -105,7 +104,7 @@ def vertex_definitions(member_vertex, triples, welded, tables, sep_site, site_ke
     Returns ``(vertex_planes (nv, 3), vertices (nv, 3))``; ``vertex_planes`` rows are -1 where no triple
     qualifies.
     """
-    n_b, n_sep = tables[0], tables[1]
+    n_b, n_sep, sep_site = tables[0], tables[1], tables[10]
     nv = welded.shape[0]
     m = member_vertex.shape[0]
     # members grouped by vertex, in their order (the first of equal scores wins)

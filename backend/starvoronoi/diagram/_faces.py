@@ -134,6 +134,16 @@ def _reversed_twin(pts, sa, sb, m, tol):
 
 
 @njit(cache=True, inline="always")
+def _orientation_2d(p, m):
+    """1.0 if the 2D polygon of the first ``m`` rows of ``p`` runs counter-clockwise, else -1.0."""
+    twice_area = 0.0
+    for k in range(m):
+        nxt = k + 1 if k + 1 < m else 0
+        twice_area += p[k, 0] * p[nxt, 1] - p[nxt, 0] * p[k, 1]
+    return 1.0 if twice_area > 0.0 else -1.0
+
+
+@njit(cache=True, inline="always")
 def _outside_some_edge(p, m, q, mq, orient, tol):
     """Whether no point of polygon ``q`` lies more than ``tol`` inside some edge line of polygon ``p``
     (``orient > 0``: ``p`` counter-clockwise, inside on the left)."""
@@ -157,12 +167,8 @@ def _outside_some_edge(p, m, q, mq, orient, tol):
 def _separated(frag, m, other, mb, orient, tol):
     """Whether two convex polygons overlap by no more than ``tol`` (separating-axis test on the edges of
     both; ``other`` counter-clockwise if ``orient > 0``, ``frag`` of either orientation)."""
-    twice_area = 0.0
-    for k in range(m):
-        nxt = k + 1 if k + 1 < m else 0
-        twice_area += frag[k, 0] * frag[nxt, 1] - frag[nxt, 0] * frag[k, 1]
     return _outside_some_edge(other, mb, frag, m, orient, tol) or \
-        _outside_some_edge(frag, m, other, mb, 1.0 if twice_area > 0.0 else -1.0, tol)
+        _outside_some_edge(frag, m, other, mb, _orientation_2d(frag, m), tol)
 
 
 @njit(cache=True, inline="always")
@@ -262,14 +268,10 @@ def covered_faces(start, pts, face_plane, normal, tol):
                 if n_frags == 1 and counts[slot, 0] == ma and mb == ma and _reversed_twin(pts, sa, sb, ma, tol):
                     n_frags = 0  # the two sides of one cut, not split further since: the common case
                     break
-                twice_area = 0.0
                 for k in range(mb):
                     other[k, 0], other[k, 1] = pts[sb + k, u], pts[sb + k, v]
-                for k in range(mb):
-                    nxt = k + 1 if k + 1 < mb else 0
-                    twice_area += other[k, 0] * other[nxt, 1] - other[nxt, 0] * other[k, 1]
-                orient = 1.0 if twice_area > 0.0 else -1.0
-                n_frags = _subtract_polygon(frags[slot], counts[slot], n_frags, other, mb, orient, band,
+                n_frags = _subtract_polygon(frags[slot], counts[slot], n_frags, other, mb,
+                                            _orientation_2d(other, mb), band,
                                             frags[1 - slot], counts[1 - slot], scratch)
                 slot = 1 - slot
                 if n_frags <= 0:

@@ -19,10 +19,8 @@ import numpy as np
 from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
                                 repeated_triangles, surplus_half_edges, triangulate_loops, untangle_loops,
                                 weld_points)
+from ._faces import KIND_BOUNDARY, KIND_INTERFACE
 from ._threads import map_ranges, whole_run_ranges
-
-KIND_INTERFACE, KIND_BOUNDARY = 0, 1
-"""Label kinds of the face soup (as ``_faces`` names them)."""
 
 
 @dataclass

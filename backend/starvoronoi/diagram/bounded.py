@@ -16,9 +16,9 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _cells, _faces
-from ._threads import map_ranges, whole_run_ranges
 from ._definitions import vertex_definitions
 from ._planes import plane_coefficients
+from ._threads import map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
 
@@ -601,7 +601,7 @@ def _diagram(result, soup, sites, metrics, domain, planes, cones, weld_tol):
 
     incidence = _vertex_incidence(len(used), interfaces, interface_sites, interface_cones, boundary,
                                   boundary_sites, boundary_planes, cones)
-    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, cones, incidence, weld_tol)
+    vertex_planes, vertices = _vertex_definitions(result, used, soup, planes, incidence, weld_tol)
     vertex_types = _vertex_types(len(used), incidence)
     return Diagram(vertices=vertices, interfaces=interfaces, interface_sites=interface_sites,
                    interface_cones=interface_cones, boundary=boundary, boundary_sites=boundary_sites,
@@ -669,7 +669,7 @@ def _vertex_types(nv, inc):
     return types
 
 
-def _vertex_definitions(result, used, soup, planes, cones, inc, weld_tol):
+def _vertex_definitions(result, used, soup, planes, inc, weld_tol):
     """Three independent planes per vertex and the vertex recomputed from them (``_definitions``): every
     soup point welded into a used vertex is a member of that vertex."""
     position = -np.ones(len(result.vertices), dtype=np.int64)
@@ -677,6 +677,5 @@ def _vertex_definitions(result, used, soup, planes, cones, inc, weld_tol):
     member_vertex = position[result.representative]
     members = np.flatnonzero(member_vertex >= 0)
     return vertex_definitions(member_vertex[members], np.ascontiguousarray(soup.vertex_planes[members]),
-                              np.ascontiguousarray(result.vertices[used]), planes.kernel_tables,
-                              cones.sep_site, inc.site_keys, inc.cone_keys, inc.boundary_keys, inc.n_sites,
+                              np.ascontiguousarray(result.vertices[used]), planes.kernel_tables, inc.site_keys, inc.cone_keys, inc.boundary_keys, inc.n_sites,
                               inc.n_cones, inc.n_boundary, float(weld_tol))
