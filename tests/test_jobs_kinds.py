@@ -285,3 +285,16 @@ def test_optimize_cancel_keeps_the_best_design_and_resume_finishes(tmp_path):
     assert done["summary"]["objective_final"] <= done["summary"]["objective_initial"]
     again = run_job("optimize", {"config": config}, out_dir=tmp_path)[-1]
     assert again["event"] == "error" and "resume" in again["message"]
+
+
+def test_optimize_progress_fraction_spans_every_start(tmp_path):
+    """Three starts of two iterations: start k's iteration i is (2 k + i) / 6 of the job, not i / 2 again."""
+    config = {"name": "t", "cell": {"sites": 2, "metric": "octahedron", "seed": 3},
+              "objective": {"type": "auxetic_l1"}, "optimizer": {"max_iterations": 2, "starts": 3},
+              "output": {"plots": False}}
+    events = run_job("optimize", {"config": config}, out_dir=tmp_path)
+    assert events[-1]["event"] == "result", events[-1]
+    progress = [e for e in events if e["event"] == "progress"]
+    assert [e["iteration"] for e in progress] == [0, 1, 2] * 3
+    assert [e["fraction"] for e in progress] == pytest.approx([(2 * k + i) / 6 for k in range(3) for i in range(3)])
+    assert [e["message"][:len("start 2/3")] for e in progress[3:6]] == ["start 2/3"] * 3

@@ -35,6 +35,8 @@ A configuration has these tables (every key optional but ``objective.type``; def
 
     [optimizer]                 # OptimizerSettings (optimize.py), and:
     starts = 1                  # independent runs from seeds cell.seed, cell.seed + 1, ...; the best is kept (run.py)
+    screen_iterations = 0       # > 0: every start runs this many iterations first, then only the best ones go on
+    keep = 1                    # starts continued after the screening
 
     [newton]
     tolerance = 1e-9            # NewtonOptions.tolerance
@@ -68,7 +70,7 @@ DEFAULTS = {
     "parameters": {"sites": True, "euler": True, "radii": True, "site_move": 0.5, "euler_move": math.pi,
                    "radius_bounds": [0.5, 2.0]},
     "optimizer": {**{name: getattr(OptimizerSettings(), name) for name in OptimizerSettings.__dataclass_fields__},
-                  "starts": 1},
+                  "starts": 1, "screen_iterations": 0, "keep": 1},
     "newton": {"tolerance": NewtonOptions().tolerance, "max_iterations": NewtonOptions().max_iterations},
     "output": {"tiling": 2, "surface_model": "", "surface_resolution": 8, "plots": True},
 }
@@ -199,9 +201,13 @@ def build(config):
     if output["tiling"] < 1 or output["surface_resolution"] < 2:
         raise ValueError("output.tiling must be >= 1 and output.surface_resolution >= 2")
     optimizer = dict(config["optimizer"])
-    starts = optimizer.pop("starts")
+    starts, screen, keep = optimizer.pop("starts"), optimizer.pop("screen_iterations"), optimizer.pop("keep")
     if starts < 1:
         raise ValueError(f"optimizer.starts must be at least 1, got {starts}")
+    if screen < 0 or (screen and not (starts > 1 and 1 <= keep < starts and screen < optimizer["max_iterations"])):
+        raise ValueError(f"optimizer.screen_iterations = {screen} and keep = {keep} need starts > 1, "
+                         f"1 <= keep < starts ({starts}) and 0 < screen_iterations < max_iterations "
+                         f"({optimizer['max_iterations']}); screen_iterations = 0 screens nothing")
     if starts > 1 and (cell["lattice"] or isinstance(cell["sites"], list)) and cell["euler"]:
         raise ValueError("optimizer.starts > 1 needs a random initial design (random sites or rotations): with "
                          "given sites and cell.euler every seed starts from the same design")

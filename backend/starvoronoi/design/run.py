@@ -21,6 +21,11 @@ Multi-start (``optimizer.starts = N > 1``): ``N`` complete runs from the initial
 with ``best_start``, ``starts`` (a summary of every start) and ``total_seconds``; a stopped one's is the
 interrupted start's. A resumed multi-start run reuses the finished starts (re-running one only if its
 configuration changed, e.g. a raised ``max_iterations``) and continues the interrupted one from its checkpoint.
+
+Screening (``optimizer.screen_iterations = s > 0``): every start first runs ``s`` iterations only; the
+``optimizer.keep`` starts with the lowest objective by then are continued from their checkpoints to
+``max_iterations`` (as a resume with a raised ``max_iterations``, so a kept start is exactly the run it would
+have been without screening), the others end there. The summaries add ``screen_objective`` and ``kept``.
 """
 
 import copy
@@ -113,7 +118,7 @@ def progress_message(state):
             f"{moves}; {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
 
 
-def run_optimization(config, out_dir, resume=False, progress=None, should_stop=None):
+def run_optimization(config, out_dir, resume=False, progress=None, should_stop=None, fraction_progress=None):
     """Run (or resume) a design optimization job (several, for ``optimizer.starts > 1``: module notes).
 
     Parameters
@@ -131,6 +136,10 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
     should_stop : callable, optional
         ``should_stop() -> bool``, polled every iteration and before every evaluation; True stops cleanly
         (the checkpoint keeps the last completed iteration, ``result.json`` is written).
+    fraction_progress : callable, optional
+        ``fraction_progress(fraction, iteration, objective, message)``: as ``progress``, with the share in
+        [0, 1] of the whole run's iteration budget done (every start and phase: start ``k`` of ``N``
+        without screening covers ``[k / N, (k + 1) / N)``).
 
     Returns
     -------
@@ -146,16 +155,46 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
         If the initial design cannot be evaluated.
     """
     config = validate_config(config) if isinstance(config, dict) else load_config(config)
+    report = _reporter(progress, fraction_progress)
     if config["optimizer"]["starts"] > 1:
-        return _run_starts(config, Path(out_dir), resume, progress, should_stop)
-    return _run_one(config, out_dir, resume, progress, should_stop)
+        return _run_starts(config, Path(out_dir), resume, report, should_stop)
+    iterations = config["optimizer"]["max_iterations"]
+    return _run_one(config, out_dir, resume, _share(report, "", 0, 0, iterations, iterations), should_stop)
 
 
-def start_config(config, k):
-    """The single-start configuration of start ``k`` of a multi-start one: seed ``cell.seed + k``."""
+def _reporter(progress, fraction_progress):
+    """One ``report(fraction, iteration, objective, message)`` calling both callbacks (None if neither)."""
+    if progress is None and fraction_progress is None:
+        return None
+
+    def report(fraction, iteration, objective, message):
+        if fraction_progress is not None:
+            fraction_progress(fraction, iteration, objective, message)
+        if progress is not None:
+            progress(iteration, objective, message)
+
+    return report
+
+
+def _share(report, tag, done, first, span, total):
+    """The ``progress(iteration, objective, message)`` of one run (or phase) whose iterations ``first`` to
+    ``first + span`` are the units ``done`` to ``done + span`` of the ``total`` of all; None without ``report``."""
+    if report is None:
+        return None
+    total = max(total, 1)
+    return lambda i, f, m: report((done + min(max(i - first, 0), span)) / total, i, f, tag + m)
+
+
+def start_config(config, k, max_iterations=None):
+    """The single-start configuration of start ``k`` of a multi-start one: seed ``cell.seed + k`` (and, for a
+    screening phase, ``max_iterations``)."""
     single = copy.deepcopy(config)
     single["cell"]["seed"] = config["cell"]["seed"] + k
     single["optimizer"]["starts"] = 1
+    single["optimizer"]["screen_iterations"] = 0
+    single["optimizer"]["keep"] = 1
+    if max_iterations is not None:
+        single["optimizer"]["max_iterations"] = max_iterations
     return single
 
 
@@ -171,30 +210,65 @@ def start_summary(k, config, result):
     return summary
 
 
-def _run_starts(config, out, resume, progress, should_stop):
+def screen_objective(result, iterations):
+    """The lowest objective a start's history reached by iteration ``iterations`` (its screening figure)."""
+    return min(h["objective"] for h in result["history"] if h["iteration"] <= iterations)
+
+
+def _run_starts(config, out, resume, report, should_stop):
     if (out / "checkpoint.json").exists():
         raise ValueError(f"{out} holds a single-start run (checkpoint.json): choose another directory")
     out.mkdir(parents=True, exist_ok=True)
-    results, summaries = [], []
-    for k in range(config["optimizer"]["starts"]):
-        single = start_config(config, k)
+    settings = config["optimizer"]
+    n, full, screen = settings["starts"], settings["max_iterations"], settings["screen_iterations"]
+    kept_count = settings["keep"] if screen else n
+    first = screen or full  # iterations of the first phase
+    total = n * first + kept_count * (full - first)
+    results = {}
+
+    def run_start(k, single, phase_done, phase_first, phase_span, reusable):
         directory = out / f"start_{k}"
         done = directory / "result.json"
         result = json.loads(done.read_text()) if resume and done.exists() else None
-        if result is None or result["status"] != "finished" or result["config"] != single:
-            tag = f"start {k + 1}/{config['optimizer']['starts']} (seed {single['cell']['seed']}): "
-            result = _run_one(single, directory, resume, progress and (lambda i, f, m: progress(i, f, tag + m)),
-                              should_stop)
-        results.append(result)
-        summaries.append(start_summary(k, single, result))
-        if result["status"] == "stopped":
+        reused = result is not None and reusable(result)
+        if not reused:
+            tag = f"start {k + 1}/{n} (seed {single['cell']['seed']}): "
+            result = _run_one(single, directory, resume or phase_first > 0,
+                              _share(report, tag, phase_done, phase_first, phase_span, total), should_stop)
+        results[k] = result
+        return reused or result["status"] != "stopped"  # False: this call was stopped
+
+    def finished_as(single):
+        return lambda result: result["status"] == "finished" and result["config"] == single
+
+    going = True
+    for k in range(n):
+        single, continued = start_config(config, k, first), start_config(config, k)
+        # a start already continued past the screening (finished or not) has its screening in its history
+        going = run_start(k, single, k * first, 0, first, lambda result: finished_as(single)(result) or (
+            screen and result.get("config") == continued))
+        if not going:
             break
-    finished = [k for k, r in enumerate(results) if r["status"] == "finished"]
-    best = min(finished, key=lambda k: results[k]["objective"]["final"]) if len(finished) == len(results) else -1
-    combined = {**results[best], "config": config, "best_start": summaries[best]["start"], "starts": summaries,
+    kept = []
+    if screen and going:
+        kept = sorted(sorted(results, key=lambda k: screen_objective(results[k], screen))[:kept_count])
+        for j, k in enumerate(kept):
+            continued = start_config(config, k)
+            if not run_start(k, continued, n * first + j * (full - first), first, full - first,
+                             finished_as(continued)):
+                break
+    summaries = [start_summary(k, start_config(config, k), results[k]) for k in sorted(results)]
+    if screen:
+        for summary in summaries:
+            history = results[summary["start"]]["history"]
+            summary["screen_objective"] = screen_objective(results[summary["start"]], screen) if history else None
+            summary["kept"] = summary["start"] in kept
+    stopped = [k for k in results if results[k]["status"] == "stopped"]
+    best = stopped[0] if stopped else min(results, key=lambda k: results[k]["objective"]["final"])
+    combined = {**results[best], "config": config, "best_start": best, "starts": summaries,
                 "total_seconds": float(sum(s["seconds"] for s in summaries))}
     for name in combined.get("files", {}).values():
-        shutil.copyfile(out / summaries[best]["directory"] / name, out / name)
+        shutil.copyfile(out / f"start_{best}" / name, out / name)
     write_json(out / "result.json", combined)
     return combined
 

@@ -351,7 +351,7 @@ def optimize(params, inputs, context):
     """An inverse-design run (:func:`starvoronoi.design.run_optimization`) and the mesh of its best design.
 
     Params: ``config`` (a design configuration as a dict) or ``config_file`` (TOML), ``resume`` (continue
-    the run in ``out_dir``), ``tiles`` (k of the mesh). Progress once per iteration. A cancel stops the run
+    the run in ``out_dir``), ``tiles`` (k of the mesh). Progress once per iteration (the fraction spans every start). A cancel stops the run
     cleanly (checkpoint kept, resumable) and the ``cancelled`` event carries the best design so far.
 
     Files: ``mesh`` (as for :func:`unit_cell`, of the final design), ``result`` (``result.json``).
@@ -365,11 +365,10 @@ def optimize(params, inputs, context):
     config = design.validate_config(params["config"]) if "config" in params else design.load_config(
         params["config_file"])
     k = _tiles(params)
-    iterations = config["optimizer"]["max_iterations"]
     result = design.run_optimization(
         config, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
-        progress=lambda iteration, objective, message: context.progress(
-            min(iteration / max(iterations, 1), 1.0), message, iteration=iteration, objective=objective))
+        fraction_progress=lambda fraction, iteration, objective, message: context.progress(
+            fraction, message, iteration=iteration, objective=objective))
     if "parameters" not in result:  # stopped before the first evaluation
         raise JobCancelled()
     final = result["parameters"]["final"]
