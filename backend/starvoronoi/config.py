@@ -33,6 +33,10 @@ MAX_DOMAIN_TRIANGLES = 1_000_000
 SITES_PER_GRID_CELL = 2.0
 """Average sites per cell of the grid that finds each piece's neighbours (shell by shell)."""
 
+CAP_GRID_REFINEMENT = 3
+"""How many times per axis the boxes that bound the cells (``diagram._bounds``) split a site-grid cell."""
+MAX_CAP_BOXES = 20_000
+"""Most boxes looked at to bound one cell; beyond (a site far from all others) its cones start uncapped."""
 MAX_PIECES_PER_CELL = 200_000
 """Bound on the convex pieces one cell may be cut into: a safeguard against runaway input, never a hang."""
 

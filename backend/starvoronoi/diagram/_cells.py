@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
+from ._bounds import CAP_PLANE
 from ._polytope import box_polytope, clip, clip_workspace
 
 @njit(cache=True)
@@ -295,15 +296,19 @@ def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid
 @njit(cache=True, nogil=True)
 def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, cone_sep_id, site_rmax,
                 rmax_all, grid_origin, grid_spacing, grid_dims, grid_start, grid_sites, bbox_lo, bbox_hi, bbox_ids,
-                n_boundary, n_separators, n_cones, max_cones, tol, max_pieces):
+                n_boundary, n_separators, n_cones, max_cones, tol, max_pieces, caps):
     """Convex pieces of cell ``i`` inside the bounding box; ``max_cones`` is the most cones any site has.
+
+    Each cone first is cut at its cap ``d_i <= caps[f]`` (``inf``: none; see ``_bounds``), a bound the cell
+    stays inside; should a finished piece still touch a cap, status 4 says so (the cell is then to be built
+    again without caps).
 
     Neighbours are met nearest to the site first (the ones that shape the cell cut big pieces early), from
     a list grown shell by shell of the site grid. A piece is done once the next neighbour is too far to win
     anywhere in it: ``d_k(p) >= |p - c_k| / R_k``, and ``i``'s distance in the piece is at most ``dmax``.
 
     Returns ``(pieces, cones, status)``: the pieces, the cone of ``i`` each lies in, and status 0 = done,
-    2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces.
+    2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces, 4 = a cap was touched.
     """
     site = sites[i]
     workspace = clip_workspace(256)
@@ -323,6 +328,14 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
             if status == 2:
                 empty = True
                 break
+            if status < 0:
+                return pieces, piece_cone, 2
+        cap = caps[f - cone_offset[i]]
+        if not empty and cap < np.inf:
+            grad = cone_grad[f].copy()
+            status, poly = clip(poly, grad, -(grad[0] * site[0] + grad[1] * site[1] + grad[2] * site[2]) - cap,
+                                CAP_PLANE, tol, workspace)
+            empty = status == 2
             if status < 0:
                 return pieces, piece_cone, 2
         if not empty:
@@ -387,6 +400,13 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
         if not consumed:
             pieces.append(poly)
             piece_cone.append(f)
+    for poly in pieces:
+        for plane in poly[2]:
+            if plane == CAP_PLANE:
+                return pieces, piece_cone, 4
+        for plane in poly[1].ravel():
+            if plane == CAP_PLANE:
+                return pieces, piece_cone, 4
     return pieces, piece_cone, 0
 
 

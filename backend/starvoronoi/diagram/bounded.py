@@ -15,7 +15,7 @@ from starvoronoi import config
 from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
-from . import _cells, _faces
+from . import _bounds, _cells, _faces
 from ._definitions import vertex_definitions
 from ._planes import plane_coefficients
 from ._threads import map_ranges, whole_run_ranges
@@ -50,6 +50,7 @@ class ConeTables:
     cone_site: np.ndarray
     cone_face: np.ndarray
     site_rmax: np.ndarray
+    site_gmax: np.ndarray  # (n,) the largest cone gradient norm: d_i(x) <= site_gmax[i] |x - s_i|
     site_convex: np.ndarray  # (n,) bool: the site's metric is convex (its distance is a max of cone functions)
 
 
@@ -88,6 +89,7 @@ def _cone_tables(metrics):
         cone_site=np.repeat(np.arange(n_sites), counts).astype(np.int64),
         cone_face=np.concatenate([np.arange(c) for c in counts]).astype(np.int64),
         site_rmax=np.array([p[6] for p in parts], dtype=float),
+        site_gmax=np.array([np.linalg.norm(p[2], axis=1).max() for p in parts]),
         site_convex=np.array([p[7] for p in parts], dtype=np.bool_),
     )
 
@@ -348,12 +350,22 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
     max_cones = int(np.diff(cones.cone_offset).max())
     bbox_ids = np.arange(6, dtype=np.int64)
     grid = _site_grid(sites, bbox_lo, bbox_hi)
+    refine = config.CAP_GRID_REFINEMENT
+    upper, nearest = _certificate_grid(sites, cones, grid, refine)
+    upper_max = float(upper.max())
 
-    def cell_faces(i):
-        pieces, piece_cone, status = _cells.cell_pieces(
+    def pieces_of(i, caps):
+        return _cells.cell_pieces(
             i, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id,
             cones.site_rmax, rmax_all, *grid, bbox_lo, bbox_hi, bbox_ids, ids.n_boundary, ids.n_separators,
-            ids.n_cones, max_cones, tol, config.MAX_PIECES_PER_CELL)
+            ids.n_cones, max_cones, tol, config.MAX_PIECES_PER_CELL, caps)
+
+    def cell_faces(i):
+        caps = _bounds.cone_caps(i, sites, cones.cone_offset, cones.grad, cones.site_convex, cones.site_rmax,
+                                 *grid[:3], refine, upper, nearest, upper_max, config.MAX_CAP_BOXES)
+        pieces, piece_cone, status = pieces_of(i, caps)
+        if status == 4:  # a cap was touched: it did not bound the cell after all (rounding); build it whole
+            pieces, piece_cone, status = pieces_of(i, np.full(len(caps), np.inf))
         if status == 2:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == 3:
@@ -390,6 +402,20 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
                     labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
     soup.vertex_cell = np.repeat(labels[:, 1], np.diff(poly_start))
     return soup
+
+
+def _certificate_grid(sites, cones, grid, refine):
+    """``(upper, nearest)`` of ``_bounds.certificate_grid`` over the whole fine grid, in slabs, one per thread."""
+    dims = grid[2] * refine
+    upper = np.empty(int(np.prod(dims)))
+    nearest = np.empty(len(upper), dtype=np.int64)
+
+    def fill(first, last):
+        _bounds.certificate_grid(sites, cones.cone_offset, cones.grad, cones.site_convex, cones.site_rmax,
+                                 cones.site_gmax, *grid, refine, first, last, upper, nearest)
+
+    map_ranges(fill, whole_run_ranges(np.arange(dims[0]), 8))
+    return upper, nearest
 
 
 def _concatenate_polygons(parts):
