@@ -257,3 +257,21 @@ def test_a_checkpoint_without_best_point_resumes_at_its_current_point():
 def test_bad_hop_settings_are_named(bad, message):
     with pytest.raises(ValueError, match=message):
         OptimizerSettings(**bad)
+
+
+def test_without_alternation_every_iteration_tries_gauss_newton_first():
+    """``alternate = False``: Levenberg-Marquardt leads every iteration, MMA only when it fails; with a Jacobian
+    that points the wrong way (the gradient is right) every GN step fails and the MMA fallbacks still descend."""
+    state = run(rosenbrock, max_iterations=30, objective_tolerance=1e-10, max_move=0.5, alternate=False)
+    check_descent(state, rosenbrock, OPTIMUM)
+    assert {h["step"] for h in state.history[1:]} <= {"gn", "gn+mma"}
+    alternating = run(rosenbrock, max_iterations=30, objective_tolerance=1e-10, max_move=0.5)
+    assert "mma" in {h["step"] for h in alternating.history[1:]}
+
+    def misleading(z):
+        e = coupled_quadratic(z)
+        return Evaluation(e.objective, e.gradient, e.residuals, -e.jacobian)
+
+    state = run(misleading, max_iterations=100, objective_tolerance=1e-8, alternate=False)
+    check_descent(state, coupled_quadratic, [0.3, 0.7], tolerance=1e-3)
+    assert {h["step"] for h in state.history[1:]} == {"gn+mma"}

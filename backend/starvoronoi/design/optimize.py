@@ -14,8 +14,8 @@ One *iteration* is one step of the current kind, tried inside that kind's trust 
   nlopt keeps no state worth resuming between runs, so restarting it each iteration makes a checkpoint
   exact.
 
-Iterations alternate GN and MMA as in the paper; a GN step that fails falls back to MMA in the same
-iteration. A step is accepted only if it lowers the objective. Each kind keeps its own trust box (a rough landscape can defeat one kind at a scale where the other
+Iterations alternate GN and MMA as in the paper (``alternate = False``: every iteration tries GN first,
+MMA only as its fallback); a GN step that fails falls back to MMA in the same iteration. A step is accepted only if it lowers the objective. Each kind keeps its own trust box (a rough landscape can defeat one kind at a scale where the other
 still works): an accepted step grows it by 1.5 (up to ``max_move``), a rejected one halves it. Evaluations
 that fail (no valid shell, a mechanism, a stretch test that does not converge, see :class:`EvaluationError`)
 count as rejected points.
@@ -57,6 +57,7 @@ class OptimizerSettings:
     algorithm: str = "mma"
     max_iterations: int = 30
     gauss_newton: bool = True
+    alternate: bool = True
     mma_evaluations: int = 3
     initial_move: float = 0.05
     min_move: float = 1e-3
@@ -348,7 +349,7 @@ def iterate(evaluator, state, settings):
             state.z, state.objective = outcome
             break
     kind = "+".join(tried[:tried.index(step) + 1])  # the kinds actually tried
-    if settings.gauss_newton:
+    if settings.gauss_newton and settings.alternate:
         state.next_step = "mma" if state.next_step == "gn" else "gn"
     _record(evaluator, state, settings, kind, outcome is not None, t0, before)
     return state
