@@ -310,9 +310,9 @@ def select_faces(start, pts, vpl, epl, face_plane, face_cone, normal, keep):
 
 
 @njit(cache=True)
-def _clip_polygon(src_p, src_v, src_e, m, normal, offset, plane_id, face_plane, tol, dst_p, dst_v, dst_e):
-    """The part of a convex planar polygon (the first ``m`` rows of ``src_*``) where
-    ``normal . x + offset <= 0``, written into ``dst_*``; the new edge along the cut gets ``plane_id``.
+def _clip_polygon(buf_p, buf_v, buf_e, src, m, nx, ny, nz, offset, plane_id, face_plane, tol):
+    """Cut the convex planar polygon in the first ``m`` rows of slot ``src`` of the buffers to its part
+    where ``n . x + offset <= 0``, written into the other slot; the new edge along the cut gets ``plane_id``.
 
     Returns the vertex count written, 0 if nothing lies strictly inside, or -1 if the polygon is unchanged
     (then nothing is written). The buffers hold at least ``m + 1`` rows (a convex cut adds one vertex).
@@ -320,39 +320,40 @@ def _clip_polygon(src_p, src_v, src_e, m, normal, offset, plane_id, face_plane, 
     any_out = False
     any_in = False
     for k in range(m):
-        side = normal[0] * src_p[k, 0] + normal[1] * src_p[k, 1] + normal[2] * src_p[k, 2] + offset
+        side = nx * buf_p[src, k, 0] + ny * buf_p[src, k, 1] + nz * buf_p[src, k, 2] + offset
         any_out = any_out or side > tol
         any_in = any_in or side < -tol
     if not any_out:
         return -1
     if not any_in:
         return 0
+    dst = 1 - src
     n = 0
     for k in range(m):
         nxt = k + 1 if k + 1 < m else 0
-        a = normal[0] * src_p[k, 0] + normal[1] * src_p[k, 1] + normal[2] * src_p[k, 2] + offset
-        b = normal[0] * src_p[nxt, 0] + normal[1] * src_p[nxt, 1] + normal[2] * src_p[nxt, 2] + offset
+        a = nx * buf_p[src, k, 0] + ny * buf_p[src, k, 1] + nz * buf_p[src, k, 2] + offset
+        b = nx * buf_p[src, nxt, 0] + ny * buf_p[src, nxt, 1] + nz * buf_p[src, nxt, 2] + offset
         if a <= tol:
             for d in range(3):
-                dst_p[n, d] = src_p[k, d]
-                dst_v[n, d] = src_v[k, d]
+                buf_p[dst, n, d] = buf_p[src, k, d]
+                buf_v[dst, n, d] = buf_v[src, k, d]
             # the edge leaving a kept vertex runs along edge k, unless the vertex is on the cut and edge k
             # leaves the kept side: then it runs along the cut
-            dst_e[n] = plane_id if (a >= -tol and b > tol) else src_e[k]
+            buf_e[dst, n] = plane_id if (a >= -tol and b > tol) else buf_e[src, k]
             n += 1
         if (a < -tol and b > tol) or (a > tol and b < -tol):
             t = a / (a - b)
             for d in range(3):
-                dst_p[n, d] = src_p[k, d] + t * (src_p[nxt, d] - src_p[k, d])
-            dst_v[n, 0] = face_plane
-            dst_v[n, 1] = src_e[k]
-            dst_v[n, 2] = plane_id
-            dst_e[n] = src_e[k] if a > tol else plane_id
+                buf_p[dst, n, d] = buf_p[src, k, d] + t * (buf_p[src, nxt, d] - buf_p[src, k, d])
+            buf_v[dst, n, 0] = face_plane
+            buf_v[dst, n, 1] = buf_e[src, k]
+            buf_v[dst, n, 2] = plane_id
+            buf_e[dst, n] = buf_e[src, k] if a > tol else plane_id
             n += 1
     return n if n >= 3 else 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _unit_plane(p, tables):
     nx, ny, nz, b = plane_of(p, tables)
     length = np.sqrt(nx * nx + ny * ny + nz * nz)
@@ -360,9 +361,9 @@ def _unit_plane(p, tables):
 
 
 @njit(cache=True)
-def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p, buf_v, buf_e, tables):
-    """``A ∩ B`` for coplanar convex polygons; ``b_normal`` is B's own normal (B is counter-clockwise
-    around it). Vertices and edges keep their planes.
+def _intersect(pts, vpl, epl, a, b, start, face_plane, normal, tol, buf_p, buf_v, buf_e, tables):
+    """``A ∩ B`` for the coplanar convex faces ``a`` and ``b``; ``normal[b]`` is B's own normal (B is
+    counter-clockwise around it). Vertices and edges keep their planes.
 
     Each edge of B cuts along its line in the face plane: the line through its end points, or where the
     closed-form plane across the edge meets A's plane, whichever is better conditioned. Through two nearly
@@ -370,64 +371,65 @@ def _intersect(a_pts, a_vpl, a_epl, a_plane, b_pts, b_epl, b_normal, tol, buf_p,
     new vertices are labelled with); a plane across at a grazing angle to the face (nearly coplanar domain
     triangles) places the line badly instead.
 
-    Works in the two ping-pong slots of ``buf_*`` (first axis 2, rows at least ``len(A) + len(B)``).
-    Returns ``(count, slot)``: the result is the first ``count`` rows of slot ``slot``; ``slot == -1``
-    means ``A`` itself (no edge of B cut it). ``count < 3`` means empty.
+    Works in the two ping-pong slots of ``buf_*`` (first axis 2, rows at least ``len(A) + len(B)``), A
+    copied into slot 0 first. Returns ``(count, slot)``: the result is the first ``count`` rows of slot
+    ``slot``. ``count < 3`` means empty.
     """
-    m = a_pts.shape[0]
-    slot = -1
-    normal = np.empty(3)
-    mb = b_pts.shape[0]
+    sa, sb = start[a], start[b]
+    m = start[a + 1] - sa
+    mb = start[b + 1] - sb
+    for k in range(m):
+        for d in range(3):
+            buf_p[0, k, d] = pts[sa + k, d]
+            buf_v[0, k, d] = vpl[sa + k, d]
+        buf_e[0, k] = epl[sa + k]
+    slot = 0
+    a_plane = face_plane[a]
     fx, fy, fz, fb = _unit_plane(a_plane, tables)
     extent2 = 0.0
     for j in range(1, mb):
-        extent2 = max(extent2, (b_pts[j, 0] - b_pts[0, 0]) ** 2 + (b_pts[j, 1] - b_pts[0, 1]) ** 2
-                      + (b_pts[j, 2] - b_pts[0, 2]) ** 2)
+        extent2 = max(extent2, (pts[sb + j, 0] - pts[sb, 0]) ** 2 + (pts[sb + j, 1] - pts[sb, 1]) ** 2
+                      + (pts[sb + j, 2] - pts[sb, 2]) ** 2)
     for k in range(mb):
-        nxt = k + 1 if k + 1 < mb else 0
-        ex = b_pts[nxt, 0] - b_pts[k, 0]
-        ey = b_pts[nxt, 1] - b_pts[k, 1]
-        ez = b_pts[nxt, 2] - b_pts[k, 2]
+        q = sb + k
+        nxt = sb + (k + 1 if k + 1 < mb else 0)
+        ex = pts[nxt, 0] - pts[q, 0]
+        ey = pts[nxt, 1] - pts[q, 1]
+        ez = pts[nxt, 2] - pts[q, 2]
         edge = np.sqrt(ex * ex + ey * ey + ez * ez)
-        px, py, pz, pb = _unit_plane(b_epl[k], tables)
+        px, py, pz, pb = _unit_plane(epl[q], tables)
         # the plane across, projected into the face plane: (p - (p.f) f) . x + pb - (p.f) fb = 0 on the line
         c = px * fx + py * fy + pz * fz
         mx, my, mz = px - c * fx, py - c * fy, pz - c * fz
         length = np.sqrt(mx * mx + my * my + mz * mz)
         # rounding moves the plane line by about eps / length, the end points' line by eps * extent / edge
         if length * np.sqrt(extent2) > edge:
-            normal[0], normal[1], normal[2] = mx / length, my / length, mz / length
+            nx, ny, nz = mx / length, my / length, mz / length
             offset = (pb - c * fb) / length
             # B lies on the non-positive side: orient by its vertex farthest from the line
             far = 0.0
-            for j in range(mb):
-                side = normal[0] * b_pts[j, 0] + normal[1] * b_pts[j, 1] + normal[2] * b_pts[j, 2] + offset
+            for j in range(sb, sb + mb):
+                side = nx * pts[j, 0] + ny * pts[j, 1] + nz * pts[j, 2] + offset
                 if abs(side) > abs(far):
                     far = side
             if far > 0.0:
-                normal[0], normal[1], normal[2], offset = -normal[0], -normal[1], -normal[2], -offset
+                nx, ny, nz, offset = -nx, -ny, -nz, -offset
         else:
-            # inside B is to the left of its edges seen from b_normal: (b_normal x edge) . (x - q) >= 0
-            ix = b_normal[1] * ez - b_normal[2] * ey
-            iy = b_normal[2] * ex - b_normal[0] * ez
-            iz = b_normal[0] * ey - b_normal[1] * ex
+            # inside B is to the left of its edges seen from its normal: (normal x edge) . (x - q) >= 0
+            ix = normal[b, 1] * ez - normal[b, 2] * ey
+            iy = normal[b, 2] * ex - normal[b, 0] * ez
+            iz = normal[b, 0] * ey - normal[b, 1] * ex
             length = np.sqrt(ix * ix + iy * iy + iz * iz)
             if length == 0.0:
                 continue
-            normal[0], normal[1], normal[2] = -ix / length, -iy / length, -iz / length
-            offset = (ix * b_pts[k, 0] + iy * b_pts[k, 1] + iz * b_pts[k, 2]) / length
-        dst = 0 if slot != 0 else 1
-        if slot < 0:
-            n = _clip_polygon(a_pts, a_vpl, a_epl, m, normal, offset, b_epl[k], a_plane, tol,
-                              buf_p[dst], buf_v[dst], buf_e[dst])
-        else:
-            n = _clip_polygon(buf_p[slot], buf_v[slot], buf_e[slot], m, normal, offset, b_epl[k], a_plane,
-                              tol, buf_p[dst], buf_v[dst], buf_e[dst])
+            nx, ny, nz = -ix / length, -iy / length, -iz / length
+            offset = (ix * pts[q, 0] + iy * pts[q, 1] + iz * pts[q, 2]) / length
+        n = _clip_polygon(buf_p, buf_v, buf_e, slot, m, nx, ny, nz, offset, epl[q], a_plane, tol)
         if n == 0:
-            return 0, dst
+            return 0, slot
         if n > 0:
             m = n
-            slot = dst
+            slot = 1 - slot
     return m, slot
 
 
@@ -517,11 +519,8 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
                         continue
                     kind = KIND_BOUNDARY
                     lower, upper = (a, b) if ca >= 0 else (b, a)
-                s_l, e_l = start[lower], start[lower + 1]
-                s_u, e_u = start[upper], start[upper + 1]
-                count, slot = _intersect(pts[s_l:e_l], vpl[s_l:e_l], epl[s_l:e_l], face_plane[lower],
-                                         pts[s_u:e_u], epl[s_u:e_u], normal[upper], tol, buf_p, buf_v, buf_e,
-                                         tables)
+                count, slot = _intersect(pts, vpl, epl, lower, upper, start, face_plane, normal, tol,
+                                         buf_p, buf_v, buf_e, tables)
                 if count < 3:
                     continue
                 if n_rows + count > poly_pts.shape[0]:
@@ -532,12 +531,8 @@ def match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, 
                     labels = np.concatenate((labels, np.empty_like(labels)))
                 for k in range(count):
                     for d in range(3):
-                        if slot < 0:
-                            poly_pts[n_rows + k, d] = pts[s_l + k, d]
-                            poly_vpl[n_rows + k, d] = vpl[s_l + k, d]
-                        else:
-                            poly_pts[n_rows + k, d] = buf_p[slot, k, d]
-                            poly_vpl[n_rows + k, d] = buf_v[slot, k, d]
+                        poly_pts[n_rows + k, d] = buf_p[slot, k, d]
+                        poly_vpl[n_rows + k, d] = buf_v[slot, k, d]
                 n_rows += count
                 other = face_cell[upper] if kind == KIND_INTERFACE else face_cell[lower]
                 other_cone = face_cone[upper] if kind == KIND_INTERFACE else face_cone[lower]
