@@ -95,7 +95,8 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
     What remains is cut into convex parts, one per face of ``R`` that lies inside the piece (faces of
     ``R`` that do not bound it inside the piece would only add cuts). The parts are appended to ``out``
     with the given resume point. Returns 0 if ``R`` misses the piece, 1 if something was removed, -1 on
-    a numerically inconsistent clip.
+    a numerically inconsistent clip. A single plane (``n == 1``) must have vertices of the piece farther
+    than ``tol`` beyond it on both sides.
     """
     normals, offsets, plane_ids, inward, outside, order, bounding = cut
     # clip first by the planes that leave most of the piece outside R: emptiness shows up soonest
@@ -116,18 +117,22 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
         while j > 0 and outside[order[j - 1]] < outside[order[j]]:
             order[j - 1], order[j] = order[j], order[j - 1]
             j -= 1
-    region = poly
-    for j in range(n):
-        c = order[j]
-        # tag R's planes with negative ids to recognise them among the region's faces
-        st, region = clip(region, inward[c], -offsets[c], -(c + 2), tol, workspace)
-        if st == 2:
-            return 0
-        if st < 0:
-            return -1
-    for face_plane in region[2]:
-        if face_plane <= -2:
-            bounding[-face_plane - 2] = True
+    if n == 1:
+        # a single plane with vertices of the piece beyond it on both sides (callers add no other) bounds R
+        bounding[0] = True
+    else:
+        region = poly
+        for j in range(n):
+            c = order[j]
+            # tag R's planes with negative ids to recognise them among the region's faces
+            st, region = clip(region, inward[c], -offsets[c], -(c + 2), tol, workspace)
+            if st == 2:
+                return 0
+            if st < 0:
+                return -1
+        for face_plane in region[2]:
+            if face_plane <= -2:
+                bounding[-face_plane - 2] = True
     last = -1
     for c in range(n):
         if bounding[c]:
@@ -203,9 +208,10 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
     """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins.
 
     For a convex metric, ``k`` wins exactly on the convex set ``{d_i^f > d_k^h for every h}`` (its distance
-    is the largest cone function), removed in one go. Otherwise each cone ``h`` of ``k`` (from ``h_start``)
-    is tried: ``k`` wins on the convex part of the cone beyond the bisector; the parts left after removing
-    it still have ``k``'s later cones to meet.
+    is the largest cone function), removed in one go; only the cones of ``k`` that meet the piece constrain it
+    there (elsewhere ``d_k`` is another cone function, which is at least ``d_k^h``). Otherwise each cone ``h``
+    of ``k`` (from ``h_start``) is tried: ``k`` wins on the convex part of the cone beyond the bisector; the
+    parts left after removing it still have ``k``'s later cones to meet.
 
     Returns 0 if ``k`` wins nowhere in the piece, 1 if it cut (remaining parts appended to ``out``),
     -1 on a numerically inconsistent clip.
@@ -222,6 +228,8 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
                 return 0  # the piece lies where i beats this cone function, hence k
             if length <= 1e-12 or not _i_wins_somewhere(pos, normals, n, offset, length, tol):
                 continue  # k beats this cone function on the whole piece: no constraint here
+            if _outside_cone(pos, sites, k, cone_sep_normal, h0 + c, tol):
+                continue  # d_k is another cone function all over the piece, and at least this one
             for d in range(3):
                 normals[n, d] /= length
             offsets[n] = offset / length
