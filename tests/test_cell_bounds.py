@@ -139,3 +139,18 @@ def test_diagrams_with_and_without_caps_agree(case, monkeypatch):
     for key, (area, verts) in uncapped.items():
         assert capped[key][0] == pytest.approx(area, rel=1e-9, abs=1e-15)
         assert capped[key][1] == verts
+
+
+def test_cells_whose_caps_are_too_tight_are_built_again_without(monkeypatch):
+    rng = np.random.default_rng(8)
+    domain = sv.Box([0, 0, 0], [1, 1, 1])
+    sites = rng.random((30, 3))
+    metrics = _random_metrics(rng, 30, "convex")
+    reference = _summary(sv.voronoi(sites, metrics, domain))
+    cone_caps = _bounds.cone_caps
+    monkeypatch.setattr(_bounds, "cone_caps", lambda *args: 0.3 * cone_caps(*args))
+    tight = _summary(sv.voronoi(sites, metrics, domain))
+    assert tight.keys() == reference.keys()
+    for key, (area, verts) in reference.items():
+        assert tight[key][0] == pytest.approx(area, rel=1e-9, abs=1e-15)
+        assert tight[key][1] == verts
