@@ -6,10 +6,9 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from starvoronoi.diagram._assemble_kernels import (repeated_triangles, split_edges_at_vertices,
-                                                 split_edges_within_groups, surplus_half_edges, untangle_loops,
-                                                 weld_points)
-from starvoronoi.diagram.assemble import _resolve_repeated_triangles
+from starvoronoi.diagram._assemble_kernels import (repeated_triangles, split_edges_within_groups,
+                                                 surplus_half_edges, untangle_loops, weld_points)
+from starvoronoi.diagram.assemble import _resolve_repeated_triangles, split_edges_at_vertices
 
 
 def _brute_force_weld(pos, tol):
@@ -90,6 +89,21 @@ def test_split_edges_at_vertices_matches_brute_force(seed):
     assert len(sf) > len(he_from)  # the case does split edges
     assert list(zip(sf, st)) == _brute_force_split(pos, he_from, he_to, np.flatnonzero(mask), tol)
     assert np.array_equal(np.unique(tag), np.unique(np.arange(len(he_from))))
+
+
+def test_split_edges_at_vertices_in_ranges_matches_brute_force(monkeypatch):
+    from starvoronoi.diagram import assemble
+
+    rng = np.random.default_rng(9)
+    pos, he_from, he_to = _grid_segments(rng, 200)
+    mask = rng.random(len(pos)) < 0.7
+    ranges = assemble.whole_run_ranges
+    monkeypatch.setattr(assemble, "whole_run_ranges", lambda keys, size: ranges(keys, 10))
+    monkeypatch.setattr("os.cpu_count", lambda: 4)  # several ranges even on a machine of one core
+    assert len(assemble.whole_run_ranges(np.arange(len(he_from)), 0)) > 2
+    sf, st, tag = split_edges_at_vertices(pos, he_from, he_to, np.arange(len(he_from)), mask, 1e-9)
+    assert list(zip(sf, st)) == _brute_force_split(pos, he_from, he_to, np.flatnonzero(mask), 1e-9)
+    assert np.array_equal(tag, np.sort(tag))  # sub-edges in input order
 
 
 @pytest.mark.parametrize("seed", range(4))

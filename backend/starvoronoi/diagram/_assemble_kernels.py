@@ -197,44 +197,48 @@ def _grid_keys(cells, dims):
 
 
 @njit(cache=True)
-def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
-    """Split every half-edge at the masked vertices lying strictly inside it (within ``tol``).
-
-    Sub-edges come out in input order, each edge's pieces from its start to its end, carrying the tag.
-    """
+def vertex_grid(pos, he_from, he_to, vertex_mask, tol):
+    """The masked vertices bucketed for :func:`split_edges_on_grid`: ``(lo, spacing, dims, cell_start,
+    grid_vertex, grid_pos)``, the vertices of cell ``key`` being rows ``cell_start[key]:cell_start[key + 1]``
+    of ``grid_vertex``/``grid_pos`` (contiguous, so the queries stream through memory)."""
     n_edges = he_from.shape[0]
     candidates = np.nonzero(vertex_mask)[0]
-    if n_edges == 0 or candidates.shape[0] == 0:
-        return he_from.astype(np.int64), he_to.astype(np.int64), he_tag.astype(np.int64)
+    lo = np.zeros(3)
+    hi = np.zeros(3)
+    if candidates.shape[0] > 0:
+        for d in range(3):
+            lo[d] = pos[candidates, d].min() - tol
+            hi[d] = pos[candidates, d].max() + tol
     # grid spacing: twice the mean edge length, coarser if the grid would exceed MAX_GRID_CELLS cells
     total = 0.0
     for e in range(n_edges):
         a, b = he_from[e], he_to[e]
         total += np.sqrt((pos[b, 0] - pos[a, 0]) ** 2 + (pos[b, 1] - pos[a, 1]) ** 2 + (pos[b, 2] - pos[a, 2]) ** 2)
-    cpos = pos[candidates]
-    lo = np.empty(3)
-    hi = np.empty(3)
-    for d in range(3):
-        lo[d] = cpos[:, d].min() - tol
-        hi[d] = cpos[:, d].max() + tol
     volume = max((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]), 1e-300)
-    spacing = max(2.0 * total / n_edges, 10.0 * tol, (volume / MAX_GRID_CELLS) ** (1.0 / 3.0))
+    spacing = max(2.0 * total / max(n_edges, 1), 10.0 * tol, (volume / MAX_GRID_CELLS) ** (1.0 / 3.0))
     dims = np.empty(3, dtype=np.int64)
     for d in range(3):
         dims[d] = max(1, min(int((hi[d] - lo[d]) / spacing) + 1, MAX_GRID_CELLS))
     cells = np.empty((candidates.shape[0], 3), dtype=np.int64)
     for c in range(candidates.shape[0]):
         for d in range(3):
-            cells[c, d] = min(dims[d] - 1, max(0, int((cpos[c, d] - lo[d]) / spacing)))
+            cells[c, d] = min(dims[d] - 1, max(0, int((pos[candidates[c], d] - lo[d]) / spacing)))
     keys = _grid_keys(cells, dims)
     order = np.argsort(keys)
-    # dense cell table: the candidates of cell ``key`` are rows cell_start[key]:cell_start[key + 1] of the
-    # grid-ordered copies below (contiguous, so the inner loop streams through memory)
     cell_start = np.searchsorted(keys[order], np.arange(dims[0] * dims[1] * dims[2] + 1))
     grid_vertex = candidates[order]
-    grid_pos = pos[grid_vertex]
-    tol2 = tol * tol
+    return lo, spacing, dims, cell_start, grid_vertex, pos[grid_vertex]
 
+
+@njit(cache=True, nogil=True)
+def split_edges_on_grid(pos, he_from, he_to, he_tag, lo, spacing, dims, cell_start, grid_vertex, grid_pos, tol):
+    """Split every half-edge at the vertices of the grid (:func:`vertex_grid`) lying strictly inside it
+    (within ``tol``).
+
+    Sub-edges come out in input order, each edge's pieces from its start to its end, carrying the tag.
+    """
+    n_edges = he_from.shape[0]
+    tol2 = tol * tol
     out_from = np.empty(n_edges + 16, dtype=np.int64)
     out_to = np.empty(n_edges + 16, dtype=np.int64)
     out_tag = np.empty(n_edges + 16, dtype=np.int64)
@@ -248,7 +252,7 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
         n_found = 0
         abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
         length2 = abx * abx + aby * aby + abz * abz
-        if length2 > 0.0:
+        if length2 > 0.0 and grid_vertex.shape[0] > 0:
             for d in range(3):
                 c_lo[d] = min(dims[d] - 1, max(0, int((min(pos[a, d], pos[b, d]) - tol - lo[d]) / spacing)))
                 c_hi[d] = min(dims[d] - 1, max(0, int((max(pos[a, d], pos[b, d]) + tol - lo[d]) / spacing)))

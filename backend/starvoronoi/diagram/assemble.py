@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._assemble_kernels import (chain_loops, simplify_loops, split_edges_at_vertices, split_edges_within_groups,
-                                repeated_triangles, surplus_half_edges, triangulate_loops, untangle_loops,
-                                weld_points)
+from ._assemble_kernels import (chain_loops, repeated_triangles, simplify_loops, split_edges_on_grid,
+                                split_edges_within_groups, surplus_half_edges, triangulate_loops, untangle_loops,
+                                vertex_grid, weld_points)
 from ._faces import KIND_BOUNDARY, KIND_INTERFACE
 from ._threads import map_ranges, whole_run_ranges
 
@@ -167,6 +167,18 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     group_cell = group_key[:, 0]
     group_labels = group_key[:, 1:].copy()
     return Assembled(welded_pos, rep, triangles, triangle_group, group_labels, group_cell)
+
+
+def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
+    """Split every half-edge at the masked vertices lying strictly inside it (within ``tol``); sub-edges
+    come out in input order, each edge's pieces from its start to its end, carrying the tag. Edges are
+    independent: ranges of them run in parallel on one grid of the vertices."""
+    he_from, he_to, he_tag = (np.ascontiguousarray(a, dtype=np.int64) for a in (he_from, he_to, he_tag))
+    grid = vertex_grid(pos, he_from, he_to, vertex_mask, tol)
+    bounds = whole_run_ranges(np.arange(len(he_from)), 50_000)
+    parts = map_ranges(lambda first, last: split_edges_on_grid(pos, he_from[first:last], he_to[first:last],
+                                                               he_tag[first:last], *grid, tol), bounds)
+    return tuple(np.concatenate(column) for column in zip(*parts))
 
 
 def _resolve_repeated_triangles(triangles, triangle_group, group_key):
