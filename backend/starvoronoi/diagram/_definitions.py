@@ -15,7 +15,7 @@ from ._planes import plane_of
 
 
 @njit(cache=True)
-def _key_starts(keys, n_items, nv):
+def key_starts(keys, n_items, nv):
     """``starts (nv + 1,)``: the keys of vertex ``v`` are ``keys[starts[v]:starts[v + 1]]``."""
     starts = np.zeros(nv + 1, dtype=np.int64)
     for k in range(keys.shape[0]):
@@ -82,13 +82,34 @@ def _smallest_eigenvalue(g):
     return q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
 
 
-@njit(cache=True, nogil=True)
-def vertex_definitions(member_vertex, triples, welded, tables, site_keys, cone_keys,
-                       boundary_keys, n_sites, n_cones, n_boundary, weld_tol):
-    """Three independent planes per vertex, and the vertex recomputed from them.
+@njit(cache=True)
+def members_by_vertex(member_vertex, nv):
+    """``(first (nv + 1,), by_vertex (m,))``: the members of vertex ``v`` are ``by_vertex[first[v]:first[v + 1]]``,
+    in their order (the first of equal scores wins in :func:`vertex_definitions`)."""
+    m = member_vertex.shape[0]
+    first = np.zeros(nv + 1, dtype=np.int64)
+    for r in range(m):
+        first[member_vertex[r] + 1] += 1
+    for v in range(nv):
+        first[v + 1] += first[v]
+    fill = first[:-1].copy()
+    by_vertex = np.empty(m, dtype=np.int64)
+    for r in range(m):
+        by_vertex[fill[member_vertex[r]]] = r
+        fill[member_vertex[r]] += 1
+    return first, by_vertex
 
-    ``member_vertex (m,)``/``triples (m, 3)``: the vertex each member (a welded soup point) belongs to and
-    its plane ids; ``welded (nv, 3)`` the welded positions; ``tables`` the plane tables (``_planes``).
+
+@njit(cache=True, nogil=True)
+def vertex_definitions(first, by_vertex, triples, welded, tables, site_keys, site_starts, cone_keys, cone_starts,
+                       boundary_keys, boundary_starts, n_sites, n_cones, n_boundary, weld_tol, first_vertex,
+                       last_vertex, vertex_planes, vertices):
+    """Three independent planes per vertex, and the vertex recomputed from them, for the vertices
+    ``first_vertex <= v < last_vertex`` (ranges are independent).
+
+    ``first``/``by_vertex`` group the members (welded soup points) by vertex (:func:`members_by_vertex`),
+    ``triples (m, 3)`` their plane ids; ``welded (nv, 3)`` the welded positions; ``tables`` the plane tables
+    (``_planes``); ``*_keys``/``*_starts`` what meets at each vertex (:func:`key_starts`).
 
     A member's triple qualifies if the welded vertex lies within ``weld_tol`` of its three planes. Among
     the qualifying triples, prefer those whose planes belong to what meets at the vertex (not another
@@ -101,29 +122,9 @@ def vertex_definitions(member_vertex, triples, welded, tables, site_keys, cone_k
     qualifying triple, which still pins down a vertex whose triples are each ill-conditioned; the welded
     position if even that is singular.
 
-    Returns ``(vertex_planes (nv, 3), vertices (nv, 3))``; ``vertex_planes`` rows are -1 where no triple
-    qualifies.
+    Writes rows of ``vertex_planes (nv, 3)`` (-1 where no triple qualifies) and ``vertices (nv, 3)``.
     """
     n_b, n_sep, sep_site = tables[0], tables[1], tables[10]
-    nv = welded.shape[0]
-    m = member_vertex.shape[0]
-    # members grouped by vertex, in their order (the first of equal scores wins)
-    first = np.zeros(nv + 1, dtype=np.int64)
-    for r in range(m):
-        first[member_vertex[r] + 1] += 1
-    for v in range(nv):
-        first[v + 1] += first[v]
-    fill = first[:-1].copy()
-    by_vertex = np.empty(m, dtype=np.int64)
-    for r in range(m):
-        by_vertex[fill[member_vertex[r]]] = r
-        fill[member_vertex[r]] += 1
-    site_starts = _key_starts(site_keys, n_sites, nv)
-    cone_starts = _key_starts(cone_keys, n_cones, nv)
-    boundary_starts = _key_starts(boundary_keys, n_boundary, nv)
-
-    vertex_planes = -np.ones((nv, 3), dtype=np.int64)
-    vertices = welded.copy()
     unit = np.empty((3, 3))
     unit_offset = np.empty(3)
     named = np.empty(3, dtype=np.bool_)
@@ -134,7 +135,10 @@ def vertex_definitions(member_vertex, triples, welded, tables, site_keys, cone_k
     gram = np.empty((3, 3))
     rhs = np.empty(3)
     x = np.empty(3)
-    for v in range(nv):
+    for v in range(first_vertex, last_vertex):
+        for d in range(3):
+            vertex_planes[v, d] = -1
+            vertices[v, d] = welded[v, d]
         for r in range(3):
             rhs[r] = 0.0
             for c in range(3):
@@ -203,4 +207,3 @@ def vertex_definitions(member_vertex, triples, welded, tables, site_keys, cone_k
         if not best_on:
             for k in range(3):
                 vertex_planes[v, k] = -1
-    return vertex_planes, vertices

@@ -16,7 +16,7 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _bounds, _cells, _faces
-from ._definitions import vertex_definitions
+from ._definitions import key_starts, members_by_vertex, vertex_definitions
 from ._planes import plane_coefficients
 from ._threads import map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
@@ -697,11 +697,25 @@ def _vertex_types(nv, inc):
 
 def _vertex_definitions(result, used, soup, planes, inc, weld_tol):
     """Three independent planes per vertex and the vertex recomputed from them (``_definitions``): every
-    soup point welded into a used vertex is a member of that vertex."""
+    soup point welded into a used vertex is a member of that vertex. Ranges of vertices run in parallel."""
     position = -np.ones(len(result.vertices), dtype=np.int64)
     position[used] = np.arange(len(used))
     member_vertex = position[result.representative]
     members = np.flatnonzero(member_vertex >= 0)
-    return vertex_definitions(member_vertex[members], np.ascontiguousarray(soup.vertex_planes[members]),
-                              np.ascontiguousarray(result.vertices[used]), planes.kernel_tables, inc.site_keys, inc.cone_keys, inc.boundary_keys, inc.n_sites,
-                              inc.n_cones, inc.n_boundary, float(weld_tol))
+    nv = len(used)
+    first, by_vertex = members_by_vertex(member_vertex[members], nv)
+    triples = np.ascontiguousarray(soup.vertex_planes[members])
+    welded = np.ascontiguousarray(result.vertices[used])
+    keys = (inc.site_keys, key_starts(inc.site_keys, inc.n_sites, nv), inc.cone_keys,
+            key_starts(inc.cone_keys, inc.n_cones, nv), inc.boundary_keys,
+            key_starts(inc.boundary_keys, inc.n_boundary, nv))
+    vertex_planes = np.empty((nv, 3), dtype=np.int64)
+    vertices = np.empty((nv, 3))
+
+    def define(first_vertex, last_vertex):
+        vertex_definitions(first, by_vertex, triples, welded, planes.kernel_tables, *keys, inc.n_sites,
+                           inc.n_cones, inc.n_boundary, float(weld_tol), first_vertex, last_vertex,
+                           vertex_planes, vertices)
+
+    map_ranges(define, whole_run_ranges(np.arange(nv), 20_000))
+    return vertex_planes, vertices
