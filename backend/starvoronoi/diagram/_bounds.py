@@ -2,14 +2,15 @@
 
 A cell's pieces start as its whole cones cut by the bounding box, and a piece meets every neighbour that could
 win somewhere in it: the larger the first pieces, the more neighbours, cuts and fragments (with a box-sized
-start, cells of 20k sites in the unit box met three times the neighbours of cells of 1k sites).
+start, cells of 20k sites in the unit box met 3.7 times the neighbours of cells of 1k sites).
 
 The bound is a certificate on a fine grid of boxes: a box ``G`` lies outside cell ``i`` when another site
 ``k`` is nearer everywhere on it, ``max_G d_k < min_G d_i``. Each box keeps the smallest upper bound of any
 nearby site's distance over it (``upper``) and that site (``nearest``); a box farther from site ``i`` than
 ``rmax_i * max(upper)`` is then certified without looking at it. The cell lies in the boxes left, and inside
-cone ``f`` its distance ``d_i = g_f . (x - s_i)`` is at most the largest value of ``g_f`` over their corners:
-the cone's cap. Caps only shorten the first pieces: they never appear in a finished cell (``_cells`` checks).
+cone ``f`` its distance ``d_i = g_f . (x - s_i)`` is at most the largest value of that linear function at
+their corners: the cone's cap. Caps only shorten the first pieces: they never appear in a finished cell
+(``_cells`` checks, and the cell is built again without them if one does).
 """
 
 import numpy as np
