@@ -93,27 +93,27 @@ _MAX_FRAGMENT_VERTICES = 64
 
 
 @njit(cache=True, inline="always")
-def _cut_fragment(src, m, ax, ay, bx, by, orient, tol, keep_left, dst):
-    """The part of a 2D convex polygon (first ``m`` rows of ``src``) on the left of the line ``a -> b``
-    (``keep_left``) or on its right, the sides swapped if ``orient < 0``, written into ``dst``. Points within
-    ``tol`` of the line count as on it. Returns the vertex count (0 if nothing lies beyond ``tol`` on the
-    kept side)."""
+def _cut_fragment(store, src, m, ax, ay, bx, by, orient, tol, keep_left, dst):
+    """The part of a 2D convex polygon (first ``m`` vertices of row ``src`` of ``store``) on the left of the
+    line ``a -> b`` (``keep_left``) or on its right, the sides swapped if ``orient < 0``, written into row
+    ``dst``. Points within ``tol`` of the line count as on it. Returns the vertex count (0 if nothing lies
+    beyond ``tol`` on the kept side)."""
     length = np.sqrt((bx - ax) ** 2 + (by - ay) ** 2)
     sign = orient / length if keep_left else -orient / length
     n = 0
     beyond = False
     for k in range(m):
         nxt = k + 1 if k + 1 < m else 0
-        sp = sign * ((bx - ax) * (src[k, 1] - ay) - (by - ay) * (src[k, 0] - ax))
-        sq = sign * ((bx - ax) * (src[nxt, 1] - ay) - (by - ay) * (src[nxt, 0] - ax))
+        sp = sign * ((bx - ax) * (store[src, k, 1] - ay) - (by - ay) * (store[src, k, 0] - ax))
+        sq = sign * ((bx - ax) * (store[src, nxt, 1] - ay) - (by - ay) * (store[src, nxt, 0] - ax))
         beyond = beyond or sp > tol
         if sp >= -tol:
-            dst[n, 0], dst[n, 1] = src[k, 0], src[k, 1]
+            store[dst, n, 0], store[dst, n, 1] = store[src, k, 0], store[src, k, 1]
             n += 1
         if (sp > tol and sq < -tol) or (sp < -tol and sq > tol):
             t = sp / (sp - sq)
-            dst[n, 0] = src[k, 0] + t * (src[nxt, 0] - src[k, 0])
-            dst[n, 1] = src[k, 1] + t * (src[nxt, 1] - src[k, 1])
+            store[dst, n, 0] = store[src, k, 0] + t * (store[src, nxt, 0] - store[src, k, 0])
+            store[dst, n, 1] = store[src, k, 1] + t * (store[src, nxt, 1] - store[src, k, 1])
             n += 1
     return n if beyond and n >= 3 else 0
 
@@ -134,28 +134,30 @@ def _reversed_twin(pts, sa, sb, m, tol):
 
 
 @njit(cache=True, inline="always")
-def _orientation_2d(p, m):
-    """1.0 if the 2D polygon of the first ``m`` rows of ``p`` runs counter-clockwise, else -1.0."""
+def _orientation_2d(store, p, m):
+    """1.0 if the 2D polygon of the first ``m`` vertices of row ``p`` of ``store`` runs counter-clockwise,
+    else -1.0."""
     twice_area = 0.0
     for k in range(m):
         nxt = k + 1 if k + 1 < m else 0
-        twice_area += p[k, 0] * p[nxt, 1] - p[nxt, 0] * p[k, 1]
+        twice_area += store[p, k, 0] * store[p, nxt, 1] - store[p, nxt, 0] * store[p, k, 1]
     return 1.0 if twice_area > 0.0 else -1.0
 
 
 @njit(cache=True, inline="always")
-def _outside_some_edge(p, m, q, mq, orient, tol):
-    """Whether no point of polygon ``q`` lies more than ``tol`` inside some edge line of polygon ``p``
-    (``orient > 0``: ``p`` counter-clockwise, inside on the left)."""
+def _outside_some_edge(store, p, m, q, mq, orient, tol):
+    """Whether no point of polygon ``q`` lies more than ``tol`` inside some edge line of polygon ``p`` (rows
+    of ``store``; ``orient > 0``: ``p`` counter-clockwise, inside on the left)."""
     for e in range(m):
         nxt = e + 1 if e + 1 < m else 0
-        ex, ey = p[nxt, 0] - p[e, 0], p[nxt, 1] - p[e, 1]
+        ex, ey = store[p, nxt, 0] - store[p, e, 0], store[p, nxt, 1] - store[p, e, 1]
         length = np.sqrt(ex * ex + ey * ey)
         if length == 0.0:
             continue
         inside = False
         for k in range(mq):
-            if orient * (ex * (q[k, 1] - p[e, 1]) - ey * (q[k, 0] - p[e, 0])) > tol * length:
+            if orient * (ex * (store[q, k, 1] - store[p, e, 1]) - ey * (store[q, k, 0] - store[p, e, 0])) \
+                    > tol * length:
                 inside = True
                 break
         if not inside:
@@ -164,46 +166,48 @@ def _outside_some_edge(p, m, q, mq, orient, tol):
 
 
 @njit(cache=True, inline="always")
-def _separated(frag, m, other, mb, orient, tol):
-    """Whether two convex polygons overlap by no more than ``tol`` (separating-axis test on the edges of
-    both; ``other`` counter-clockwise if ``orient > 0``, ``frag`` of either orientation)."""
-    return _outside_some_edge(other, mb, frag, m, orient, tol) or \
-        _outside_some_edge(frag, m, other, mb, _orientation_2d(frag, m), tol)
+def _separated(store, frag, m, other, mb, orient, tol):
+    """Whether two convex polygons (rows of ``store``) overlap by no more than ``tol`` (separating-axis test
+    on the edges of both; ``other`` counter-clockwise if ``orient > 0``, ``frag`` of either orientation)."""
+    return _outside_some_edge(store, other, mb, frag, m, orient, tol) or \
+        _outside_some_edge(store, frag, m, other, mb, _orientation_2d(store, frag, m), tol)
 
 
 @njit(cache=True, inline="always")
-def _subtract_polygon(frags, counts, n_frags, other, mb, orient, tol, out, out_counts, scratch):
-    """Remove the convex polygon ``other`` (``mb`` rows, counter-clockwise if ``orient > 0``) from each of
-    the convex fragments ``frags[:n_frags]``; what is left, cut into convex fragments, goes to ``out``.
-    Returns the number of fragments left, or -1 if they would exceed the buffers."""
+def _subtract_polygon(store, counts, src, n_frags, other, mb, orient, tol, dst, scratch):
+    """Remove the convex polygon in row ``other`` of ``store`` (``mb`` vertices, counter-clockwise if
+    ``orient > 0``) from each of the convex fragments in rows ``src .. src + n_frags - 1``; what is left, cut
+    into convex fragments, goes to the rows from ``dst`` (at most ``_MAX_FRAGMENTS``; vertex counts in
+    ``counts``). Rows ``scratch`` and ``scratch + 1`` are work space. Returns the number of fragments left,
+    or -1 if they would exceed the buffers. (Rows, not array views: views cost reference counting.)"""
     n_out = 0
-    for r in range(n_frags):
+    for r in range(src, src + n_frags):
         m = counts[r]
-        if n_out == out.shape[0]:
+        if n_out == _MAX_FRAGMENTS:
             return -1
-        if _separated(frags[r], m, other, mb, orient, tol):
+        if _separated(store, r, m, other, mb, orient, tol):
             # cutting along the other polygon's edges would only split this fragment
-            out[n_out, :m] = frags[r, :m]
-            out_counts[n_out] = m
+            for k in range(m):
+                store[dst + n_out, k, 0], store[dst + n_out, k, 1] = store[r, k, 0], store[r, k, 1]
+            counts[dst + n_out] = m
             n_out += 1
             continue
         for k in range(m):
-            scratch[0, k, 0], scratch[0, k, 1] = frags[r, k, 0], frags[r, k, 1]
-        slot = 0
+            store[scratch, k, 0], store[scratch, k, 1] = store[r, k, 0], store[r, k, 1]
+        slot = scratch
         for e in range(mb):
             nxt = e + 1 if e + 1 < mb else 0
-            if other[e, 0] == other[nxt, 0] and other[e, 1] == other[nxt, 1]:
+            ax, ay, bx, by = store[other, e, 0], store[other, e, 1], store[other, nxt, 0], store[other, nxt, 1]
+            if ax == bx and ay == by:
                 continue  # an edge of no length (in the projection) has no line to cut along
-            if n_out == out.shape[0] or m + 1 > out.shape[1]:
+            if n_out == _MAX_FRAGMENTS or m + 1 > _MAX_FRAGMENT_VERTICES + 1:
                 return -1
-            outside = _cut_fragment(scratch[slot], m, other[e, 0], other[e, 1], other[nxt, 0], other[nxt, 1],
-                                    orient, tol, False, out[n_out])
+            outside = _cut_fragment(store, slot, m, ax, ay, bx, by, orient, tol, False, dst + n_out)
             if outside > 0:
-                out_counts[n_out] = outside
+                counts[dst + n_out] = outside
                 n_out += 1
-            m = _cut_fragment(scratch[slot], m, other[e, 0], other[e, 1], other[nxt, 0], other[nxt, 1],
-                              orient, tol, True, scratch[1 - slot])
-            slot = 1 - slot
+            m = _cut_fragment(store, slot, m, ax, ay, bx, by, orient, tol, True, 2 * scratch + 1 - slot)
+            slot = 2 * scratch + 1 - slot
             if m == 0:
                 break  # the rest lies outside this edge: it was kept whole as the outside part
         # what is still left lies inside every edge: inside the other polygon, removed
@@ -234,10 +238,10 @@ def covered_faces(start, pts, face_plane, normal, tol):
         _face_bounds(start, pts, f, lo, hi)
     if max_m > _MAX_FRAGMENT_VERTICES:
         return covered
-    frags = np.empty((2, _MAX_FRAGMENTS, _MAX_FRAGMENT_VERTICES + 1, 2))
-    counts = np.empty((2, _MAX_FRAGMENTS), dtype=np.int64)
-    scratch = np.empty((2, _MAX_FRAGMENT_VERTICES + 1, 2))
-    other = np.empty((max_m, 2))
+    # one store of 2D polygons: two alternating banks of fragments, two scratch rows, the covering polygon
+    scratch, other = 2 * _MAX_FRAGMENTS, 2 * _MAX_FRAGMENTS + 2
+    store = np.empty((other + 1, _MAX_FRAGMENT_VERTICES + 1, 2))
+    counts = np.empty(other + 1, dtype=np.int64)
     order = np.argsort(face_plane)
     r0 = 0
     while r0 < nf:
@@ -255,9 +259,9 @@ def covered_faces(start, pts, face_plane, normal, tol):
             band = tol * abs(normal[a, axis])
             sa, ma = start[a], start[a + 1] - start[a]
             for k in range(ma):
-                frags[0, 0, k, 0], frags[0, 0, k, 1] = pts[sa + k, u], pts[sa + k, v]
-            counts[0, 0] = ma
-            n_frags, slot = 1, 0
+                store[0, k, 0], store[0, k, 1] = pts[sa + k, u], pts[sa + k, v]
+            counts[0] = ma
+            n_frags, bank = 1, 0
             for ib in range(r0, r1):
                 b = order[ib]
                 if normal[a, 0] * normal[b, 0] + normal[a, 1] * normal[b, 1] + normal[a, 2] * normal[b, 2] >= 0.0:
@@ -265,15 +269,15 @@ def covered_faces(start, pts, face_plane, normal, tol):
                 if not _bbox_overlap(lo, hi, a, b, tol):
                     continue
                 sb, mb = start[b], start[b + 1] - start[b]
-                if n_frags == 1 and counts[slot, 0] == ma and mb == ma and _reversed_twin(pts, sa, sb, ma, tol):
+                if n_frags == 1 and counts[bank] == ma and mb == ma and _reversed_twin(pts, sa, sb, ma, tol):
                     n_frags = 0  # the two sides of one cut, not split further since: the common case
                     break
                 for k in range(mb):
-                    other[k, 0], other[k, 1] = pts[sb + k, u], pts[sb + k, v]
-                n_frags = _subtract_polygon(frags[slot], counts[slot], n_frags, other, mb,
-                                            _orientation_2d(other, mb), band,
-                                            frags[1 - slot], counts[1 - slot], scratch)
-                slot = 1 - slot
+                    store[other, k, 0], store[other, k, 1] = pts[sb + k, u], pts[sb + k, v]
+                n_frags = _subtract_polygon(store, counts, bank, n_frags, other, mb,
+                                            _orientation_2d(store, other, mb), band, _MAX_FRAGMENTS - bank,
+                                            scratch)
+                bank = _MAX_FRAGMENTS - bank
                 if n_frags <= 0:
                     break
             covered[a] = n_frags == 0
