@@ -440,15 +440,26 @@ def _site_grid(sites, lo, hi):
 
 
 def _concatenate_faces(faces):
-    starts, rows = [np.zeros(1, dtype=np.int64)], 0
-    for f in faces:
-        starts.append(f[0][1:] + rows)
-        rows += len(f[1])
-    cells = [np.full(len(f[4]), f[7], dtype=np.int64) for f in faces]
-    return (np.concatenate(starts), np.concatenate([f[1] for f in faces]),
-            np.concatenate([f[2] for f in faces]), np.concatenate([f[3] for f in faces]),
-            np.concatenate([f[4] for f in faces]), np.concatenate([f[5] for f in faces]),
-            np.concatenate([f[6] for f in faces]), np.concatenate(cells))
+    """One set of face records (and each face's cell) from the cells' own, copied into place by ranges of
+    cells in parallel (the copies release the GIL; at thousands of sites this is hundreds of megabytes)."""
+    rows = np.cumsum([0] + [len(f[1]) for f in faces])
+    first_face = np.cumsum([0] + [len(f[4]) for f in faces])
+    n_rows, n_faces = int(rows[-1]), int(first_face[-1])
+    start = np.empty(n_faces + 1, dtype=np.int64)
+    start[-1] = n_rows
+    pts, vpl, epl = np.empty((n_rows, 3)), np.empty((n_rows, 3), dtype=np.int64), np.empty(n_rows, dtype=np.int64)
+    face_plane, face_cone = np.empty(n_faces, dtype=np.int64), np.empty(n_faces, dtype=np.int64)
+    normal, face_cell = np.empty((n_faces, 3)), np.empty(n_faces, dtype=np.int64)
+
+    def fill(first, last):
+        for c in range(first, last):
+            f, a, b, p, q = faces[c], rows[c], rows[c + 1], first_face[c], first_face[c + 1]
+            start[p:q] = f[0][:-1] + a
+            pts[a:b], vpl[a:b], epl[a:b] = f[1], f[2], f[3]
+            face_plane[p:q], face_cone[p:q], normal[p:q], face_cell[p:q] = f[4], f[5], f[6], f[7]
+
+    map_ranges(fill, whole_run_ranges(np.arange(len(faces)), 100))
+    return start, pts, vpl, epl, face_plane, face_cone, normal, face_cell
 
 
 def _box_faces(lo, hi):
