@@ -97,10 +97,10 @@ def test_split_edges_at_vertices_in_ranges_matches_brute_force(monkeypatch):
     rng = np.random.default_rng(9)
     pos, he_from, he_to = _grid_segments(rng, 200)
     mask = rng.random(len(pos)) < 0.7
-    ranges = assemble.whole_run_ranges
-    monkeypatch.setattr(assemble, "whole_run_ranges", lambda keys, size: ranges(keys, 10))
+    ranges = assemble.item_ranges
+    monkeypatch.setattr(assemble, "item_ranges", lambda n, size: ranges(n, 10))
     monkeypatch.setattr("os.cpu_count", lambda: 4)  # several ranges even on a machine of one core
-    assert len(assemble.whole_run_ranges(np.arange(len(he_from)), 0)) > 2
+    assert len(assemble.item_ranges(len(he_from), 0)) > 2
     sf, st, tag = split_edges_at_vertices(pos, he_from, he_to, np.arange(len(he_from)), mask, 1e-9)
     assert list(zip(sf, st)) == _brute_force_split(pos, he_from, he_to, np.flatnonzero(mask), 1e-9)
     assert np.array_equal(tag, np.sort(tag))  # sub-edges in input order

@@ -15,6 +15,13 @@ def whole_run_ranges(sorted_keys, min_per_range):
     return np.unique(np.concatenate([[0], cuts, [n]])).astype(np.int64)
 
 
+def item_ranges(n, min_per_range):
+    """Bounds ``(r + 1,)`` of up to one range per core over ``n`` independent items, each at least about
+    ``min_per_range`` long."""
+    n_ranges = max(1, min(os.cpu_count() or 1, n // max(1, min_per_range)))
+    return np.unique(np.linspace(0, n, n_ranges + 1).astype(np.int64))
+
+
 def map_ranges(work, bounds):
     """``[work(bounds[r], bounds[r + 1]) for each range r]``, the ranges run in parallel."""
     if len(bounds) <= 2:

@@ -20,7 +20,7 @@ from ._assemble_kernels import (chain_loops, repeated_triangles, simplify_loops,
                                 split_edges_within_groups, surplus_half_edges, triangulate_loops, untangle_loops,
                                 vertex_grid, weld_points)
 from ._faces import KIND_BOUNDARY, KIND_INTERFACE
-from ._threads import map_ranges, whole_run_ranges
+from ._threads import item_ranges, map_ranges, whole_run_ranges
 
 
 @dataclass
@@ -175,7 +175,7 @@ def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
     independent: ranges of them run in parallel on one grid of the vertices."""
     he_from, he_to, he_tag = (np.ascontiguousarray(a, dtype=np.int64) for a in (he_from, he_to, he_tag))
     grid = vertex_grid(pos, he_from, he_to, vertex_mask, tol)
-    bounds = whole_run_ranges(np.arange(len(he_from)), 50_000)
+    bounds = item_ranges(len(he_from), 50_000)
     parts = map_ranges(lambda first, last: split_edges_on_grid(pos, he_from[first:last], he_to[first:last],
                                                                he_tag[first:last], *grid, tol), bounds)
     return tuple(np.concatenate(column) for column in zip(*parts))

@@ -18,7 +18,7 @@ from starvoronoi.geometry.metric import metrics_per_site
 from . import _bounds, _cells, _faces
 from ._definitions import key_starts, members_by_vertex, vertex_definitions
 from ._planes import plane_coefficients
-from ._threads import map_ranges, whole_run_ranges
+from ._threads import item_ranges, map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
 
@@ -414,7 +414,7 @@ def _certificate_grid(sites, cones, grid, refine):
         _bounds.certificate_grid(sites, cones.cone_offset, cones.grad, cones.site_convex, cones.site_rmax,
                                  cones.site_gmax, *grid, refine, first, last, upper, nearest)
 
-    map_ranges(fill, whole_run_ranges(np.arange(dims[0]), 8))
+    map_ranges(fill, item_ranges(dims[0], 8))
     return upper, nearest
 
 
@@ -458,7 +458,7 @@ def _concatenate_faces(faces):
             pts[a:b], vpl[a:b], epl[a:b] = f[1], f[2], f[3]
             face_plane[p:q], face_cone[p:q], normal[p:q], face_cell[p:q] = f[4], f[5], f[6], f[7]
 
-    map_ranges(fill, whole_run_ranges(np.arange(len(faces)), 100))
+    map_ranges(fill, item_ranges(len(faces), 100))
     return start, pts, vpl, epl, face_plane, face_cone, normal, face_cell
 
 
@@ -728,5 +728,5 @@ def _vertex_definitions(result, used, soup, planes, inc, weld_tol):
                            inc.n_cones, inc.n_boundary, float(weld_tol), first_vertex, last_vertex,
                            vertex_planes, vertices)
 
-    map_ranges(define, whole_run_ranges(np.arange(nv), 20_000))
+    map_ranges(define, item_ranges(nv, 20_000))
     return vertex_planes, vertices
