@@ -27,19 +27,28 @@ def _corner(lo, h, a, b, c, v, d):
     return lo[d] + index * h
 
 
+@njit(cache=True, inline="always")
+def _cone_value(cone_grad, g, sites, k, lo, h, a, b, c, v):
+    """Cone function ``g`` of site ``k`` at corner ``v`` of the fine box ``(a, b, c)``."""
+    value = 0.0
+    for d in range(3):
+        value += cone_grad[g, d] * (_corner(lo, h, a, b, c, v, d) - sites[k, d])
+    return value
+
+
 @njit(cache=True)
 def _upper_distance(k, sites, cone_offset, cone_grad, site_convex, site_gmax, lo, h, a, b, c):
     """An upper bound of ``d_k`` over the fine box ``(a, b, c)``: a convex distance is largest at a corner;
     any star-shaped one is at most ``max |g| |x - s_k|``."""
     best = 0.0
     for v in range(8):
-        x = _corner(lo, h, a, b, c, v, 0) - sites[k, 0]
-        y = _corner(lo, h, a, b, c, v, 1) - sites[k, 1]
-        z = _corner(lo, h, a, b, c, v, 2) - sites[k, 2]
         if site_convex[k]:
             for f in range(cone_offset[k], cone_offset[k + 1]):
-                best = max(best, cone_grad[f, 0] * x + cone_grad[f, 1] * y + cone_grad[f, 2] * z)
+                best = max(best, _cone_value(cone_grad, f, sites, k, lo, h, a, b, c, v))
         else:
+            x = _corner(lo, h, a, b, c, v, 0) - sites[k, 0]
+            y = _corner(lo, h, a, b, c, v, 1) - sites[k, 1]
+            z = _corner(lo, h, a, b, c, v, 2) - sites[k, 2]
             best = max(best, site_gmax[k] * np.sqrt(x * x + y * y + z * z))
     return best
 
@@ -145,20 +154,14 @@ def cone_caps(i, sites, cone_offset, cone_grad, site_convex, site_rmax, grid_ori
                             best, best_f = value, f
                     low_f = np.inf
                     for v in range(8):
-                        value = 0.0
-                        for d in range(3):
-                            value += cone_grad[best_f, d] * (_corner(grid_origin, h, a, b, c, v, d) - sites[i, d])
-                        low_f = min(low_f, value)
+                        low_f = min(low_f, _cone_value(cone_grad, best_f, sites, i, grid_origin, h, a, b, c, v))
                     lower = max(lower, low_f)
                 if nearest[box] != i and upper[box] * (1.0 + 1e-9) < lower * (1.0 - 1e-9):
                     continue  # certified: another site is nearer on the whole box
                 for f in range(m):
-                    g = cone_offset[i] + f
                     for v in range(8):
-                        value = 0.0
-                        for d in range(3):
-                            value += cone_grad[g, d] * (_corner(grid_origin, h, a, b, c, v, d) - sites[i, d])
-                        top[f] = max(top[f], value)
+                        top[f] = max(top[f], _cone_value(cone_grad, cone_offset[i] + f, sites, i, grid_origin, h,
+                                                         a, b, c, v))
     for f in range(m):
         g = cone_offset[i] + f
         # a margin far above the clipping tolerance, so that a cap never touches the cell
