@@ -134,6 +134,20 @@ def _reversed_twin(pts, sa, sb, m, tol):
 
 
 @njit(cache=True, inline="always")
+def _copy_polygon(store, src, dst, m):
+    """Copy the first ``m`` vertices of row ``src`` of ``store`` into row ``dst``."""
+    for k in range(m):
+        store[dst, k, 0], store[dst, k, 1] = store[src, k, 0], store[src, k, 1]
+
+
+@njit(cache=True, inline="always")
+def _project_face(pts, s, m, u, v, store, row):
+    """The face of the ``m`` points from row ``s`` of ``pts``, coordinates ``u`` and ``v``, into row ``row``."""
+    for k in range(m):
+        store[row, k, 0], store[row, k, 1] = pts[s + k, u], pts[s + k, v]
+
+
+@njit(cache=True, inline="always")
 def _orientation_2d(store, p, m):
     """1.0 if the 2D polygon of the first ``m`` vertices of row ``p`` of ``store`` runs counter-clockwise,
     else -1.0."""
@@ -187,13 +201,11 @@ def _subtract_polygon(store, counts, src, n_frags, other, mb, orient, tol, dst, 
             return -1
         if _separated(store, r, m, other, mb, orient, tol):
             # cutting along the other polygon's edges would only split this fragment
-            for k in range(m):
-                store[dst + n_out, k, 0], store[dst + n_out, k, 1] = store[r, k, 0], store[r, k, 1]
+            _copy_polygon(store, r, dst + n_out, m)
             counts[dst + n_out] = m
             n_out += 1
             continue
-        for k in range(m):
-            store[scratch, k, 0], store[scratch, k, 1] = store[r, k, 0], store[r, k, 1]
+        _copy_polygon(store, r, scratch, m)
         slot = scratch
         for e in range(mb):
             nxt = e + 1 if e + 1 < mb else 0
@@ -258,8 +270,7 @@ def covered_faces(start, pts, face_plane, normal, tol):
             # distances to lines shrink by at most |normal[axis]| in the projection: so does the band
             band = tol * abs(normal[a, axis])
             sa, ma = start[a], start[a + 1] - start[a]
-            for k in range(ma):
-                store[0, k, 0], store[0, k, 1] = pts[sa + k, u], pts[sa + k, v]
+            _project_face(pts, sa, ma, u, v, store, 0)
             counts[0] = ma
             n_frags, bank = 1, 0
             for ib in range(r0, r1):
@@ -272,8 +283,7 @@ def covered_faces(start, pts, face_plane, normal, tol):
                 if n_frags == 1 and counts[bank] == ma and mb == ma and _reversed_twin(pts, sa, sb, ma, tol):
                     n_frags = 0  # the two sides of one cut, not split further since: the common case
                     break
-                for k in range(mb):
-                    store[other, k, 0], store[other, k, 1] = pts[sb + k, u], pts[sb + k, v]
+                _project_face(pts, sb, mb, u, v, store, other)
                 n_frags = _subtract_polygon(store, counts, bank, n_frags, other, mb,
                                             _orientation_2d(store, other, mb), band, _MAX_FRAGMENTS - bank,
                                             scratch)
