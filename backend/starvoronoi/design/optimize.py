@@ -15,8 +15,9 @@ One *iteration* is one step of the current kind, tried inside that kind's trust 
   exact.
 
 Iterations alternate GN and MMA as in the paper (``alternate = False``: every iteration tries GN first,
-MMA only as its fallback); a GN step that fails falls back to MMA in the same iteration. A step is accepted only if it lowers the objective. Each kind keeps its own trust box (a rough landscape can defeat one kind at a scale where the other
-still works): an accepted step grows it by 1.5 (up to ``max_move``), a rejected one halves it. Evaluations
+MMA only as its fallback); a GN step that fails falls back to MMA in the same iteration. A step is
+accepted only if it lowers the objective. Each kind keeps its own trust box (a rough landscape can defeat
+one kind at a scale where the other still works): an accepted step grows it by 1.5 (up to ``max_move``), a rejected one halves it. Evaluations
 that fail (no valid shell, a mechanism, a stretch test that does not converge, see :class:`EvaluationError`)
 count as rejected points.
 

@@ -351,8 +351,9 @@ def optimize(params, inputs, context):
     """An inverse-design run (:func:`starvoronoi.design.run_optimization`) and the mesh of its best design.
 
     Params: ``config`` (a design configuration as a dict) or ``config_file`` (TOML), ``resume`` (continue
-    the run in ``out_dir``), ``tiles`` (k of the mesh). Progress once per iteration (the fraction spans every start). A cancel stops the run
-    cleanly (checkpoint kept, resumable) and the ``cancelled`` event carries the best design so far.
+    the run in ``out_dir``), ``tiles`` (k of the mesh). Progress once per iteration (the fraction spans
+    every start). A cancel stops the run cleanly (checkpoint kept, resumable) and the ``cancelled`` event
+    carries the best design so far.
 
     Files: ``mesh`` (as for :func:`unit_cell`, of the final design), ``result`` (``result.json``).
     Summary: status, objective before and after, iterations, ``cell`` (the final design as a cell spec).
