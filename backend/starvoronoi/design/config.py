@@ -12,6 +12,8 @@ A configuration has these tables (every key optional but ``objective.type``; def
     seed = 0                    # sites, then random rotations
     min_separation = 0.05       # random sites, x size
     euler = []                  # per-site Euler angles (radians); default uniformly random rotations
+    radii = []                  # per-site metric vertex radii (lists, base metric's vertex order); default
+                                # the base metric's (with sites and euler: start from a given design)
 
     [mesh]
     exclude_self = true
@@ -56,6 +58,8 @@ import math
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 from starvoronoi.design.measure import MeshSettings
 from starvoronoi.design.objectives import build_objective
 from starvoronoi.design.optimize import OptimizerSettings
@@ -64,7 +68,7 @@ from starvoronoi.mechanics import Material, NewtonOptions
 
 DEFAULTS = {
     "cell": {"sites": 3, "lattice": "", "metric": "icosahedron", "size": 0.01, "seed": 0, "min_separation": 0.05,
-             "euler": []},
+             "euler": [], "radii": []},
     "mesh": {"exclude_self": True, "target_edge_length": 0.0, "merge_tolerance": 0.0},
     "material": {"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4},
     "parameters": {"sites": True, "euler": True, "radii": True, "site_move": 0.5, "euler_move": math.pi,
@@ -86,6 +90,16 @@ def _check_type(table, key, value, default):
         allowed = (int, float) if isinstance(default, float) else (type(default),)
     if isinstance(value, bool) != isinstance(default, bool) or not isinstance(value, allowed):
         raise ValueError(f"{table}.{key} must be {' or '.join(t.__name__ for t in allowed)}, got {value!r}")
+
+
+def with_defaults(config):
+    """A normalized configuration with the keys added to :data:`DEFAULTS` since it was written filled in (so a
+    checkpoint of an older version compares equal to the same configuration read now)."""
+    out = copy.deepcopy(config)
+    for table, defaults in DEFAULTS.items():
+        if isinstance(out.get(table), dict):
+            out[table] = {**defaults, **out[table]}
+    return out
 
 
 def validate_config(config):
@@ -172,6 +186,32 @@ def _sites(cell):
     return cell["sites"], None
 
 
+def _radii(cell, base):
+    """The ``[cell]`` table's per-site metric radii, checked against the base metrics (None: the base radii)."""
+    radii = cell["radii"]
+    if not radii:
+        return None
+    if len(radii) != len(base):
+        raise ValueError(f"cell.radii lists {len(radii)} radius lists for {len(base)} sites")
+    for i, (r, m) in enumerate(zip(radii, base)):
+        if not isinstance(r, list) or len(r) != len(m.vertices) or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in r):
+            raise ValueError(f"cell.radii[{i}] must list {len(m.vertices)} positive radii (one per vertex of its "
+                             f"metric), got {r!r}")
+    return radii
+
+
+def _check_radius_bounds(space):
+    """``ValueError`` if the initial radii lie outside the radius bounds (the optimizer's variables would clip
+    them, so the run would not start at the given design)."""
+    lo, hi = space.full_bounds()
+    radius = space.group_of() == "radii"
+    p = space.initial.vector
+    if np.any(p[radius] < lo[radius]) or np.any(p[radius] > hi[radius]):
+        raise ValueError(f"cell.radii lie outside parameters.radius_bounds {list(space.radius_bounds)} times the base "
+                         "metrics' radii")
+
+
 def build(config):
     """The objects a normalized configuration describes.
 
@@ -186,11 +226,12 @@ def build(config):
         raise ValueError(f"cell.size must be positive, got {cell['size']}")
     n, sites = _sites(cell)
     base = _base_metrics(cell, n)
-    initial = initial_design(base, cell["size"], sites=sites, euler=cell["euler"] or None, seed=cell["seed"],
-                             min_separation=cell["min_separation"])
+    initial = initial_design(base, cell["size"], sites=sites, euler=cell["euler"] or None,
+                             radii=_radii(cell, base), seed=cell["seed"], min_separation=cell["min_separation"])
     p = config["parameters"]
     space = DesignSpace(base, cell["size"], initial, {g: p[g] for g in ("sites", "euler", "radii")},
                         site_move=p["site_move"], euler_move=p["euler_move"], radius_bounds=tuple(p["radius_bounds"]))
+    _check_radius_bounds(space)
     mesh = config["mesh"]
     mesh_settings = MeshSettings(exclude_self=mesh["exclude_self"],
                                  target_edge_length=mesh["target_edge_length"] or None,

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from starvoronoi.design import plots
-from starvoronoi.design.config import build, load_config, validate_config
+from starvoronoi.design.config import build, load_config, validate_config, with_defaults
 from starvoronoi.design.measure import Curve, EvaluationError, build_shell, measure
 from starvoronoi.design.objectives import PROFILE_TARGETS, STRESS_TARGETS, profile_target
 from starvoronoi.design.optimize import Evaluator, OptimizerState, Stop, optimize
@@ -70,7 +70,7 @@ def _comparable(config):
 
 
 def _check_resumable(saved, config):
-    a, b = _comparable(saved), _comparable(config)
+    a, b = _comparable(with_defaults(saved)), _comparable(config)
     if a != b:
         tables = sorted(set(a) | set(b))
         differing = [t for t in tables if a.get(t) != b.get(t)]
@@ -239,7 +239,7 @@ def _run_starts(config, out, resume, report, should_stop):
         return reused or result["status"] != "stopped"  # False: this call was stopped
 
     def finished_as(single):
-        return lambda result: result["status"] == "finished" and result["config"] == single
+        return lambda result: result["status"] == "finished" and with_defaults(result["config"]) == single
 
     going = True
     for k in range(n):
