@@ -254,6 +254,9 @@ def test_real_diagram_sites_and_metric_vertices(name):
     assert global_relative_error((real[0] - real[1]).ravel() / (2 * H), exact) < TOL
 
 
+# the perturbed L-shape's faces are a step H away from coplanar: a near-degenerate domain, whose diagram
+# may come out with open cells (reported, see diagram.defects); only the matched vertices are compared
+@pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
 def test_domain_jacobian_real_diagram_lshape():
     # moving the L-shape's vertices breaks its coplanar triangles apart: each vertex follows the plane of
     # the triangle it lies in, which is the plane the domain Jacobian differentiates

@@ -480,6 +480,81 @@ def repeated_triangles(triangles):
     return repeated
 
 
+
+@njit(cache=True, inline="always")
+def _add_use(first, key, sign, a, b, cell, n_vertices):
+    """Record the use ``a -> b`` of an edge by a cell's surface in the bucket of its lower vertex."""
+    low, high = (a, b) if a < b else (b, a)
+    r = first[low]
+    first[low] += 1
+    key[r] = cell * n_vertices + high
+    sign[r] = 1 if a < b else -1
+
+
+@njit(cache=True)
+def unpaired_cell_edges(interfaces, interface_sites, boundary, boundary_sites, n_vertices):
+    """How many edges of the cells' surfaces are not closed: undirected edges whose uses ``a -> b`` and
+    ``b -> a`` by one cell's triangles do not balance (an interface runs out of its first cell, into its
+    second; a boundary triangle out of its cell).
+
+    The uses are bucketed by their lower vertex (a counting sort: this runs on every diagram); each bucket,
+    a few dozen uses, is sorted by (cell, higher vertex) and its runs summed.
+    """
+    first = np.zeros(n_vertices + 1, dtype=np.int64)
+    for tris, copies in ((interfaces, 2), (boundary, 1)):
+        for t in range(tris.shape[0]):
+            for k in range(3):
+                first[min(tris[t, k], tris[t, (k + 1) % 3]) + 1] += copies
+    for v in range(n_vertices):
+        first[v + 1] += first[v]
+    n_uses = first[n_vertices]
+    fill = first[:-1].copy()
+    key = np.empty(n_uses, dtype=np.int64)
+    sign = np.empty(n_uses, dtype=np.int64)
+    for t in range(interfaces.shape[0]):
+        for k in range(3):
+            a, b = interfaces[t, k], interfaces[t, (k + 1) % 3]
+            _add_use(fill, key, sign, a, b, interface_sites[t, 0], n_vertices)
+            _add_use(fill, key, sign, b, a, interface_sites[t, 1], n_vertices)
+    for t in range(boundary.shape[0]):
+        for k in range(3):
+            _add_use(fill, key, sign, boundary[t, k], boundary[t, (k + 1) % 3], boundary_sites[t], n_vertices)
+    unpaired = 0
+    for v in range(n_vertices):
+        s, e = first[v], first[v + 1]
+        for r in range(s + 1, e):  # insertion sort: buckets are small
+            q = r
+            while q > s and key[q - 1] > key[q]:
+                key[q - 1], key[q] = key[q], key[q - 1]
+                sign[q - 1], sign[q] = sign[q], sign[q - 1]
+                q -= 1
+        r = s
+        while r < e:
+            balance = 0
+            q = r
+            while q < e and key[q] == key[r]:
+                balance += sign[q]
+                q += 1
+            if balance != 0:
+                unpaired += 1
+            r = q
+    return unpaired
+
+
+@njit(cache=True)
+def flat_triangles(pos, triangles, flatness):
+    """How many triangles have twice their area at most ``flatness`` x their longest edge squared."""
+    flat = 0
+    for t in range(triangles.shape[0]):
+        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        ux, uy, uz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+        vx, vy, vz = pos[c, 0] - pos[a, 0], pos[c, 1] - pos[a, 1], pos[c, 2] - pos[a, 2]
+        twice_area = np.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
+        longest = max(_distance2(pos, a, b), max(_distance2(pos, b, c), _distance2(pos, c, a)))
+        if twice_area <= flatness * longest:
+            flat += 1
+    return flat
+
 @njit(cache=True)
 def _in_triangle(pos, p, a, b, c, normal, g):
     """Whether vertex ``p`` lies inside or on triangle ``abc`` (counter-clockwise around ``normal[g]``)."""

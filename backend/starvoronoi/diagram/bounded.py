@@ -1,6 +1,7 @@
 """The bounded star-shaped Voronoi diagram: ``voronoi(sites, metrics, domain)``."""
 
 import os
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -21,6 +22,7 @@ from ._planes import plane_coefficients
 from ._threads import item_ranges, map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
+from .defects import DiagramDefectWarning, surface_defects
 
 VERTEX_TYPES = ("3B", "2B1M", "2B1V", "1B1M1V", "1B2V", "2M1V", "MM1V", "1M2V", "3V")
 """Vertex types of the paper's Table 1 (math.md §3), the codes of ``Diagram.vertex_types``."""
@@ -286,6 +288,12 @@ def voronoi(sites, metrics, domain):
     ------
     ValueError
         For sites outside the domain or on its boundary, coincident sites, NaN/inf, wrong shapes or counts.
+
+    Warns
+    -----
+    DiagramDefectWarning
+        If a cell surface came out open, or a triangle repeated or flat (sites near, but not at, a degenerate
+        configuration; see ``diagram.defects``).
     """
     sites, metrics, scale = _validate(sites, metrics, domain)
     user_sites, user_domain = sites, domain
@@ -318,6 +326,12 @@ def voronoi(sites, metrics, domain):
     protected_fn = _protect_boundary_cone_changes(soup, ids, cones)
     result = assemble(soup, weld_tol, protected_fn, _triangulate)
     d = _diagram(result, soup, sites, metrics, domain, planes, cones, weld_tol)
+    problems = surface_defects(d.vertices, d.interfaces, d.interface_sites, d.boundary, d.boundary_sites)
+    if problems:
+        warnings.warn(DiagramDefectWarning(
+            f"the diagram has {', '.join(problems)}: the sites lie within about 1e-6 of the domain size of a "
+            "degenerate configuration (e.g. a jittered lattice), which is resolved only when exact or from "
+            "about 1e-5 apart; starvoronoi.snap_sites(sites, domain) moves them onto such a grid"), stacklevel=2)
     return _moved_back(d, centre, user_sites, user_domain)
 
 
