@@ -4,6 +4,7 @@ import os
 import sys
 
 import numpy as np
+import pytest
 from scipy.spatial import cKDTree
 
 import starvoronoi as sv
@@ -57,6 +58,9 @@ def test_faces_matched_in_parallel_ranges_give_a_valid_diagram(monkeypatch):
     naive.check_diagram(d, sites, metrics, domain)
 
 
+# the moved staircase's faces are a step away from coplanar: a near-degenerate domain, whose diagram may
+# come out with open cells (reported, see diagram.defects); only the matched vertices are compared there
+@pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
 def test_domain_faces_in_one_plane_facing_opposite_ways():
     # A staircase of voxels has faces in one plane with opposite normals (a step's tread and the riser
     # above it). The domain's convex split once named the leaf faces on both sides of such a plane by one

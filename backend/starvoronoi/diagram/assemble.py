@@ -66,13 +66,21 @@ def _group_keys(labels, cell):
     key[boundary, 2] = -1
     key[boundary, 3] = -1
     key[boundary, 4] = -1
-    uniq, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    # rows sorted lexicographically (stable: a group's first row in this order is its first in the soup);
+    # np.unique(axis=0) would sort the same rows as structured records, several times slower
+    order = np.lexsort(key.T[::-1])
+    ordered = key[order]
+    starts = np.ones(len(key), dtype=bool)
+    starts[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    uniq, first = ordered[starts], order[starts]
+    group = np.empty(len(key), dtype=np.int64)
+    group[order] = np.cumsum(starts) - 1
     # groups numbered in order of appearance: the soup's order is spatially coherent, keep it so
     rank = np.empty(len(uniq), dtype=np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(uniq))
     by_appearance = np.empty_like(uniq)
     by_appearance[rank] = uniq
-    return by_appearance, rank[group.ravel()]
+    return by_appearance, rank[group]
 
 
 def assemble(soup, tolerance, protected_fn, triangulate):

@@ -18,7 +18,7 @@ from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _bounds, _cells, _faces
 from ._definitions import key_starts, members_by_vertex, vertex_definitions
-from ._planes import plane_coefficients
+from ._planes import close_pairs, plane_coefficients
 from ._threads import item_ranges, map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
@@ -329,9 +329,10 @@ def voronoi(sites, metrics, domain):
     problems = surface_defects(d.vertices, d.interfaces, d.interface_sites, d.boundary, d.boundary_sites)
     if problems:
         warnings.warn(DiagramDefectWarning(
-            f"the diagram has {', '.join(problems)}: the sites lie within about 1e-6 of the domain size of a "
-            "degenerate configuration (e.g. a jittered lattice), which is resolved only when exact or from "
-            "about 1e-5 apart; starvoronoi.snap_sites(sites, domain) moves them onto such a grid"), stacklevel=2)
+            f"the diagram has {', '.join(problems)}: the input lies within about 1e-6 of the domain size of a "
+            "degenerate configuration (sites near a lattice, domain triangles nearly coplanar), which is "
+            "resolved only when exact or from about 1e-5 apart; for sites, starvoronoi.snap_sites(sites, "
+            "domain) moves them onto such a grid"), stacklevel=2)
     return _moved_back(d, centre, user_sites, user_domain)
 
 
@@ -537,6 +538,10 @@ def box_face_planes(box):
     return (2 * axis + (normal[np.arange(len(normal)), axis] > 0)).astype(np.int64)
 
 
+# a fixed direction with unrelated components: distinct planes' coefficients (normal, offset) project apart
+_PROJECTION = np.array([0.6153, 0.2838, 0.4914, 0.5470]) / np.linalg.norm([0.6153, 0.2838, 0.4914, 0.5470])
+
+
 def _plane_clusters(planes, face_plane, normal, tol):
     """Geometric plane of each face (planes with different ids can coincide) and its orientation sign.
 
@@ -552,9 +557,11 @@ def _plane_clusters(planes, face_plane, normal, tol):
     # Distinct ids name the same plane only through exact geometric coincidence (lattices), so a tolerance
     # well below the clipping tolerance suffices; a looser one would merge a sliver piece's two faces.
     same = 0.1 * config.CLIP_TOLERANCE
-    # one tree over both orientations: a pair (p, q + m) means plane q is plane p facing the other way
+    # both orientations at once: a pair (p, q + m) means plane q is plane p facing the other way
     m = len(coeff)
-    pairs = cKDTree(np.vstack([coeff, -coeff])).query_pairs(same, output_type="ndarray") % m
+    both = np.vstack([coeff, -coeff])
+    projection = both @ _PROJECTION
+    pairs = close_pairs(both, np.argsort(projection, kind="stable"), projection, same) % m
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(uniq), len(uniq)))
     _, cluster = connected_components(graph, directed=False)
