@@ -57,42 +57,54 @@ class ConeTables:
 
 
 def _cone_tables(metrics):
-    """Cone tables for one metric per site (shared metrics are processed once)."""
-    per_metric = {}
-    for m in metrics:
-        if id(m) in per_metric:
-            continue
-        corners = m.vertices[m.faces]  # (F, 3 corners, 3)
-        inverse = np.linalg.inv(corners.transpose(0, 2, 1))
-        grad = inverse.sum(axis=1)
-        a = corners
-        b = np.roll(corners, -1, axis=1)
-        sep = np.cross(a, b)
-        sep /= np.linalg.norm(sep, axis=2, keepdims=True)
-        # convex iff every vertex lies on or behind every face plane (distance <= 1 by every cone function)
-        convex = bool(np.all(m.vertices @ grad.T <= 1.0 + 1e-12))
-        per_metric[id(m)] = (corners, inverse, grad, sep, m.face_edges, m.edges, m.r_max, convex)
-    counts = np.array([len(m.faces) for m in metrics])
-    edge_counts = np.array([len(m.edges) for m in metrics])
+    """Cone tables for one metric per site (shared metrics are processed once, all in one batch: a site
+    each with its own rotated metric is the common case, and per-metric array calls would dominate)."""
+    unique = list({id(m): m for m in metrics}.values())
+    which = {id(m): k for k, m in enumerate(unique)}
+    site_metric = np.array([which[id(m)] for m in metrics], dtype=np.int64)
+    corners = np.concatenate([m.vertices[m.faces] for m in unique])  # (cones of all metrics, 3 corners, 3)
+    inverse = np.linalg.inv(corners.transpose(0, 2, 1))
+    grad = inverse.sum(axis=1)
+    sep = np.cross(corners, np.roll(corners, -1, axis=1))
+    sep /= np.linalg.norm(sep, axis=2, keepdims=True)
+    face_start = np.concatenate([[0], np.cumsum([len(m.faces) for m in unique])]).astype(np.int64)
+    edge_start = np.concatenate([[0], np.cumsum([len(m.edges) for m in unique])]).astype(np.int64)
+    # convex iff every vertex lies on or behind every face plane (distance <= 1 by every cone function)
+    convex = np.array([np.all(m.vertices @ grad[face_start[k]:face_start[k + 1]].T <= 1.0 + 1e-12)
+                       for k, m in enumerate(unique)], dtype=np.bool_)
+    face_edges = np.concatenate([m.face_edges for m in unique]).astype(np.int64)
+    edges = np.concatenate([m.edges for m in unique]).astype(np.int64)
+    gmax = np.array([np.linalg.norm(grad[face_start[k]:face_start[k + 1]], axis=1).max()
+                     for k in range(len(unique))])
+
+    def rows_per_site(start):
+        """Each site's rows of a per-metric table (``start``: the metrics' first rows), concatenated."""
+        counts = np.diff(start)[site_metric]
+        first = np.repeat(start[site_metric] - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+        return first + np.arange(counts.sum(), dtype=np.int64), counts
+
+    cone_rows, counts = rows_per_site(face_start)
+    edge_rows, edge_counts = rows_per_site(edge_start)
     cone_offset = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     sep_offset = np.concatenate([[0], np.cumsum(edge_counts)]).astype(np.int64)
-    parts = [per_metric[id(m)] for m in metrics]
     n_sites = len(metrics)
+    cone_site = np.repeat(np.arange(n_sites), counts).astype(np.int64)
+    # a separator's index: its metric edge, counted from the site's first separator
+    sep_id = face_edges[cone_rows] + sep_offset[cone_site][:, None]
     return ConeTables(
         cone_offset=cone_offset,
-        corners=np.ascontiguousarray(np.concatenate([p[0] for p in parts])),
-        inverse=np.ascontiguousarray(np.concatenate([p[1] for p in parts])),
-        grad=np.ascontiguousarray(np.concatenate([p[2] for p in parts])),
-        sep_normal=np.ascontiguousarray(np.concatenate([p[3] for p in parts])),
-        sep_id=np.ascontiguousarray(np.concatenate([p[4] + sep_offset[i] for i, p in enumerate(parts)])
-                                    .astype(np.int64)),
+        corners=np.ascontiguousarray(corners[cone_rows]),
+        inverse=np.ascontiguousarray(inverse[cone_rows]),
+        grad=np.ascontiguousarray(grad[cone_rows]),
+        sep_normal=np.ascontiguousarray(sep[cone_rows]),
+        sep_id=np.ascontiguousarray(sep_id),
         sep_site=np.repeat(np.arange(n_sites), edge_counts).astype(np.int64),
-        sep_edge=np.concatenate([p[5] for p in parts]).astype(np.int64),
-        cone_site=np.repeat(np.arange(n_sites), counts).astype(np.int64),
-        cone_face=np.concatenate([np.arange(c) for c in counts]).astype(np.int64),
-        site_rmax=np.array([p[6] for p in parts], dtype=float),
-        site_gmax=np.array([np.linalg.norm(p[2], axis=1).max() for p in parts]),
-        site_convex=np.array([p[7] for p in parts], dtype=np.bool_),
+        sep_edge=np.ascontiguousarray(edges[edge_rows]),
+        cone_site=cone_site,
+        cone_face=(np.arange(len(cone_rows)) - cone_offset[cone_site]).astype(np.int64),
+        site_rmax=np.array([unique[k].r_max for k in site_metric], dtype=float),
+        site_gmax=gmax[site_metric],
+        site_convex=convex[site_metric],
     )
 
 
