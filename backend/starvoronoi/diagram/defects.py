@@ -55,7 +55,9 @@ def snap_sites(sites, domain, bits=16):
     The grid divides each side of the box into ``2**bits`` equal steps, so sites that are a small jitter away
     from a lattice aligned with the box land exactly on the lattice's grid points (or a whole step away
     from each other), never in between: near-ties become exact ties, which the construction handles.
-    The default moves every site by at most ``2**-17`` of the box size (8e-6; 0.08 um in a 1 cm cell).
+    The default moves every site by at most ``2**-17`` of the box size (8e-6; 0.08 um in a 1 cm cell). A site
+    nearer than that to the domain's boundary may land on it (``voronoi`` then says so); a periodic cell's
+    sites are snapped in the cell, before they are repeated, so that the copies stay copies.
 
     Parameters
     ----------
