@@ -342,9 +342,9 @@ def voronoi(sites, metrics, domain):
     if problems:
         warnings.warn(DiagramDefectWarning(
             f"the diagram has {', '.join(problems)}: the input lies within about 1e-6 of the domain size of a "
-            "degenerate configuration (sites near a lattice, domain triangles nearly coplanar), which is "
-            "resolved only when exact or from about 1e-5 apart; for sites, starvoronoi.snap_sites(sites, "
-            "domain) moves them onto such a grid"), stacklevel=2)
+            "degenerate configuration (sites near a lattice or near one another, domain triangles nearly "
+            "coplanar), which is resolved only when exact or from about 1e-5 apart; for sites near a "
+            "lattice, starvoronoi.snap_sites(sites, domain) moves them onto one"), stacklevel=2)
     return _moved_back(d, centre, user_sites, user_domain)
 
 
