@@ -64,6 +64,8 @@ class Job:
         ``{"files": {...}, "summary": {...}}`` once done (a cancelled job may carry a partial one).
     error : str
         What went wrong, for the user.
+    warnings : list of str
+        What the backend warned about while the job ran (e.g. a diagram with open cells).
     """
 
     def __init__(self, kind, params, inputs=None, out_dir=None):
@@ -76,6 +78,7 @@ class Job:
         self.message = "starting"
         self.result = {}
         self.error = ""
+        self.warnings = []
         self.extra = {}  # the last progress event's other fields (e.g. iteration, objective)
         self._events = queue.Queue()
 
@@ -103,6 +106,7 @@ class Job:
         kind = event.get("event")
         if event.get("job") not in (self.id, None):
             return
+        self.warnings.extend(event.get("warnings", []))
         if kind == "ready":
             if event.get("protocol") != PROTOCOL_VERSION:
                 self._fail(f"the backend speaks job protocol {event.get('protocol')}, this add-on "

@@ -95,7 +95,10 @@ class JobOperator:
                 except (ValueError, KeyError, OSError) as error:
                     self.report({"ERROR"}, f"starvoronoi {job.kind}: could not use the result: {error}")
                     return {"CANCELLED"}
-                self.report({"INFO"}, f"starvoronoi {job.kind}: {message}")
+                if job.warnings:
+                    self.report({"WARNING"}, f"starvoronoi {job.kind}: {message}; " + "; ".join(job.warnings))
+                else:
+                    self.report({"INFO"}, f"starvoronoi {job.kind}: {message}")
                 return {"FINISHED"}
             if job.state == client.CANCELLED:
                 message = self.apply_partial(context, job.result) if job.result.get("files") else None

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -155,3 +156,56 @@ def test_end_of_input_stops_the_job(server):
     events = server.until(lambda e: e["event"] in TERMINAL, timeout=300)
     assert events[-1]["event"] == "cancelled"
     assert server.close() == 0
+
+
+# ------------------------------------------------------------------ warnings travel with the last event
+
+
+def run_in_process(kind):
+    from starvoronoi.jobs.protocol import run
+
+    events = []
+    run(run_request("w1", kind, {}), events.append, threading.Event())
+    return events
+
+
+def test_user_warnings_of_a_job_reach_the_client(monkeypatch, capsys):
+    import warnings
+
+    from starvoronoi.jobs import kinds
+
+    def warns(params, inputs, context):
+        for _ in range(3):  # repeated: reported once
+            warnings.warn(sv.DiagramDefectWarning("the diagram has 6 open cell edge(s)"))
+        warnings.warn("a library's deprecation", DeprecationWarning)
+        return {"files": {}, "summary": {"ok": True}}
+
+    def quiet(params, inputs, context):
+        return {"files": {}, "summary": {}}
+
+    def fails(params, inputs, context):
+        warnings.warn("sites snapped")
+        raise ValueError("no diagram")
+
+    monkeypatch.setitem(kinds.JOB_KINDS, "warns", warns)
+    monkeypatch.setitem(kinds.JOB_KINDS, "quiet", quiet)
+    monkeypatch.setitem(kinds.JOB_KINDS, "fails", fails)
+    result = run_in_process("warns")[-1]
+    assert result["event"] == "result" and result["summary"] == {"ok": True}
+    assert result["warnings"] == ["DiagramDefectWarning: the diagram has 6 open cell edge(s)"]
+    assert "DeprecationWarning" in capsys.readouterr().err  # not a user's concern, but not swallowed
+    assert "warnings" not in run_in_process("quiet")[-1]
+    error = run_in_process("fails")[-1]
+    assert error["event"] == "error" and error["warnings"] == ["UserWarning: sites snapped"]
+
+
+def test_the_add_on_client_keeps_the_warnings():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: the add-on's package
+    from addon import client
+
+    job = client.Job("infill", {})
+    job._handle({"event": "progress", "job": job.id, "fraction": 0.5, "message": "building"})
+    job._handle({"event": "result", "job": job.id, "files": {}, "summary": {},
+                 "warnings": ["DiagramDefectWarning: the diagram has 6 open cell edge(s)"]})
+    assert job.state == client.DONE
+    assert job.warnings == ["DiagramDefectWarning: the diagram has 6 open cell edge(s)"]

@@ -15,7 +15,8 @@ and writes events, one JSON object per line, to stdout (nothing else is ever wri
     {"event": "error",     "job": "j1", "type": "ValueError", "message": "..."}   # + "traceback" for bugs
     {"event": "cancelled", "job": "j1"}
 
-Each run ends with exactly one of ``result``, ``error``, ``cancelled``. Arrays travel in ``.npz`` files:
+Each run ends with exactly one of ``result``, ``error``, ``cancelled``; it has ``"warnings": ["...", ...]``
+when the job warned (e.g. a diagram with open cells: ``DiagramDefectWarning``). Arrays travel in ``.npz`` files:
 ``inputs`` name archives the client wrote, ``files`` name archives the job wrote into ``out_dir`` (a fresh
 temporary directory when omitted). ``params`` are JSON values: the specs of :mod:`.specs` and the
 parameters listed on each job function in :mod:`.kinds` (unknown keys are errors). Jobs run one at a

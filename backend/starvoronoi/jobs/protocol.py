@@ -14,6 +14,7 @@ import sys
 import tempfile
 import threading
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -99,7 +100,8 @@ def dumps(event):
 
 def run(request, emit, stop):
     """Execute one ``run`` request, reporting ``started``, ``progress``, then ``result``, ``error`` or
-    ``cancelled`` through ``emit``. Never raises for a failing job.
+    ``cancelled`` through ``emit``. Never raises for a failing job. If the job warned (``UserWarning``s, such
+    as a diagram's ``DiagramDefectWarning``), the last event lists the distinct messages under ``warnings``.
 
     Parameters
     ----------
@@ -113,24 +115,44 @@ def run(request, emit, stop):
     from .kinds import JOB_KINDS
 
     job = request.get("job")
-    try:
-        kind = request.get("kind")
-        if kind not in JOB_KINDS:
-            raise ValueError(f"unknown job kind {kind!r}; known: {sorted(JOB_KINDS)}")
-        out_dir = request.get("out_dir") or tempfile.mkdtemp(prefix=f"starvoronoi-{kind}-")
-        context = JobContext(job, out_dir, emit, stop)
-        emit({"event": "started", "job": job, "kind": kind, "out_dir": str(context.out_dir)})
-        result = JOB_KINDS[kind](request.get("params") or {}, request.get("inputs") or {}, context)
-        emit({"event": "result", "job": job, **result})
-    except JobCancelled as cancelled:
-        emit({"event": "cancelled", "job": job, **cancelled.partial})
-    except USER_ERRORS as error:
-        emit({"event": "error", "job": job, "type": type(error).__name__, "message": str(error)})
-    except Exception as error:  # a bug: the client shows the message, the traceback goes along
-        text = traceback.format_exc()
-        print(text, file=sys.stderr)
-        emit({"event": "error", "job": job, "type": type(error).__name__,
-              "message": f"{type(error).__name__}: {error}", "traceback": text})
+    # what the job warned about (e.g. a diagram with defects) goes to the client with its last event
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        try:
+            kind = request.get("kind")
+            if kind not in JOB_KINDS:
+                raise ValueError(f"unknown job kind {kind!r}; known: {sorted(JOB_KINDS)}")
+            out_dir = request.get("out_dir") or tempfile.mkdtemp(prefix=f"starvoronoi-{kind}-")
+            context = JobContext(job, out_dir, emit, stop)
+            emit({"event": "started", "job": job, "kind": kind, "out_dir": str(context.out_dir)})
+            result = JOB_KINDS[kind](request.get("params") or {}, request.get("inputs") or {}, context)
+            last = {"event": "result", "job": job, **result}
+        except JobCancelled as cancelled:
+            last = {"event": "cancelled", "job": job, **cancelled.partial}
+        except USER_ERRORS as error:
+            last = {"event": "error", "job": job, "type": type(error).__name__, "message": str(error)}
+        except Exception as error:  # a bug: the client shows the message, the traceback goes along
+            text = traceback.format_exc()
+            print(text, file=sys.stderr)
+            last = {"event": "error", "job": job, "type": type(error).__name__,
+                    "message": f"{type(error).__name__}: {error}", "traceback": text}
+    notes = _warning_messages(caught)
+    emit({**last, "warnings": notes} if notes else last)
+
+
+def _warning_messages(caught, limit=10):
+    """The distinct messages of the recorded user warnings (at most ``limit``); the others are printed to
+    stderr as they would have been."""
+    messages = []
+    for record in caught:
+        if not issubclass(record.category, UserWarning):
+            print(warnings.formatwarning(record.message, record.category, record.filename, record.lineno),
+                  file=sys.stderr, end="")
+            continue
+        text = f"{record.category.__name__}: {record.message}"
+        if text not in messages and len(messages) < limit:
+            messages.append(text)
+    return messages
 
 
 class _Server:
