@@ -126,9 +126,13 @@ def test_a_diagram_is_valid_or_its_defects_are_reported(kind, shape, jitter):
         naive.check_closed_cells(case)
 
 
-@pytest.mark.parametrize("kind, shape, jitter", NEAR_LATTICES)
-def test_snapped_sites_give_a_valid_diagram(kind, shape, jitter):
-    sites = sv.snap_sites(jittered(kind, 2, jitter, seed=len(kind) + len(shape)), UNIT_BOX)
+@pytest.mark.parametrize("kind, shape, k", [(kind, shape, k) for kind in ("sc", "bcc", "fcc")
+                                             for shape in ("tetrahedron", "octahedron", "cube", "icosahedron",
+                                                           "subdivided_octahedron")
+                                             for k in (2, 3)])
+def test_snapped_sites_give_a_valid_diagram(kind, shape, k):
+    # (jitters of 1e-9 and 1e-7 snap to the same sites)
+    sites = sv.snap_sites(jittered(kind, k, 1e-7, seed=len(kind) + len(shape)), UNIT_BOX)
     metric = getattr(sv.Metric, shape)()
     with warnings.catch_warnings():
         warnings.simplefilter("error", sv.DiagramDefectWarning)
