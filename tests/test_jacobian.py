@@ -254,8 +254,9 @@ def test_real_diagram_sites_and_metric_vertices(name):
     assert global_relative_error((real[0] - real[1]).ravel() / (2 * H), exact) < TOL
 
 
-# the perturbed L-shape's faces are a step H away from coplanar: a near-degenerate domain, whose diagram
-# may come out with open cells (reported, see diagram.defects); only the matched vertices are compared
+# the perturbed L-shape's faces are a step H away from coplanar, kept so (coplanar_tolerance=0: the Jacobian
+# is that of the exact construction): a near-degenerate domain, whose diagram may come out with open cells
+# (reported, see diagram.defects); only the matched vertices are compared
 @pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
 def test_domain_jacobian_real_diagram_lshape():
     # moving the L-shape's vertices breaks its coplanar triangles apart: each vertex follows the plane of
@@ -268,7 +269,7 @@ def test_domain_jacobian_real_diagram_lshape():
     real = []
     for sign in (1, -1):
         vertices = d.domain.vertices + sign * H * dv
-        perturbed = sv.voronoi(d.sites, d.metrics, sv.Domain(vertices, d.domain.faces))
+        perturbed = sv.voronoi(d.sites, d.metrics, sv.Domain(vertices, d.domain.faces, coplanar_tolerance=0))
         expected = jm.solve_vertices(inputs, jm.stack_inputs(d.sites, [m.vertices for m in d.metrics], vertices))
         real.append(_matched(perturbed, expected))
     assert global_relative_error((real[0] - real[1]).ravel() / (2 * H), exact) < TOL

@@ -58,8 +58,9 @@ def test_faces_matched_in_parallel_ranges_give_a_valid_diagram(monkeypatch):
     naive.check_diagram(d, sites, metrics, domain)
 
 
-# the moved staircase's faces are a step away from coplanar: a near-degenerate domain, whose diagram may
-# come out with open cells (reported, see diagram.defects); only the matched vertices are compared there
+# the moved staircase's faces are a step away from coplanar, kept so (coplanar_tolerance=0: the Jacobian is
+# that of the exact construction): a near-degenerate domain, whose diagram may come out with open cells
+# (reported, see diagram.defects); only the matched vertices are compared there
 @pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
 def test_domain_faces_in_one_plane_facing_opposite_ways():
     # A staircase of voxels has faces in one plane with opposite normals (a step's tread and the riser
@@ -86,7 +87,7 @@ def test_domain_faces_in_one_plane_facing_opposite_ways():
     moved = []
     for sign in (1, -1):
         vertices = domain.vertices + sign * step * direction
-        perturbed = sv.voronoi(d.sites, d.metrics, sv.Domain(vertices, domain.faces))
+        perturbed = sv.voronoi(d.sites, d.metrics, sv.Domain(vertices, domain.faces, coplanar_tolerance=0))
         expected = jm.solve_vertices(inputs, jm.stack_inputs(d.sites, [m.vertices for m in d.metrics], vertices))
         gap, nearest = cKDTree(perturbed.vertices).query(expected)
         assert gap.max() < 1e-9

@@ -19,6 +19,11 @@ PLANE_TOLERANCE = 1e-9
 """Two triangles of a domain lie in the same plane when their unit normals, and
 their plane offsets divided by the domain size, differ by less than this."""
 
+COPLANAR_TOLERANCE = 1e-6
+"""Relative distance (x a domain's size) within which neighbouring domain triangles are one flat face and
+are made exactly flat (``geometry.coplanar``): above float32 rounding (6e-8 of a coordinate), below any
+feature a part needs."""
+
 MAX_METRIC_VERTICES = 10_000
 """Largest accepted number of metric vertices; metrics are meant to be small."""
 

@@ -196,7 +196,9 @@ class Diagram:
         return jacobian(self)
 
     def domain_jacobian(self):
-        """Sparse ``(3 nv, 3 D)`` d(vertices)/d(domain vertices) (``jacobian.domain_jacobian``)."""
+        """Sparse ``(3 nv, 3 D)`` d(vertices)/d(domain vertices) (``jacobian.domain_jacobian``): each
+        vertex follows the plane of the domain triangle it lies in, as for a domain built with
+        ``coplanar_tolerance=0`` (moves smaller than the tolerance would otherwise be flattened away)."""
         from .jacobian import domain_jacobian
 
         return domain_jacobian(self)
@@ -344,7 +346,9 @@ def voronoi(sites, metrics, domain):
             f"the diagram has {', '.join(problems)}: the input lies within about 1e-6 of the domain size of a "
             "degenerate configuration (sites near a lattice or near one another, domain triangles nearly "
             "coplanar), which is resolved only when exact or from about 1e-5 apart; for sites near a "
-            "lattice, starvoronoi.snap_sites(sites, domain) moves them onto one"), stacklevel=2)
+            "lattice, starvoronoi.snap_sites(sites, domain) moves them onto one; nearly flat domain faces are "
+            "made flat up to Domain(..., coplanar_tolerance=1e-6 of its size): raise it for a rougher mesh"),
+            stacklevel=2)
     return _moved_back(d, centre, user_sites, user_domain)
 
 

@@ -6,6 +6,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, cKDTree
 
 from starvoronoi import config
+from starvoronoi.geometry.coplanar import snap_coplanar
 from starvoronoi.geometry.mesh_checks import validate_closed_mesh
 from starvoronoi.geometry.triangles import (
     find_self_intersections,
@@ -23,6 +24,11 @@ class Domain:
         Vertex positions, in length units.
     faces : (F, 3) array_like of int
         Triangles, counter-clockwise seen from outside.
+    coplanar_tolerance : float, optional
+        Relative distance (x the domain's bounding-box diagonal) within which neighbouring triangles count
+        as one flat face: its vertices are moved onto one plane (``geometry.coplanar``), so that float32
+        mesh files (STL, Blender: rotated flat faces are coplanar only to about 6e-8 of their coordinates)
+        give closed cells. Default ``config.COPLANAR_TOLERANCE`` (1e-6); 0 keeps the vertices as given.
 
     Raises
     ------
@@ -36,7 +42,10 @@ class Domain:
     Attributes
     ----------
     vertices : (V, 3) float64 array
+        The vertices, nearly flat faces made flat (see ``coplanar_tolerance``).
     faces : (F, 3) int64 array
+    flattened : int
+        How many vertices were moved to make nearly flat faces flat.
     volume : float
         Enclosed volume, in length units cubed.
     bounds : tuple of two (3,) float arrays
@@ -58,18 +67,25 @@ class Domain:
 
     is_box = False
 
-    def __init__(self, vertices, faces):
+    def __init__(self, vertices, faces, coplanar_tolerance=None):
         mesh = validate_closed_mesh(vertices, faces, "domain")
         if len(mesh.faces) > config.MAX_DOMAIN_TRIANGLES:
             raise ValueError(
                 f"domain has {len(mesh.faces)} triangles, more than "
                 f"config.MAX_DOMAIN_TRIANGLES = {config.MAX_DOMAIN_TRIANGLES}"
             )
-        self.vertices = mesh.vertices
+        if coplanar_tolerance is None:
+            coplanar_tolerance = config.COPLANAR_TOLERANCE
+        if not (isinstance(coplanar_tolerance, (int, float, np.floating)) and 0 <= coplanar_tolerance <= 1e-3):
+            raise ValueError(f"coplanar_tolerance must be a number from 0 to 1e-3, got {coplanar_tolerance!r}")
+        self._scale = float(np.linalg.norm(mesh.vertices.max(axis=0) - mesh.vertices.min(axis=0)))
+        self.vertices, self.flattened = mesh.vertices, 0
+        if coplanar_tolerance > 0:
+            self.vertices, self.flattened = snap_coplanar(mesh.vertices, mesh.faces, mesh.face_edges,
+                                                          coplanar_tolerance * self._scale)
         self.faces = mesh.faces
         self._corners = self.vertices[self.faces]
         self.bounds = (self.vertices.min(axis=0), self.vertices.max(axis=0))
-        self._scale = float(np.linalg.norm(self.bounds[1] - self.bounds[0]))
 
         a, b, c = self._corners[:, 0], self._corners[:, 1], self._corners[:, 2]
         # Divergence theorem: signed volumes of tetrahedra with a common apex at

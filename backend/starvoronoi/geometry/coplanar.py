@@ -1,0 +1,146 @@
+"""Flat regions of a triangle mesh made exactly flat: vertices moved onto the planes they nearly lie on.
+
+Mesh files store float32 coordinates (STL, Blender meshes), so the two triangles of a rotated quad are
+coplanar only to about 6e-8 of the part's size. The diagram construction resolves exactly coplanar
+triangles (one plane) and clearly distinct ones, but planes a rounding error apart give cells open at
+their seams. Triangles whose neighbours lie within a small distance of their plane are therefore grouped
+into flat regions, regions on one plane (disjoint, or facing the other way) are merged, and every vertex
+of a region is moved onto the intersection of its regions' planes (the nearest point in the least-squares
+sense where more than three meet).
+"""
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+def _unit_planes(corners):
+    """Unit normals ``(F, 3)``, offsets ``(F,)`` and areas ``(F,)`` of triangles ``corners (F, 3, 3)``."""
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(cross, axis=1)
+    normals = cross / length[:, None]
+    return normals, -np.einsum("ij,ij->i", normals, corners[:, 0]), 0.5 * length
+
+
+def _components(pairs, n):
+    """Connected component of each of ``n`` items joined by ``pairs (k, 2)``."""
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def flat_regions(vertices, faces, face_edges, distance):
+    """Region index per triangle: edge neighbours whose far vertices lie within ``distance`` of each other's
+    plane (and which face the same way) are joined, transitively.
+
+    ``face_edges (F, 3)`` is the edge index of each half-edge (``ClosedMesh.face_edges``).
+    """
+    normals, offsets, _ = _unit_planes(vertices[faces])
+    apex = faces[:, [2, 0, 1]].ravel()  # the vertex of face f opposite its half-edge k
+    order = np.argsort(face_edges.ravel(), kind="stable")  # the two half-edges of every edge side by side
+    half_1, half_2 = order[0::2], order[1::2]
+    face_1, face_2 = half_1 // 3, half_2 // 3
+    height_2 = np.einsum("ij,ij->i", normals[face_1], vertices[apex[half_2]]) + offsets[face_1]
+    height_1 = np.einsum("ij,ij->i", normals[face_2], vertices[apex[half_1]]) + offsets[face_2]
+    same_way = np.einsum("ij,ij->i", normals[face_1], normals[face_2]) > 0.0
+    flat = same_way & (np.abs(height_1) <= distance) & (np.abs(height_2) <= distance)
+    return _components(np.column_stack([face_1[flat], face_2[flat]]), len(faces))
+
+
+def fitted_planes(vertices, faces, region, face_sign=None):
+    """Area-weighted plane ``(normals (R, 3), offsets (R,))`` of each region, through its weighted centroid;
+    ``face_sign (F,)`` (+-1) turns triangles to one side first (faces of one plane facing opposite ways)."""
+    corners = vertices[faces]
+    normals, _, areas = _unit_planes(corners)
+    if face_sign is not None:
+        normals = normals * face_sign[:, None]
+    count = region.max() + 1
+    weighted = np.stack([np.bincount(region, weights=areas * normals[:, k], minlength=count) for k in range(3)], 1)
+    centroid = np.stack([np.bincount(region, weights=areas * corners[:, :, k].mean(axis=1), minlength=count)
+                         for k in range(3)], 1) / np.bincount(region, weights=areas, minlength=count)[:, None]
+    plane_normals = weighted / np.linalg.norm(weighted, axis=1, keepdims=True)
+    return plane_normals, -np.einsum("ij,ij->i", plane_normals, centroid)
+
+
+def merged_planes(plane_normals, plane_offsets, distance, normal_tolerance=1e-5):
+    """``(plane, sign)`` per region: regions whose planes agree up to orientation (unit normals within
+    ``normal_tolerance``, offsets within ``distance``) are one plane, so that disjoint faces of one plane,
+    and faces of it facing the other way, end up on exactly one plane; ``sign`` is -1 where a region faces
+    opposite to its plane's first region."""
+    features = np.column_stack([plane_normals, plane_offsets * (normal_tolerance / distance)])
+    n = len(plane_offsets)
+    # both orientations at once: a pair (p, q + n) means region q is region p facing the other way
+    pairs = cKDTree(np.vstack([features, -features])).query_pairs(normal_tolerance * np.sqrt(2.0),
+                                                                    output_type="ndarray") % n
+    plane = _components(pairs, n)
+    first = np.full(plane.max() + 1, -1, dtype=np.int64)
+    first[plane[::-1]] = np.arange(n)[::-1]
+    sign = np.where(np.einsum("ij,ij->i", plane_normals, plane_normals[first[plane]]) >= 0.0, 1.0, -1.0)
+    return plane, sign
+
+
+def snap_to_planes(vertices, faces, region, plane_normals, plane_offsets, moved_regions, flat):
+    """Vertices of the regions flagged in ``moved_regions`` moved onto the planes of the ``flat`` regions
+    they touch: ``x = argmin sum_j (n_j . x + b_j)^2`` plus a vanishing pull towards the old position (which
+    picks the nearest point where fewer than three independent planes meet). Other vertices stay, and so
+    do the triangles of regions that are not flat (they have no plane to keep)."""
+    n_vertices, n_regions = len(vertices), len(plane_offsets)
+    # each (vertex, region) incidence once
+    pair = np.unique(faces.ravel() * n_regions + np.repeat(region, 3))
+    pair_vertex, pair_region = pair // n_regions, pair % n_regions
+    moving = np.zeros(n_vertices, dtype=bool)
+    moving[pair_vertex[moved_regions[pair_region]]] = True
+    keep = moving[pair_vertex] & flat[pair_region]
+    pair_vertex, pair_region = pair_vertex[keep], pair_region[keep]
+    n, b = plane_normals[pair_region], plane_offsets[pair_region]
+    system = np.zeros((n_vertices, 3, 3))
+    right = np.zeros((n_vertices, 3))
+    np.add.at(system, pair_vertex, n[:, :, None] * n[:, None, :])
+    np.add.at(right, pair_vertex, -b[:, None] * n)
+    pull = 1e-9
+    index = np.flatnonzero(moving)
+    snapped = vertices.copy()
+    snapped[index] = np.linalg.solve(system[index] + pull * np.eye(3),
+                                     (right[index] + pull * vertices[index])[:, :, None])[:, :, 0]
+    return snapped
+
+
+def snap_coplanar(vertices, faces, face_edges, distance):
+    """``(vertices, moved)``: the mesh's vertices with every nearly flat region made flat (module notes),
+    and how many vertices moved.
+
+    Regions already flat to rounding (every vertex within 1e-12 of the mesh's size or coordinates of the
+    region's plane) keep their vertices, and so do regions that turn out not to be flat (a vertex beyond
+    ``distance`` from the fitted plane: a gentle curve joined step by step). Should a triangle turn over
+    (a sliver thinner than ``distance``), no vertex is moved.
+    """
+    rounding = 1e-12 * max(float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))),
+                           float(np.abs(vertices).max()))
+    region = flat_regions(vertices, faces, face_edges, distance)
+    plane, sign = merged_planes(*fitted_planes(vertices, faces, region), distance)
+    # one plane per merged group, each region on it facing its own way
+    normals, offsets = fitted_planes(vertices, faces, plane[region], sign[region])
+    plane_normals, plane_offsets = normals[plane] * sign[:, None], offsets[plane] * sign
+    corner_region = np.repeat(region, 3)
+    deviation = np.abs(np.einsum("ij,ij->i", plane_normals[corner_region], vertices[faces.ravel()])
+                       + plane_offsets[corner_region])
+    worst = np.zeros(len(plane_offsets))
+    np.maximum.at(worst, corner_region, deviation)
+    flat = worst <= distance
+    moved_regions = flat & (worst > rounding)
+    for _ in range(4):
+        if not moved_regions.any():
+            return vertices, 0
+        snapped = snap_to_planes(vertices, faces, region, plane_normals, plane_offsets, moved_regions, flat)
+        # where two flat regions meet at a small angle their planes cross far away: leave those regions
+        too_far = np.linalg.norm(snapped - vertices, axis=1) > 2.0 * distance
+        if not too_far.any():
+            break
+        moved_regions[np.unique(region[too_far[faces].any(axis=1)])] = False
+    else:
+        return vertices, 0
+    before = np.cross(*(vertices[faces[:, 1:]] - vertices[faces[:, :1]]).transpose(1, 0, 2))
+    after = np.cross(*(snapped[faces[:, 1:]] - snapped[faces[:, :1]]).transpose(1, 0, 2))
+    if np.any(np.einsum("ij,ij->i", before, after) <= 0.0):
+        return vertices, 0  # a sliver thinner than the tolerance would turn over: leave the mesh as it is
+    return snapped, int(np.count_nonzero(np.any(snapped != vertices, axis=1)))
