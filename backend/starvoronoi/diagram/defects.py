@@ -3,8 +3,9 @@
 The construction decides on-plane and same-vertex questions within tolerances (``config.CLIP_TOLERANCE``,
 ``config.VERTEX_WELD_TOLERANCE``). Exactly degenerate inputs (lattices, symmetric sites) and generic ones are
 both handled; sites *within about 1e-6 of the domain size* of a degenerate configuration (a lattice with
-jitter, coordinates rounded to a few decimals or to float32) make features near those tolerances, where the
-decisions can contradict one another. Every diagram is therefore checked, cheaply and without sampling, and a
+jitter, coordinates rounded to a few decimals or to float32, two sites that close to each other) make
+features near those tolerances, where the decisions can contradict one another; so do domain triangles
+that are nearly but not exactly coplanar (``Domain`` makes them flat up to its ``coplanar_tolerance``). Every diagram is therefore checked, cheaply and without sampling, and a
 defect is reported with a warning, never returned silently. ``snap_sites`` moves such sites onto a grid on
 which near-ties become exact ones.
 
