@@ -416,7 +416,8 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
         # neighbouring cell (memory locality for the global passes, which matters from thousands of sites)
         faces = list(pool.map(cell_faces, grid[4]))
     faces.append(_domain_faces(domain, ids) + (-1,))
-    start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = _concatenate_faces(faces)
+    start, pts, vpl, epl, face_plane, face_cone, normal = _concatenate_records([f[:7] for f in faces], 3)
+    face_cell = np.repeat([f[7] for f in faces], [len(f[4]) for f in faces]).astype(np.int64)
     cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
     # planes are matched independently: the clusters in ranges, one per thread
     order = np.argsort(cluster, kind="stable").astype(np.int64)
@@ -427,7 +428,7 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
                                   sign, order, first, last, tol, tables)
 
     parts = map_ranges(match, whole_run_ranges(cluster[order], 10_000))
-    poly_start, poly_pts, poly_vpl, labels = _concatenate_polygons(parts)
+    poly_start, poly_pts, poly_vpl, labels = _concatenate_records(parts, 2)
     # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
     soup = FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
                     labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
@@ -449,14 +450,6 @@ def _certificate_grid(sites, cones, grid, refine):
     return upper, nearest
 
 
-def _concatenate_polygons(parts):
-    """One ``(poly_start, poly_pts, poly_vpl, labels)`` from several."""
-    offsets = np.cumsum([0] + [len(p[1]) for p in parts])
-    start = np.concatenate([[0]] + [p[0][1:] + off for p, off in zip(parts, offsets)]).astype(np.int64)
-    return (start, np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]),
-            np.concatenate([p[3] for p in parts]))
-
-
 def _site_grid(sites, lo, hi):
     """Sites bucketed in a uniform grid of about ``config.SITES_PER_GRID_CELL`` sites per cell:
     ``(origin, spacing, dims, cell_start, cell_sites)``."""
@@ -470,27 +463,28 @@ def _site_grid(sites, lo, hi):
     return lo.astype(float), spacing, dims, start, order
 
 
-def _concatenate_faces(faces):
-    """One set of face records (and each face's cell) from the cells' own, copied into place by ranges of
-    cells in parallel (the copies release the GIL; at thousands of sites this is hundreds of megabytes)."""
-    rows = np.cumsum([0] + [len(f[1]) for f in faces])
-    first_face = np.cumsum([0] + [len(f[4]) for f in faces])
-    n_rows, n_faces = int(rows[-1]), int(first_face[-1])
-    start = np.empty(n_faces + 1, dtype=np.int64)
-    start[-1] = n_rows
-    pts, vpl, epl = np.empty((n_rows, 3)), np.empty((n_rows, 3), dtype=np.int64), np.empty(n_rows, dtype=np.int64)
-    face_plane, face_cone = np.empty(n_faces, dtype=np.int64), np.empty(n_faces, dtype=np.int64)
-    normal, face_cell = np.empty((n_faces, 3)), np.empty(n_faces, dtype=np.int64)
+def _concatenate_records(parts, n_row_columns):
+    """One ``(start, *columns)`` from parts ``(start, *columns)`` of polygon records: ``start`` the first row
+    of each polygon (and the end), then ``n_row_columns`` arrays with a row per polygon vertex and the rest
+    with one per polygon. Copied into preallocated arrays by ranges of parts in parallel (the copies release
+    the GIL; at thousands of sites this is hundreds of megabytes)."""
+    rows = np.cumsum([0] + [len(p[1]) for p in parts])
+    items = np.cumsum([0] + [len(p[0]) - 1 for p in parts])
+    start = np.empty(items[-1] + 1, dtype=np.int64)
+    start[-1] = rows[-1]
+    columns = [np.empty((rows[-1] if c < n_row_columns else items[-1],) + parts[0][c + 1].shape[1:],
+                        dtype=np.result_type(*[part[c + 1] for part in parts])) for c in range(len(parts[0]) - 1)]
 
     def fill(first, last):
-        for c in range(first, last):
-            f, a, b, p, q = faces[c], rows[c], rows[c + 1], first_face[c], first_face[c + 1]
-            start[p:q] = f[0][:-1] + a
-            pts[a:b], vpl[a:b], epl[a:b] = f[1], f[2], f[3]
-            face_plane[p:q], face_cone[p:q], normal[p:q], face_cell[p:q] = f[4], f[5], f[6], f[7]
+        for k in range(first, last):
+            part = parts[k]
+            start[items[k]:items[k + 1]] = part[0][:-1] + rows[k]
+            for c, column in enumerate(columns):
+                lo, hi = (rows[k], rows[k + 1]) if c < n_row_columns else (items[k], items[k + 1])
+                column[lo:hi] = part[c + 1]
 
-    map_ranges(fill, item_ranges(len(faces), 100))
-    return start, pts, vpl, epl, face_plane, face_cone, normal, face_cell
+    map_ranges(fill, item_ranges(len(parts), 100))
+    return (start, *columns)
 
 
 def _box_faces(lo, hi):
