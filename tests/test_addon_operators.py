@@ -2,6 +2,7 @@
 
 import threading
 import time
+import warnings
 
 import addon_support  # noqa: F401  (before bpy: scratch user folder, repository on sys.path)
 import numpy as np
@@ -238,6 +239,29 @@ def test_bounded_infill_of_the_active_mesh(scene):
     cells = attribute(obj, "sv_cell")
     np.testing.assert_array_equal(np.sort(cells), np.sort(np.concatenate([d.interface_sites[:, 0], d.boundary_sites])))
     assert len(obj.data.color_attributes["sv_color"].data) == 3 * len(triangles)
+
+
+def test_infill_of_a_rotated_cube_with_its_rotation_applied(scene):
+    # applying the rotation stores rotated float32 coordinates: each face's two triangles are coplanar only
+    # to rounding, which the domain makes flat again; the diagram then has closed cells (no warning)
+    cube = add_cube(location=(0.3, -0.2, 0.1), size=1.5)
+    cube.rotation_euler = (0.4, 0.7, 1.1)
+    bpy.ops.object.transform_apply(location=False, rotation=True, scale=False)
+    from addon.scene_objects import domain_arrays
+
+    vertices, triangles = domain_arrays(bpy.context, cube)
+    assert len(sv.Domain(vertices, triangles, coplanar_tolerance=0).plane_offsets) > 6  # split by rounding
+    domain = sv.Domain(vertices, triangles)
+    assert len(domain.plane_offsets) == 6 and domain.flattened > 0
+    infill = scene.starvoronoi.infill
+    infill.mode, infill.layout_kind, infill.count, infill.seed = "BOUNDED", "random", 12, 4
+    assert bpy.ops.starvoronoi.infill() == {"FINISHED"}
+    sites = grading.random_layout(domain, 12, 4).sites
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sv.DiagramDefectWarning)
+        d = sv.voronoi(sites, sv.Metric.icosahedron(), domain)
+    vertices, triangles = mesh_arrays(bpy.context.active_object)
+    assert len(triangles) == len(d.interfaces) + len(d.boundary)
 
 
 def test_graded_infill_with_position_ranges(scene):
