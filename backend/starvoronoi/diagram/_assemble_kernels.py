@@ -480,7 +480,6 @@ def repeated_triangles(triangles):
     return repeated
 
 
-
 @njit(cache=True, inline="always")
 def _add_use(first, key, sign, a, b, cell, n_vertices):
     """Record the use ``a -> b`` of an edge by a cell's surface in the bucket of its lower vertex."""
@@ -554,6 +553,7 @@ def flat_triangles(pos, triangles, flatness):
         if twice_area <= flatness * longest:
             flat += 1
     return flat
+
 
 @njit(cache=True)
 def _in_triangle(pos, p, a, b, c, normal, g):

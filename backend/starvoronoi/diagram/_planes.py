@@ -45,28 +45,3 @@ def plane_coefficients(plane_ids, tables):
         normal[r, 0], normal[r, 1], normal[r, 2], offset[r] = plane_of(plane_ids[r], tables)
     return normal, offset
 
-
-@njit(cache=True)
-def close_pairs(points, order, projection, radius):
-    """Pairs of rows of ``points`` closer than ``radius`` (Euclidean), found along ``projection`` (each row's
-    dot product with one unit vector) sorted by ``order``: only rows whose projections lie within ``radius``
-    of each other are compared, a handful when the radius is far below the rows' spacing."""
-    n, dims = points.shape
-    found = np.empty((16, 2), dtype=np.int64)
-    n_found = 0
-    radius2 = radius * radius
-    for k in range(n):
-        a = order[k]
-        for j in range(k + 1, n):
-            b = order[j]
-            if projection[b] - projection[a] > radius:
-                break
-            distance2 = 0.0
-            for d in range(dims):
-                distance2 += (points[a, d] - points[b, d]) ** 2
-            if distance2 <= radius2:
-                if n_found == found.shape[0]:
-                    found = np.concatenate((found, np.empty_like(found)))
-                found[n_found, 0], found[n_found, 1] = a, b
-                n_found += 1
-    return found[:n_found].copy()

@@ -8,17 +8,16 @@ from functools import cached_property
 
 import manifold3d
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from starvoronoi import config
+from starvoronoi.geometry.clusters import clusters_up_to_sign
 from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _bounds, _cells, _faces
 from ._definitions import key_starts, members_by_vertex, vertex_definitions
-from ._planes import close_pairs, plane_coefficients
+from ._planes import plane_coefficients
 from ._threads import item_ranges, map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
@@ -548,10 +547,6 @@ def box_face_planes(box):
     return (2 * axis + (normal[np.arange(len(normal)), axis] > 0)).astype(np.int64)
 
 
-# a fixed direction with unrelated components: distinct planes' coefficients (normal, offset) project apart
-_PROJECTION = np.array([0.6153, 0.2838, 0.4914, 0.5470]) / np.linalg.norm([0.6153, 0.2838, 0.4914, 0.5470])
-
-
 def _plane_clusters(planes, face_plane, normal, tol):
     """Geometric plane of each face (planes with different ids can coincide) and its orientation sign.
 
@@ -567,14 +562,7 @@ def _plane_clusters(planes, face_plane, normal, tol):
     # Distinct ids name the same plane only through exact geometric coincidence (lattices), so a tolerance
     # well below the clipping tolerance suffices; a looser one would merge a sliver piece's two faces.
     same = 0.1 * config.CLIP_TOLERANCE
-    # both orientations at once: a pair (p, q + m) means plane q is plane p facing the other way
-    m = len(coeff)
-    both = np.vstack([coeff, -coeff])
-    projection = both @ _PROJECTION
-    pairs = close_pairs(both, np.argsort(projection, kind="stable"), projection, same) % m
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(uniq), len(uniq)))
-    _, cluster = connected_components(graph, directed=False)
+    cluster = clusters_up_to_sign(coeff, same)
     representative = np.zeros(cluster.max() + 1, dtype=np.int64)
     representative[cluster[::-1]] = np.arange(len(uniq))[::-1]
     reference = n[representative[cluster]]

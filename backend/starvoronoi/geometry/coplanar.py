@@ -10,48 +10,49 @@ sense where more than three meet).
 """
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+
+from starvoronoi.geometry.clusters import clusters_up_to_sign, components
 
 
-def _unit_planes(corners):
-    """Unit normals ``(F, 3)``, offsets ``(F,)`` and areas ``(F,)`` of triangles ``corners (F, 3, 3)``."""
+def triangle_planes(corners):
+    """Unit normals ``(F, 3)``, offsets ``(F,)`` (``n . x + b = 0``) and areas ``(F,)`` of triangles
+    ``corners (F, 3, 3)``."""
     cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     length = np.linalg.norm(cross, axis=1)
     normals = cross / length[:, None]
     return normals, -np.einsum("ij,ij->i", normals, corners[:, 0]), 0.5 * length
 
 
-def _components(pairs, n):
-    """Connected component of each of ``n`` items joined by ``pairs (k, 2)``."""
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
-
-
-def flat_regions(vertices, faces, face_edges, distance):
-    """Region index per triangle: edge neighbours whose far vertices lie within ``distance`` of each other's
-    plane (and which face the same way) are joined, transitively.
+def edge_heights(vertices, faces, face_edges, normals, offsets):
+    """For every edge, its two faces and how high each one's far vertex lies above the other's plane:
+    ``(face_1, face_2, height_1, height_2)``, ``height_1`` of ``face_1``'s far vertex above ``face_2``'s plane.
 
     ``face_edges (F, 3)`` is the edge index of each half-edge (``ClosedMesh.face_edges``).
     """
-    normals, offsets, _ = _unit_planes(vertices[faces])
     apex = faces[:, [2, 0, 1]].ravel()  # the vertex of face f opposite its half-edge k
     order = np.argsort(face_edges.ravel(), kind="stable")  # the two half-edges of every edge side by side
     half_1, half_2 = order[0::2], order[1::2]
     face_1, face_2 = half_1 // 3, half_2 // 3
-    height_2 = np.einsum("ij,ij->i", normals[face_1], vertices[apex[half_2]]) + offsets[face_1]
     height_1 = np.einsum("ij,ij->i", normals[face_2], vertices[apex[half_1]]) + offsets[face_2]
+    height_2 = np.einsum("ij,ij->i", normals[face_1], vertices[apex[half_2]]) + offsets[face_1]
+    return face_1, face_2, height_1, height_2
+
+
+def flat_regions(vertices, faces, face_edges, distance):
+    """Region index per triangle: edge neighbours whose far vertices lie within ``distance`` of each other's
+    plane (and which face the same way) are joined, transitively."""
+    normals, offsets, _ = triangle_planes(vertices[faces])
+    face_1, face_2, height_1, height_2 = edge_heights(vertices, faces, face_edges, normals, offsets)
     same_way = np.einsum("ij,ij->i", normals[face_1], normals[face_2]) > 0.0
     flat = same_way & (np.abs(height_1) <= distance) & (np.abs(height_2) <= distance)
-    return _components(np.column_stack([face_1[flat], face_2[flat]]), len(faces))
+    return components(np.column_stack([face_1[flat], face_2[flat]]), len(faces))
 
 
 def fitted_planes(vertices, faces, region, face_sign=None):
     """Area-weighted plane ``(normals (R, 3), offsets (R,))`` of each region, through its weighted centroid;
     ``face_sign (F,)`` (+-1) turns triangles to one side first (faces of one plane facing opposite ways)."""
     corners = vertices[faces]
-    normals, _, areas = _unit_planes(corners)
+    normals, _, areas = triangle_planes(corners)
     if face_sign is not None:
         normals = normals * face_sign[:, None]
     count = region.max() + 1
@@ -69,10 +70,7 @@ def merged_planes(plane_normals, plane_offsets, distance, normal_tolerance=1e-5)
     opposite to its plane's first region."""
     features = np.column_stack([plane_normals, plane_offsets * (normal_tolerance / distance)])
     n = len(plane_offsets)
-    # both orientations at once: a pair (p, q + n) means region q is region p facing the other way
-    pairs = cKDTree(np.vstack([features, -features])).query_pairs(normal_tolerance * np.sqrt(2.0),
-                                                                    output_type="ndarray") % n
-    plane = _components(pairs, n)
+    plane = clusters_up_to_sign(features, normal_tolerance * np.sqrt(2.0))
     first = np.full(plane.max() + 1, -1, dtype=np.int64)
     first[plane[::-1]] = np.arange(n)[::-1]
     sign = np.where(np.einsum("ij,ij->i", plane_normals, plane_normals[first[plane]]) >= 0.0, 1.0, -1.0)

@@ -1,12 +1,11 @@
 """Domains that bound a diagram: closed, outward-oriented triangle meshes."""
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, cKDTree
 
 from starvoronoi import config
-from starvoronoi.geometry.coplanar import snap_coplanar
+from starvoronoi.geometry.clusters import components
+from starvoronoi.geometry.coplanar import edge_heights, snap_coplanar, triangle_planes
 from starvoronoi.geometry.mesh_checks import validate_closed_mesh
 from starvoronoi.geometry.triangles import (
     find_self_intersections,
@@ -103,7 +102,7 @@ class Domain:
             i, j = crossings[0]
             raise ValueError(f"domain mesh self-intersects: triangles {i} and {j} cross")
 
-        normals, offsets = _face_planes(self._corners)
+        normals, offsets = triangle_planes(self._corners)[:2]
         self.face_plane = _group_planes(normals, offsets / self._scale)
         self.plane_normals, self.plane_offsets = _mean_planes(normals, offsets, self.face_plane)
         # Locally convex everywhere and as large as its hull: the same as every
@@ -165,7 +164,7 @@ class Domain:
         moved.bounds = (self.bounds[0] + shift, self.bounds[1] + shift)
         # recomputed from the moved corners rather than shifted: near the origin the offsets carry less
         # rounding than ``n . shift`` would add
-        moved.plane_normals, moved.plane_offsets = _mean_planes(*_face_planes(moved._corners), self.face_plane)
+        moved.plane_normals, moved.plane_offsets = _mean_planes(*triangle_planes(moved._corners)[:2], self.face_plane)
         if self.is_box:
             moved.lo, moved.hi = self.lo + shift, self.hi + shift
         for name in ("vertices", "plane_normals", "plane_offsets", "lo", "hi"):
@@ -203,23 +202,8 @@ def _is_locally_convex(vertices, faces, face_edges, normals, offsets, tolerance)
     -------
     bool
     """
-    # The vertex of face f opposite its half-edge k.
-    apex = faces[:, [2, 0, 1]].ravel()
-    # Sorting half-edges by edge puts the two sides of every edge next to each other.
-    order = np.argsort(face_edges.ravel(), kind="stable")
-    half_1, half_2 = order[0::2], order[1::2]
-    face_1, face_2 = half_1 // 3, half_2 // 3
-    height_2 = np.einsum("ij,ij->i", normals[face_1], vertices[apex[half_2]]) + offsets[face_1]
-    height_1 = np.einsum("ij,ij->i", normals[face_2], vertices[apex[half_1]]) + offsets[face_2]
+    _, _, height_1, height_2 = edge_heights(vertices, faces, face_edges, normals, offsets)
     return bool(np.all(height_1 <= tolerance) and np.all(height_2 <= tolerance))
-
-
-def _face_planes(corners):
-    """Unit normals ``(F, 3)`` and offsets ``(F,)`` of the triangles ``corners (F, 3, 3)``."""
-    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
-    normals = np.cross(b - a, c - a)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, -np.einsum("ij,ij->i", normals, a)
 
 
 def _mean_planes(normals, offsets, face_plane):
@@ -254,8 +238,7 @@ def _group_planes(normals, scaled_offsets):
     key_of_face = key_of_face.ravel()
     representatives = features[np.unique(key_of_face, return_index=True)[1]]
     pairs = cKDTree(representatives).query_pairs(3.0 * tolerance, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(keys), len(keys)))
-    _, group_of_key = connected_components(graph, directed=False)
+    group_of_key = components(pairs, len(keys))
     group = group_of_key[key_of_face]
     # Renumber by first appearance so that plane indices follow face order.
     _, first_face, plane_of_group = np.unique(group, return_index=True, return_inverse=True)

@@ -7,10 +7,9 @@ offending face, edge or vertex, so users can fix their input.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from starvoronoi import config
+from starvoronoi.geometry.clusters import components
 
 
 @dataclass(frozen=True)
@@ -190,8 +189,7 @@ def _check_single_fans(faces, first, second, what):
     links_a = np.concatenate([first, head_corner(first)])
     links_b = np.concatenate([head_corner(second), second])
     n_corners = faces.size
-    graph = coo_matrix((np.ones(len(links_a)), (links_a, links_b)), shape=(n_corners, n_corners))
-    _, group = connected_components(graph, directed=False)
+    group = components(np.column_stack([links_a, links_b]), n_corners)
     vertex_group = np.unique(faces.ravel() * n_corners + group)
     fans = np.bincount(vertex_group // n_corners, minlength=faces.max() + 1)
     if np.any(fans > 1):
