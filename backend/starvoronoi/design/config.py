@@ -14,6 +14,9 @@ A configuration has these tables (every key optional but ``objective.type``; def
     euler = []                  # per-site Euler angles (radians); default uniformly random rotations
     radii = []                  # per-site metric vertex radii (lists, base metric's vertex order); default
                                 # the base metric's (with sites and euler: start from a given design)
+    symmetry = "none"           # or "mirror_yz", "quarter_turns_x" (parameters.SYMMETRIES): sites / group
+                                # order generators are free, the other sites are their images; a metric
+                                # list then names the generators' metrics
 
     [mesh]
     exclude_self = true
@@ -63,12 +66,13 @@ import numpy as np
 from starvoronoi.design.measure import MeshSettings
 from starvoronoi.design.objectives import build_objective
 from starvoronoi.design.optimize import OptimizerSettings
-from starvoronoi.design.parameters import LATTICES, METRIC_SHAPES, DesignSpace, initial_design
+from starvoronoi.design.parameters import (LATTICES, METRIC_SHAPES, SYMMETRIES, DesignSpace, initial_design,
+                                           symmetric_bases)
 from starvoronoi.mechanics import Material, NewtonOptions
 
 DEFAULTS = {
     "cell": {"sites": 3, "lattice": "", "metric": "icosahedron", "size": 0.01, "seed": 0, "min_separation": 0.05,
-             "euler": [], "radii": []},
+             "euler": [], "radii": [], "symmetry": "none"},
     "mesh": {"exclude_self": True, "target_edge_length": 0.0, "merge_tolerance": 0.0},
     "material": {"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4},
     "parameters": {"sites": True, "euler": True, "radii": True, "site_move": 0.5, "euler_move": math.pi,
@@ -162,14 +166,27 @@ def load_config(path):
     return validate_config(data)
 
 
-def _base_metrics(cell, n_sites):
-    names = cell["metric"] if isinstance(cell["metric"], list) else [cell["metric"]] * n_sites
-    if len(names) != n_sites:
-        raise ValueError(f"cell.metric lists {len(names)} metrics for {n_sites} sites")
+def _symmetry(cell, n_sites):
+    """The ``[cell]`` table's symmetry group (:data:`SYMMETRIES`), checked against the site count."""
+    if cell["symmetry"] not in SYMMETRIES:
+        raise ValueError(f"cell.symmetry must be one of {sorted(SYMMETRIES)}, got {cell['symmetry']!r}")
+    symmetry = SYMMETRIES[cell["symmetry"]]
+    if n_sites % (len(symmetry) + 1):
+        raise ValueError(f"cell.symmetry {cell['symmetry']!r} has {len(symmetry) + 1} elements: cell.sites "
+                         f"({n_sites}) must be a multiple of it")
+    return symmetry
+
+
+def _base_metrics(cell, n_sites, symmetry):
+    n_generators = n_sites // (len(symmetry) + 1)
+    names = cell["metric"] if isinstance(cell["metric"], list) else [cell["metric"]] * n_generators
+    if len(names) != n_generators:
+        raise ValueError(f"cell.metric lists {len(names)} metrics for {n_generators} "
+                         f"{'generator sites' if symmetry else 'sites'}")
     for name in names:
         if name not in METRIC_SHAPES:
             raise ValueError(f"cell.metric {name!r} is not one of {sorted(METRIC_SHAPES)}")
-    return tuple(METRIC_SHAPES[name]() for name in names)
+    return symmetric_bases([METRIC_SHAPES[name]() for name in names], symmetry)
 
 
 def _sites(cell):
@@ -225,12 +242,15 @@ def build(config):
     if not cell["size"] > 0:
         raise ValueError(f"cell.size must be positive, got {cell['size']}")
     n, sites = _sites(cell)
-    base = _base_metrics(cell, n)
+    symmetry = _symmetry(cell, n)
+    base = _base_metrics(cell, n, symmetry)
     initial = initial_design(base, cell["size"], sites=sites, euler=cell["euler"] or None,
-                             radii=_radii(cell, base), seed=cell["seed"], min_separation=cell["min_separation"])
+                             radii=_radii(cell, base), seed=cell["seed"], min_separation=cell["min_separation"],
+                             symmetry=symmetry)
     p = config["parameters"]
     space = DesignSpace(base, cell["size"], initial, {g: p[g] for g in ("sites", "euler", "radii")},
-                        site_move=p["site_move"], euler_move=p["euler_move"], radius_bounds=tuple(p["radius_bounds"]))
+                        site_move=p["site_move"], euler_move=p["euler_move"], radius_bounds=tuple(p["radius_bounds"]),
+                        symmetry=symmetry)
     _check_radius_bounds(space)
     mesh = config["mesh"]
     mesh_settings = MeshSettings(exclude_self=mesh["exclude_self"],

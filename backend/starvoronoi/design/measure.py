@@ -246,9 +246,3 @@ def _linear(sim, curves, gradients):
         g = compliance * modulus[:, None]
         dU_dX = 0.5 * sim.volume * eps[:, None, None] ** 2 * np.einsum("ki,kj,ijvc->kvc", g, g, dC)
     return energies, dU_dX, None, []
-
-
-def to_unit_gradient(space, dp):
-    """Gradients w.r.t. the full vector ``(..., n_p)`` -> w.r.t. the optimizer variables ``z``."""
-    return dp[..., space.mask] * space.unit_scale()
-

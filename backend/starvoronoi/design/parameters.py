@@ -17,15 +17,26 @@ Bounds
 - Euler angles: the initial angles ``± euler_move`` (radians).
 - radii: ``radius_bounds`` times the base metric's radii. Only ratios of radii matter (the distance is
   positively homogeneous), so one common scale of every metric is a flat direction; the bounds keep it finite.
+
+Symmetric designs
+-----------------
+A design space may be restricted to cells invariant under a group of maps ``s -> G s + t a`` of the lattice
+onto itself (:class:`SymmetryMap`, :data:`SYMMETRIES`: ``G`` a signed permutation of the axes, ``t`` a shift in
+cell sizes). The first ``n / |G|`` sites are the generators, the only free ones; element ``k`` of the group
+(after the identity) maps generator ``g`` to site ``k n / |G| + g``: position ``G s + t a``, metric ``G M`` (the
+generator's metric mapped by ``G``). A metric mapped by a rotation is the base metric at rotation ``G R``; by a
+reflection it is the mirrored base ``G B`` (faces reversed to stay outward) at rotation ``G R G^T``, so the image
+keeps its generator's radii either way. The homogenized response of such a cell has the symmetry of the ``G``
+exactly: under a stretch along x, both :data:`SYMMETRIES` give ``eps_y = eps_z``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from starvoronoi.diagram.jacobian import design_metrics
-from starvoronoi.geometry.metric import Metric
+from starvoronoi.geometry.metric import Metric, euler_matrix, euler_matrix_derivative
 from starvoronoi.periodic import UnitCell, lattices
 
 METRIC_SHAPES = {
@@ -42,6 +53,54 @@ LATTICES = {"sc": lattices.sc_sites, "bcc": lattices.bcc_sites, "fcc": lattices.
 
 GROUPS = ("sites", "euler", "radii")
 """The parameter groups, in the order of the full vector."""
+
+
+
+@dataclass(frozen=True, eq=False)
+class SymmetryMap:
+    """The map ``s -> matrix @ s + shift * size`` of a cell's sites (module notes).
+
+    Attributes
+    ----------
+    matrix : (3, 3) int array
+        A signed permutation of the axes (it maps the cube lattice onto itself).
+    shift : (3,) float
+        Translation, in cell sizes.
+    """
+
+    matrix: np.ndarray
+    shift: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        g = np.asarray(self.matrix)
+        if g.shape != (3, 3) or not np.all(np.isin(g, (-1, 0, 1))) or not np.array_equal(np.abs(g) @ np.abs(g).T,
+                                                                                          np.eye(3)):
+            raise ValueError(f"a symmetry matrix must be a signed permutation of the axes (so that it maps the "
+                             f"cube lattice onto itself), got {g.tolist()}")
+        if np.shape(self.shift) != (3,) or not np.all(np.isfinite(self.shift)):
+            raise ValueError(f"a symmetry shift must be a finite 3-vector (cell sizes), got {self.shift!r}")
+
+    @property
+    def reflects(self):
+        """Whether the map reverses orientation (its images' metrics are mirrored)."""
+        return np.linalg.det(self.matrix) < 0
+
+    def apply(self, points, size):
+        """Images of points ``(..., 3)`` (m) in a cell of side ``size`` (not wrapped into the cell)."""
+        return np.asarray(points, float) @ np.asarray(self.matrix, float).T + np.asarray(self.shift) * size
+
+
+_QUARTER_TURN_X = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])  # y -> z, z -> -y
+
+SYMMETRIES = {
+    "none": (),
+    # the mirror planes y - z = a / 2 + k a: the plane y = z would hold the cell's edges along x, and a diagram
+    # face on it (between mirrored sites) would meet them along a line (a translate of the same structure)
+    "mirror_yz": (SymmetryMap(np.array([[1, 0, 0], [0, 0, 1], [0, 1, 0]]), (0.0, 0.5, -0.5)),),
+    "quarter_turns_x": tuple(SymmetryMap(np.linalg.matrix_power(_QUARTER_TURN_X, k)) for k in (1, 2, 3)),
+}
+"""Cell symmetries a configuration may name: the group elements other than the identity. Both fix x and
+exchange y and z."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +137,101 @@ def random_rotations(n, rng):
     return Rotation.random(n, random_state=rng).as_euler("xyz")
 
 
-def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=0, min_separation=0.05):
+def image_base(base, symmetry_map):
+    """The base metric of the image by a :class:`SymmetryMap` of a site with base ``base``: ``base`` itself for
+    a rotation, its mirror image (faces reversed, so still outward) for a reflection."""
+    if not symmetry_map.reflects:
+        return base
+    return Metric(base.vertices @ np.asarray(symmetry_map.matrix, float).T, base.faces[:, ::-1].copy())
+
+
+def symmetric_bases(generator_bases, symmetry):
+    """Per-site base metrics of a symmetric design: the generators', then each group element's images."""
+    generator_bases = tuple(generator_bases)
+    return generator_bases + tuple(image_base(m, g) for g in symmetry for m in generator_bases)
+
+
+def _image_rotation(symmetry_map, rotation):
+    """``R'`` with ``R' H = G R`` (``H = G`` for a reflection, else ``I``; see the module notes)."""
+    g = np.asarray(symmetry_map.matrix, float)
+    return g @ rotation @ g.T if symmetry_map.reflects else g @ rotation
+
+
+def symmetric_sites(n_generators, size, rng, min_separation, symmetry):
+    """Random generator sites whose images under ``symmetry`` (``(n_generators * |G|, 3)``, generators first)
+    are all at least ``min_separation * size`` apart periodically.
+
+    Raises
+    ------
+    ValueError
+        If no such layout is found in ``1000 * n_generators`` draws.
+    """
+    a = float(size)
+    orbits = []
+    for _ in range(1000 * n_generators):
+        point = rng.uniform(-0.5 * a, 0.5 * a, 3)
+        orbit = np.array([point] + [g.apply(point, a) for g in symmetry])
+        points = np.concatenate([orbit] + orbits)
+        delta = points[:, None] - points[None]
+        delta -= a * np.round(delta / a)
+        distance = np.linalg.norm(delta, axis=2) + np.eye(len(points)) * a
+        if distance.min() >= min_separation * a:
+            orbits.append(orbit)
+            if len(orbits) == n_generators:
+                return np.concatenate([np.stack([o[k] for o in orbits]) for k in range(len(symmetry) + 1)])
+    raise ValueError(f"could not place {n_generators} generator sites whose images are at least "
+                     f"{min_separation} * size apart")
+
+
+def with_images(design, symmetry, size):
+    """``design`` with every image site recomputed from its generator (module notes); ``symmetry`` as in
+    :data:`SYMMETRIES`, ``size`` the cell side (m)."""
+    if not symmetry:
+        return design
+    n = len(design.sites)
+    m = n // (len(symmetry) + 1)
+    sites, euler, radii = design.sites.copy(), design.euler.copy(), list(design.radii)
+    for k, g in enumerate(symmetry, start=1):
+        for i in range(m):
+            sites[k * m + i] = g.apply(design.sites[i], size)
+            euler[k * m + i] = Rotation.from_matrix(_image_rotation(g, euler_matrix(design.euler[i]))).as_euler("xyz")
+            radii[k * m + i] = design.radii[i].copy()
+    return Design(sites, euler, tuple(radii))
+
+
+def image_chain(design, symmetry, counts):
+    """``(n_p, n_p)`` derivative of the full vector of ``with_images(design)`` w.r.t. the full vector, whose
+    image entries it ignores: a gradient ``dL/dp`` of a symmetric design becomes ``dL/dp @ chain`` on the
+    generators' entries (zero on the images').
+
+    The image's Euler angles ``e'`` satisfy ``R(e') = G R(e) H^T``; their derivative solves
+    ``sum_m dR(e')/de'_m c_m = G dR(e)/de_j H^T`` (9 equations, consistent, least squares).
+    """
+    n = len(design.sites)
+    m = n // (len(symmetry) + 1)
+    offsets = 6 * n + np.concatenate([[0], np.cumsum(counts)])
+    chain = np.zeros((len(design.vector),) * 2)
+    generator = np.zeros(len(chain), dtype=bool)
+    for i in range(m):
+        generator[3 * i:3 * i + 3] = generator[3 * n + 3 * i:3 * n + 3 * i + 3] = True
+        generator[offsets[i]:offsets[i + 1]] = True
+    chain[generator, generator] = 1.0
+    for k, symmetry_map in enumerate(symmetry, start=1):
+        g = np.asarray(symmetry_map.matrix, float)
+        h = g if symmetry_map.reflects else np.eye(3)
+        for i in range(m):
+            j = k * m + i
+            chain[3 * j:3 * j + 3, 3 * i:3 * i + 3] = g
+            image_derivative = euler_matrix_derivative(design.euler[j]).reshape(3, 9).T
+            wanted = np.stack([g @ d @ h.T for d in euler_matrix_derivative(design.euler[i])]).reshape(3, 9).T
+            chain[3 * n + 3 * j:3 * n + 3 * j + 3, 3 * n + 3 * i:3 * n + 3 * i + 3] = np.linalg.lstsq(
+                image_derivative, wanted, rcond=None)[0]
+            chain[offsets[j]:offsets[j + 1], offsets[i]:offsets[i + 1]] = np.eye(counts[i])
+    return chain
+
+
+def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=0, min_separation=0.05,
+                   symmetry=()):
     """A seeded starting design as in the paper: random sites and randomly rotated base metrics.
 
     Parameters
@@ -97,6 +250,9 @@ def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=
         Seed of the random choices (sites first, then rotations).
     min_separation : float
         For random sites, relative to ``size``.
+    symmetry : tuple of SymmetryMap
+        A group of :data:`SYMMETRIES`: random sites and rotations are drawn for the generators only, and the
+        images follow from the generators (given ones must already be their generators' images).
 
     Returns
     -------
@@ -104,12 +260,19 @@ def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=
     """
     n = len(base_metrics)
     rng = np.random.default_rng(seed)
+    order = len(symmetry) + 1
+    if n % order:
+        raise ValueError(f"{n} sites do not split into orbits of the symmetry's {order} elements")
     if sites is None:
-        sites = lattices.random_sites(n, size, rng, min_separation)
+        sites = symmetric_sites(n // order, size, rng, min_separation, symmetry) if symmetry else \
+            lattices.random_sites(n, size, rng, min_separation)
     sites = np.array(sites, dtype=float)
     if sites.shape != (n, 3) or not np.all(np.isfinite(sites)):
         raise ValueError(f"sites must be a finite ({n}, 3) array, got shape {sites.shape}")
-    euler = random_rotations(n, rng) if euler is None else np.array(euler, dtype=float)
+    given_euler = euler is not None
+    if not given_euler:  # the images' rotations follow from the generators'
+        euler = np.concatenate([random_rotations(n // order, rng), np.zeros((n - n // order, 3))])
+    euler = np.array(euler, dtype=float)
     if euler.shape != (n, 3) or not np.all(np.isfinite(euler)):
         raise ValueError(f"euler must be a finite ({n}, 3) array of radians, got shape {euler.shape}")
     if radii is None:
@@ -120,7 +283,19 @@ def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=
     for i, (m, r) in enumerate(zip(base_metrics, radii)):
         if r.shape != (len(m.vertices),) or not np.all(np.isfinite(r) & (r > 0)):
             raise ValueError(f"radii[{i}] must be {len(m.vertices)} positive radii, got shape {r.shape}")
-    return Design(sites, euler, radii)
+    design = Design(sites, euler, radii)
+    symmetric = with_images(design, symmetry, size)
+    if not _same_design(design if given_euler else replace(design, euler=symmetric.euler), symmetric, size):
+        raise ValueError("the given sites, euler angles or radii are not symmetric: every image site must be its "
+                         "generator's image (cell notes in design.parameters)")
+    return symmetric
+
+
+def _same_design(a, b, size):
+    """Whether two designs have the same sites, rotations and radii (to rounding)."""
+    rotations = [np.abs(euler_matrix(e) - euler_matrix(f)).max() for e, f in zip(a.euler, b.euler)]
+    return (np.abs(a.sites - b.sites).max() <= 1e-9 * size and max(rotations) <= 1e-9
+            and all(np.allclose(r, q, rtol=1e-9, atol=0.0) for r, q in zip(a.radii, b.radii)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +318,10 @@ class DesignSpace:
         Euler angle bound half-width, radians.
     radius_bounds : (2,) float
         Radius bounds relative to the base radii.
+    symmetry : tuple of SymmetryMap
+        The cell's symmetry group without the identity (:data:`SYMMETRIES`; module notes): only the generator
+        sites' entries are free, ``base_metrics`` and ``initial`` must be symmetric under it
+        (:func:`symmetric_bases`, ``initial_design(..., symmetry=)``).
     """
 
     base_metrics: tuple
@@ -152,6 +331,7 @@ class DesignSpace:
     site_move: float = 0.5
     euler_move: float = np.pi
     radius_bounds: tuple = (0.5, 2.0)
+    symmetry: tuple = ()
 
     def __post_init__(self):
         if set(self.free) != set(GROUPS):
@@ -165,6 +345,17 @@ class DesignSpace:
         lo, hi = self.radius_bounds
         if not (0 < lo <= 1 <= hi):
             raise ValueError(f"radius_bounds must satisfy 0 < low <= 1 <= high, got {self.radius_bounds!r}")
+        if not all(isinstance(g, SymmetryMap) for g in self.symmetry):
+            raise ValueError("symmetry must be a tuple of SymmetryMap (see SYMMETRIES)")
+        order = len(self.symmetry) + 1
+        if self.n_sites % order:
+            raise ValueError(f"{self.n_sites} sites do not split into orbits of the symmetry's {order} elements")
+        expected = symmetric_bases(self.base_metrics[:self.n_sites // order], self.symmetry)
+        if any(not np.array_equal(a.vertices, b.vertices) or not np.array_equal(a.faces, b.faces)
+               for a, b in zip(expected, self.base_metrics)):
+            raise ValueError("base_metrics are not symmetric: the images' bases must be symmetric_bases(...)")
+        if not _same_design(self.initial, with_images(self.initial, self.symmetry, self.size), self.size):
+            raise ValueError("the initial design is not symmetric under the design space's symmetry")
 
     @property
     def n_sites(self):
@@ -180,10 +371,16 @@ class DesignSpace:
         n = self.n_sites
         return np.array(["sites"] * 3 * n + ["euler"] * 3 * n + ["radii"] * int(self.counts.sum()))
 
+    def site_of(self):
+        """``(len(p),)`` the site each full-vector entry belongs to."""
+        n = self.n_sites
+        return np.concatenate([np.repeat(np.arange(n), 3)] * 2 + [np.repeat(np.arange(n), self.counts)])
+
     @property
     def mask(self):
-        """``(len(p),)`` bool: the free entries of the full vector."""
-        return np.array([self.free[g] for g in self.group_of()])
+        """``(len(p),)`` bool: the free entries of the full vector (the generators' only, for a symmetry)."""
+        generator = self.site_of() < self.n_sites // (len(self.symmetry) + 1)
+        return np.array([self.free[g] for g in self.group_of()]) & generator
 
     def full_bounds(self):
         """``(lo, hi)`` of the full vector."""
@@ -216,7 +413,7 @@ class DesignSpace:
         m = self.mask
         p = self.initial.vector.copy()
         p[m] = lo[m] + np.clip(z, 0.0, 1.0) * (hi[m] - lo[m])
-        return self.design_of(p)
+        return with_images(self.design_of(p), self.symmetry, self.size)
 
     def design_of(self, p):
         """Split a full vector into a :class:`Design`."""
@@ -230,9 +427,23 @@ class DesignSpace:
         lo, hi = self.full_bounds()
         return (hi - lo)[self.mask]
 
+    def unit_gradient(self, dp, design):
+        """Gradients ``(..., n_p)`` w.r.t. the full vector at ``design`` -> w.r.t. the optimizer variables ``z``
+        (through the images of a symmetric design, :func:`image_chain`)."""
+        if self.symmetry:
+            dp = dp @ image_chain(design, self.symmetry, self.counts)
+        return dp[..., self.mask] * self.unit_scale()
+
     def metrics(self, design):
-        """Per-site metrics of a design."""
-        return design_metrics(list(self.base_metrics), design.euler, list(design.radii))
+        """Per-site metrics of a design; an image's is its generator's mapped exactly (a signed permutation of
+        coordinates), so that the cell's symmetry holds to the last bit and its ties are exact ties."""
+        metrics = design_metrics(list(self.base_metrics), design.euler, list(design.radii))
+        m = self.n_sites // (len(self.symmetry) + 1)
+        for k, g in enumerate(self.symmetry, start=1):
+            for i in range(m):
+                metrics[k * m + i] = Metric(metrics[i].vertices @ np.asarray(g.matrix, float).T,
+                                            self.base_metrics[k * m + i].faces)
+        return metrics
 
     def cell(self, design):
         """The :class:`UnitCell` of a design, sites wrapped into ``[-a/2, a/2)^3``."""

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from starvoronoi.design.measure import MeshSettings, measure, to_unit_gradient
+from starvoronoi.design.measure import MeshSettings, measure
 from starvoronoi.design.optimize import Evaluation
 from starvoronoi.mechanics import Material, NewtonOptions
 
@@ -58,6 +58,6 @@ class DesignProblem:
         design = self.space.from_unit(z)
         measurements = self.measure(design)
         residuals = self.objective.residuals(measurements.energies, measurements.F)
-        jacobian = to_unit_gradient(self.space, self.residual_jacobian(residuals, measurements))
+        jacobian = self.space.unit_gradient(self.residual_jacobian(residuals, measurements), design)
         return Evaluation(objective=residuals.value, gradient=2.0 * residuals.r @ jacobian, residuals=residuals.r,
                           jacobian=jacobian, data=measurements)
