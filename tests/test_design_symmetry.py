@@ -1,6 +1,6 @@
 """Symmetric design spaces (``cell.symmetry``): the images follow their generators exactly, the structure has the
-symmetry (brute-force distance field), a quarter-turn cell has nu_xy = nu_xz on its shell, and the total gradient
-through the images matches finite differences."""
+symmetry (brute-force distance field), and so does the shell (nu_xy = nu_xz), and the total gradient through the
+images matches finite differences."""
 
 import numpy as np
 import pytest
@@ -54,25 +54,26 @@ def test_the_cell_has_the_symmetry(name, seed):
         cell = space.cell(design)
         points = np.random.default_rng(seed + 100).uniform(-0.5 * A, 0.5 * A, (3000, 3))
         for g in space.symmetry:
-            assert periodic_match(cell.sites, g.apply(cell.sites, A)) < 1e-15
+            assert periodic_match(cell.sites, g.apply(cell.sites)) < 1e-15
             # the distance field, and so the diagram, is invariant
-            np.testing.assert_allclose(nearest_distance(cell, g.apply(points, A)), nearest_distance(cell, points),
+            np.testing.assert_allclose(nearest_distance(cell, g.apply(points)), nearest_distance(cell, points),
                                        rtol=0, atol=1e-15)
             d = cell.periodic_diagram
             inside = d.vertices[np.all(np.abs(d.vertices) < 0.5 * A - 1e-9, axis=1)]
-            assert periodic_match(inside, g.apply(inside, A)) < 1e-12
+            assert periodic_match(inside, g.apply(inside)) < 1e-12
 
 
-def test_a_quarter_turn_cell_has_equal_transverse_strains():
-    """The quarter turns map the cell's planes onto each other, so the shell itself (not only the structure)
-    is symmetric, and the stretch along x gives eps_y = eps_z to rounding; the mirror's cell planes are moved
-    by its shift, so there the shell differs from its image by where the cell cuts it."""
-    b = build(validate_config(config("quarter_turns_x")))
+@pytest.mark.parametrize("name", ["mirror_yz", "quarter_turns_x"])
+def test_the_shell_and_its_strains_have_the_symmetry(name):
+    """The maps take the cell's planes onto each other, so the shell itself (not only the structure) is
+    symmetric, and the stretch along x gives eps_y = eps_z to rounding."""
+    b = build(validate_config({**config(name), "newton": {"tolerance": 1e-12}}))  # equilibria to rounding
     space = b["space"]
     problem = DesignProblem(space, b["objective"], b["material"], b["mesh"], b["newton"])
     for design in (space.initial, moved_design(space, 1)):
         m = problem.measure(design, gradients=False)
-        assert periodic_match(m.shell.rest_vertices, space.symmetry[0].apply(m.shell.rest_vertices, A)) < 1e-12
+        for g in space.symmetry:
+            assert periodic_match(m.shell.rest_vertices, g.apply(m.shell.rest_vertices)) < 1e-12
         stretch = np.linalg.norm(m.F[0], axis=0) - 1
         assert abs(stretch[1]) > 1e-4  # a transverse strain that measures something
         assert stretch[1] == pytest.approx(stretch[2], rel=1e-8)
@@ -109,7 +110,7 @@ def test_image_chain_matches_finite_differences(name):
         h = 1e-6
 
         def moved(sign):
-            return with_images(space.design_of(p + sign * h * direction), space.symmetry, A)
+            return with_images(space.design_of(p + sign * h * direction), space.symmetry)
 
         plus, minus = moved(1), moved(-1)
         predicted = space.design_of(chain @ direction)
@@ -141,7 +142,7 @@ def test_total_gradient_through_the_images(name, sites):
     ({"symmetry": "mirror"}, r"cell.symmetry must be one of \['mirror_yz', 'none', 'quarter_turns_x'\]"),
     ({"sites": 3}, r"cell.symmetry 'mirror_yz' has 2 elements: cell.sites \(3\) must be a multiple of it"),
     ({"metric": ["tetrahedron"] * 4}, r"cell.metric lists 4 metrics for 2 generator sites"),
-    ({"sites": [[0.01, 0.02, 0.03], [0.0, 0.01, 0.02], [0.01, 0.03, 0.02], [0.0, 0.02, 0.01]]},
+    ({"sites": [[0.01, 0.02, 0.03], [0.0, 0.01, 0.02], [0.01, 0.03, 0.02], [0.0, 0.02, 0.015]]},
      r"not symmetric: every image site must be its generator's image"),
 ])
 def test_bad_symmetric_configurations(change, message):
@@ -149,6 +150,12 @@ def test_bad_symmetric_configurations(change, message):
     bad["cell"].update(change)
     with pytest.raises(ValueError, match=message):
         validate_config(bad)
+
+
+def test_given_symmetric_sites_are_kept():
+    sites = [[0.01, 0.02, 0.03], [0.0, 0.01, 0.02], [0.01, 0.03, 0.02], [0.0, 0.02, 0.01]]
+    space = build(validate_config(config("mirror_yz", sites=sites)))["space"]
+    np.testing.assert_array_equal(space.initial.sites, sites)
 
 
 def test_a_design_space_refuses_what_is_not_symmetric():

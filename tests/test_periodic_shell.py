@@ -104,6 +104,19 @@ def bcc_icosahedra():
     return UnitCell.bcc(M.icosahedron(), size=1.0)
 
 
+MIRROR_YZ = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+
+@pytest.fixture(scope="module")
+def mirrored_cell():
+    """Two sites mirrored in the plane y = z, with mirrored metrics: their wall lies in that plane, which holds
+    the cell's edges along x (x, -a/2, -a/2) and (x, a/2, a/2)."""
+    metric = M.tetrahedron().rotated([0.3, 1.1, -0.4])
+    mirrored = M(metric.vertices @ MIRROR_YZ.T, metric.faces[:, ::-1])
+    site = np.array([0.12, -0.31, 0.18])
+    return UnitCell(np.array([site, MIRROR_YZ @ site]), [metric, mirrored], size=1.0)
+
+
 # --------------------------------------------------------------------------- exact walls
 
 
@@ -137,7 +150,7 @@ def test_single_site_exclusion_leaves_nothing():
 # --------------------------------------------------------------------------- periodicity oracle
 
 
-@pytest.mark.parametrize("which", ["random_cell", "bcc_icosahedra"])
+@pytest.mark.parametrize("which", ["random_cell", "bcc_icosahedra", "mirrored_cell"])
 @pytest.mark.parametrize("exclude", [False, True])
 def test_tiling_equals_a_larger_bounded_diagram(which, exclude, request):
     """Exact shells (``merge_tolerance=0``): the 2x2x2 tiling is the block's diagram to 1e-10."""
@@ -259,6 +272,21 @@ def test_degenerate_lattices_give_valid_periodic_meshes(name, cell, exclude):
         ends = vertices[free_edges(triangles)]
         outer = np.all((np.abs(ends + 0.5) < 1e-12) | (np.abs(ends - 1.5) < 1e-12), axis=1)
         assert np.all(np.any(outer, axis=1))
+
+
+@pytest.mark.parametrize("merge", [0.0, MERGE_TOLERANCE])
+def test_a_wall_holding_cell_edges(mirrored_cell, merge):
+    """The wall in the plane y = z meets the cell only along its edges there: the shell is valid, and as
+    mirror symmetric as the cell (every vertex's mirror image is a vertex, periodically)."""
+    shell = mirrored_cell.shell_mesh(exclude_self=False, merge_tolerance=merge)
+    PeriodicShell.from_mesh(shell)
+    wall = shell.face_sites[:, 0] != shell.face_sites[:, 1]
+    assert shell.triangle_areas[wall].sum() > 0.1
+    images = np.mod(shell.vertices @ MIRROR_YZ.T + 0.5, 1.0)
+    assert cKDTree(np.mod(shell.vertices + 0.5, 1.0), boxsize=1.0).query(images)[0].max() < 1e-12
+    vertices, triangles = shell.tiled(2)
+    ends = vertices[free_edges(triangles)]
+    assert np.all(np.any(np.all((np.abs(ends + 0.5) < 1e-12) | (np.abs(ends - 1.5) < 1e-12), axis=1), axis=1))
 
 
 def test_sc_cubes_are_the_cube_walls():

@@ -20,14 +20,15 @@ Bounds
 
 Symmetric designs
 -----------------
-A design space may be restricted to cells invariant under a group of maps ``s -> G s + t a`` of the lattice
-onto itself (:class:`SymmetryMap`, :data:`SYMMETRIES`: ``G`` a signed permutation of the axes, ``t`` a shift in
-cell sizes). The first ``n / |G|`` sites are the generators, the only free ones; element ``k`` of the group
-(after the identity) maps generator ``g`` to site ``k n / |G| + g``: position ``G s + t a``, metric ``G M`` (the
+A design space may be restricted to cells invariant under a group of signed permutations ``G`` of the axes
+(:class:`SymmetryMap`, :data:`SYMMETRIES`; each maps the cell ``[-a/2, a/2]^3``, its planes and the lattice onto
+themselves). The first ``n / |G|`` sites are the generators, the only free ones; element ``k`` of the group
+(after the identity) maps generator ``g`` to site ``k n / |G| + g``: position ``G s``, metric ``G M`` (the
 generator's metric mapped by ``G``). A metric mapped by a rotation is the base metric at rotation ``G R``; by a
 reflection it is the mirrored base ``G B`` (faces reversed to stay outward) at rotation ``G R G^T``, so the image
-keeps its generator's radii either way. The homogenized response of such a cell has the symmetry of the ``G``
-exactly: under a stretch along x, both :data:`SYMMETRIES` give ``eps_y = eps_z``.
+keeps its generator's radii either way. Since ``G`` maps the cell planes onto each other, the shell is as
+symmetric as the structure, and so are its mechanics: under a stretch along x, both :data:`SYMMETRIES` give
+``eps_y = eps_z`` to rounding.
 """
 
 from dataclasses import dataclass, replace
@@ -58,45 +59,38 @@ GROUPS = ("sites", "euler", "radii")
 
 @dataclass(frozen=True, eq=False)
 class SymmetryMap:
-    """The map ``s -> matrix @ s + shift * size`` of a cell's sites (module notes).
+    """The map ``s -> matrix @ s`` of a cell's sites (module notes).
 
     Attributes
     ----------
     matrix : (3, 3) int array
-        A signed permutation of the axes (it maps the cube lattice onto itself).
-    shift : (3,) float
-        Translation, in cell sizes.
+        A signed permutation of the axes (it maps the cell and the cube lattice onto themselves).
     """
 
     matrix: np.ndarray
-    shift: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
         g = np.asarray(self.matrix)
         if g.shape != (3, 3) or not np.all(np.isin(g, (-1, 0, 1))) or not np.array_equal(np.abs(g) @ np.abs(g).T,
                                                                                           np.eye(3)):
             raise ValueError(f"a symmetry matrix must be a signed permutation of the axes (so that it maps the "
-                             f"cube lattice onto itself), got {g.tolist()}")
-        if np.shape(self.shift) != (3,) or not np.all(np.isfinite(self.shift)):
-            raise ValueError(f"a symmetry shift must be a finite 3-vector (cell sizes), got {self.shift!r}")
+                             f"cell and the cube lattice onto themselves), got {g.tolist()}")
 
     @property
     def reflects(self):
         """Whether the map reverses orientation (its images' metrics are mirrored)."""
         return np.linalg.det(self.matrix) < 0
 
-    def apply(self, points, size):
-        """Images of points ``(..., 3)`` (m) in a cell of side ``size`` (not wrapped into the cell)."""
-        return np.asarray(points, float) @ np.asarray(self.matrix, float).T + np.asarray(self.shift) * size
+    def apply(self, points):
+        """Images of points ``(..., 3)`` (m; exact: a signed permutation of coordinates)."""
+        return np.asarray(points, float) @ np.asarray(self.matrix, float).T
 
 
 _QUARTER_TURN_X = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])  # y -> z, z -> -y
 
 SYMMETRIES = {
     "none": (),
-    # the mirror planes y - z = a / 2 + k a: the plane y = z would hold the cell's edges along x, and a diagram
-    # face on it (between mirrored sites) would meet them along a line (a translate of the same structure)
-    "mirror_yz": (SymmetryMap(np.array([[1, 0, 0], [0, 0, 1], [0, 1, 0]]), (0.0, 0.5, -0.5)),),
+    "mirror_yz": (SymmetryMap(np.array([[1, 0, 0], [0, 0, 1], [0, 1, 0]])),),
     "quarter_turns_x": tuple(SymmetryMap(np.linalg.matrix_power(_QUARTER_TURN_X, k)) for k in (1, 2, 3)),
 }
 """Cell symmetries a configuration may name: the group elements other than the identity. Both fix x and
@@ -170,7 +164,7 @@ def symmetric_sites(n_generators, size, rng, min_separation, symmetry):
     orbits = []
     for _ in range(1000 * n_generators):
         point = rng.uniform(-0.5 * a, 0.5 * a, 3)
-        orbit = np.array([point] + [g.apply(point, a) for g in symmetry])
+        orbit = np.array([point] + [g.apply(point) for g in symmetry])
         points = np.concatenate([orbit] + orbits)
         delta = points[:, None] - points[None]
         delta -= a * np.round(delta / a)
@@ -183,9 +177,9 @@ def symmetric_sites(n_generators, size, rng, min_separation, symmetry):
                      f"{min_separation} * size apart")
 
 
-def with_images(design, symmetry, size):
+def with_images(design, symmetry):
     """``design`` with every image site recomputed from its generator (module notes); ``symmetry`` as in
-    :data:`SYMMETRIES`, ``size`` the cell side (m)."""
+    :data:`SYMMETRIES`."""
     if not symmetry:
         return design
     n = len(design.sites)
@@ -193,7 +187,7 @@ def with_images(design, symmetry, size):
     sites, euler, radii = design.sites.copy(), design.euler.copy(), list(design.radii)
     for k, g in enumerate(symmetry, start=1):
         for i in range(m):
-            sites[k * m + i] = g.apply(design.sites[i], size)
+            sites[k * m + i] = g.apply(design.sites[i])
             euler[k * m + i] = Rotation.from_matrix(_image_rotation(g, euler_matrix(design.euler[i]))).as_euler("xyz")
             radii[k * m + i] = design.radii[i].copy()
     return Design(sites, euler, tuple(radii))
@@ -284,7 +278,7 @@ def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=
         if r.shape != (len(m.vertices),) or not np.all(np.isfinite(r) & (r > 0)):
             raise ValueError(f"radii[{i}] must be {len(m.vertices)} positive radii, got shape {r.shape}")
     design = Design(sites, euler, radii)
-    symmetric = with_images(design, symmetry, size)
+    symmetric = with_images(design, symmetry)
     if not _same_design(design if given_euler else replace(design, euler=symmetric.euler), symmetric, size):
         raise ValueError("the given sites, euler angles or radii are not symmetric: every image site must be its "
                          "generator's image (cell notes in design.parameters)")
@@ -354,7 +348,7 @@ class DesignSpace:
         if any(not np.array_equal(a.vertices, b.vertices) or not np.array_equal(a.faces, b.faces)
                for a, b in zip(expected, self.base_metrics)):
             raise ValueError("base_metrics are not symmetric: the images' bases must be symmetric_bases(...)")
-        if not _same_design(self.initial, with_images(self.initial, self.symmetry, self.size), self.size):
+        if not _same_design(self.initial, with_images(self.initial, self.symmetry), self.size):
             raise ValueError("the initial design is not symmetric under the design space's symmetry")
 
     @property
@@ -413,7 +407,7 @@ class DesignSpace:
         m = self.mask
         p = self.initial.vector.copy()
         p[m] = lo[m] + np.clip(z, 0.0, 1.0) * (hi[m] - lo[m])
-        return with_images(self.design_of(p), self.symmetry, self.size)
+        return with_images(self.design_of(p), self.symmetry)
 
     def design_of(self, p):
         """Split a full vector into a :class:`Design`."""

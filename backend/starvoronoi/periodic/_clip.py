@@ -293,6 +293,10 @@ def _retriangulate(group_id, group, triangles, pts):
                     on = [pl for pl in range(6) if pts.state(p, pl) == 0 and abs(normal[pl // 2]) < 1 - 1e-9]
                     if len(on) < 2:
                         continue
+                    # on a cell edge the piece contains (its plane holds the edge's direction), as on a
+                    # plane, the point only splits the boundary where it runs along the edge
+                    if len(on) == 2 and abs(normal[3 - on[0] // 2 - on[1] // 2]) < 1e-9:
+                        continue
                     p = pts.face(group_id, triple, on[:2]) if len(on) == 2 else pts.corner(x[p])
                     x = pts.pos
             kept.append(p)
