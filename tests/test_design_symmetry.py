@@ -10,7 +10,7 @@ import starvoronoi as sv
 from starvoronoi.design import DesignProblem, DesignSpace, initial_design, validate_config
 from starvoronoi.design.config import build
 from starvoronoi.design.objectives import build_objective
-from starvoronoi.design.parameters import SYMMETRIES, SymmetryMap, image_chain, symmetric_bases, with_images
+from starvoronoi.design.parameters import SYMMETRIES, SymmetryMap, symmetric_bases, with_images
 from starvoronoi.geometry.metric import euler_matrix, euler_matrix_derivative
 from starvoronoi.mechanics import NewtonOptions
 from test_design_gradients import check_gradient
@@ -95,12 +95,12 @@ def test_images_follow_their_generators():
 
 @pytest.mark.parametrize("name", ["mirror_yz", "quarter_turns_x"])
 def test_image_chain_matches_finite_differences(name):
-    """``image_chain``: derivative of the full vector of ``with_images`` w.r.t. the generators' entries, with
-    the images' Euler angles compared through their rotation matrices (the angles themselves may jump by
-    2 pi between branches)."""
+    """``DesignSpace.image_chain``: derivative of the full vector of ``with_images`` w.r.t. the generators'
+    entries, with the images' Euler angles compared through their rotation matrices (the angles themselves may
+    jump by 2 pi between branches)."""
     space = build(validate_config(config(name)))["space"]
     design = moved_design(space, 4)
-    chain = image_chain(design, space.symmetry, space.counts)
+    chain = space.image_chain(design)
     p = design.vector
     n = space.n_sites
     generator = space.mask

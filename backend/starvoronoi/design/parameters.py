@@ -56,7 +56,6 @@ GROUPS = ("sites", "euler", "radii")
 """The parameter groups, in the order of the full vector."""
 
 
-
 @dataclass(frozen=True, eq=False)
 class SymmetryMap:
     """The map ``s -> matrix @ s`` of a cell's sites (module notes).
@@ -188,40 +187,10 @@ def with_images(design, symmetry):
     for k, g in enumerate(symmetry, start=1):
         for i in range(m):
             sites[k * m + i] = g.apply(design.sites[i])
-            euler[k * m + i] = Rotation.from_matrix(_image_rotation(g, euler_matrix(design.euler[i]))).as_euler("xyz")
+            rotation = _image_rotation(g, euler_matrix(design.euler[i]))
+            euler[k * m + i] = Rotation.from_matrix(rotation).as_euler("xyz")
             radii[k * m + i] = design.radii[i].copy()
     return Design(sites, euler, tuple(radii))
-
-
-def image_chain(design, symmetry, counts):
-    """``(n_p, n_p)`` derivative of the full vector of ``with_images(design)`` w.r.t. the full vector, whose
-    image entries it ignores: a gradient ``dL/dp`` of a symmetric design becomes ``dL/dp @ chain`` on the
-    generators' entries (zero on the images').
-
-    The image's Euler angles ``e'`` satisfy ``R(e') = G R(e) H^T``; their derivative solves
-    ``sum_m dR(e')/de'_m c_m = G dR(e)/de_j H^T`` (9 equations, consistent, least squares).
-    """
-    n = len(design.sites)
-    m = n // (len(symmetry) + 1)
-    offsets = 6 * n + np.concatenate([[0], np.cumsum(counts)])
-    chain = np.zeros((len(design.vector),) * 2)
-    generator = np.zeros(len(chain), dtype=bool)
-    for i in range(m):
-        generator[3 * i:3 * i + 3] = generator[3 * n + 3 * i:3 * n + 3 * i + 3] = True
-        generator[offsets[i]:offsets[i + 1]] = True
-    chain[generator, generator] = 1.0
-    for k, symmetry_map in enumerate(symmetry, start=1):
-        g = np.asarray(symmetry_map.matrix, float)
-        h = g if symmetry_map.reflects else np.eye(3)
-        for i in range(m):
-            j = k * m + i
-            chain[3 * j:3 * j + 3, 3 * i:3 * i + 3] = g
-            image_derivative = euler_matrix_derivative(design.euler[j]).reshape(3, 9).T
-            wanted = np.stack([g @ d @ h.T for d in euler_matrix_derivative(design.euler[i])]).reshape(3, 9).T
-            chain[3 * n + 3 * j:3 * n + 3 * j + 3, 3 * n + 3 * i:3 * n + 3 * i + 3] = np.linalg.lstsq(
-                image_derivative, wanted, rcond=None)[0]
-            chain[offsets[j]:offsets[j + 1], offsets[i]:offsets[i + 1]] = np.eye(counts[i])
-    return chain
 
 
 def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=0, min_separation=0.05,
@@ -423,10 +392,37 @@ class DesignSpace:
 
     def unit_gradient(self, dp, design):
         """Gradients ``(..., n_p)`` w.r.t. the full vector at ``design`` -> w.r.t. the optimizer variables ``z``
-        (through the images of a symmetric design, :func:`image_chain`)."""
+        (through the images of a symmetric design, :meth:`image_chain`)."""
         if self.symmetry:
-            dp = dp @ image_chain(design, self.symmetry, self.counts)
+            dp = dp @ self.image_chain(design)
         return dp[..., self.mask] * self.unit_scale()
+
+    def image_chain(self, design):
+        """``(n_p, n_p)`` derivative of the full vector of ``with_images(design)`` w.r.t. the full vector, whose
+        image entries it ignores: a gradient ``dL/dp`` of a symmetric design becomes ``dL/dp @ chain`` on the
+        generators' entries (zero on the images').
+
+        The image's Euler angles ``e'`` satisfy ``R(e') = G R(e) H^T``; their derivative solves
+        ``sum_m dR(e')/de'_m c_m = G dR(e)/de_j H^T`` (9 equations, consistent, least squares).
+        """
+        n = self.n_sites
+        m = n // (len(self.symmetry) + 1)
+        offsets = 6 * n + np.concatenate([[0], np.cumsum(self.counts)])
+        chain = np.zeros((len(design.vector),) * 2)
+        generator = self.site_of() < m
+        chain[generator, generator] = 1.0
+        for k, symmetry_map in enumerate(self.symmetry, start=1):
+            g = np.asarray(symmetry_map.matrix, float)
+            h = g if symmetry_map.reflects else np.eye(3)
+            for i in range(m):
+                j = k * m + i
+                chain[3 * j:3 * j + 3, 3 * i:3 * i + 3] = g
+                image_derivative = euler_matrix_derivative(design.euler[j]).reshape(3, 9).T
+                wanted = np.stack([g @ d @ h.T for d in euler_matrix_derivative(design.euler[i])]).reshape(3, 9).T
+                chain[3 * n + 3 * j:3 * n + 3 * j + 3, 3 * n + 3 * i:3 * n + 3 * i + 3] = np.linalg.lstsq(
+                    image_derivative, wanted, rcond=None)[0]
+                chain[offsets[j]:offsets[j + 1], offsets[i]:offsets[i + 1]] = np.eye(self.counts[i])
+        return chain
 
     def metrics(self, design):
         """Per-site metrics of a design; an image's is its generator's mapped exactly (a signed permutation of
