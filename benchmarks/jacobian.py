@@ -6,7 +6,8 @@
 The case is the construction benchmark's (benchmarks/voronoi.py (i)): uniform random sites in the unit box,
 one randomly rotated regular icosahedron per site. Measured after a JIT warm-up call: ``sv.voronoi`` (best of
 ``--repeats``), then ``d.jacobian()``, ``d.domain_jacobian()`` and ``d.parameter_jacobian(...)`` (best of 3
-each), and each one's ratio to the construction time. The issue's aim: ``jacobian / voronoi <= 1``.
+each), and each one's ratio to the construction time. The issue's aim: ``jacobian / voronoi <= 1``. Then the
+3 x 3 inverses of the vertices' plane normals: the kernel used (``_inverses``) against ``np.linalg.inv``.
 """
 
 import argparse
@@ -20,7 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "backend"))
 
 import starvoronoi as sv  # noqa: E402
-from starvoronoi.diagram.jacobian import design_metrics  # noqa: E402
+from starvoronoi.diagram.jacobian import (_inverses, design_metrics, diagram_inputs,  # noqa: E402
+                                          plane_coefficients, vertex_plane_inputs)
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 
@@ -60,6 +62,12 @@ def main(argv=None):
         seconds, j = best_of(3, fn)
         print(f"      {name:26s} {seconds:8.3f} s   {j.shape[0]} x {j.shape[1]}, {j.nnz:,} nonzeros;"
               f"  ratio to construction {seconds / t_build:.3f}x")
+    normal = plane_coefficients(vertex_plane_inputs(d), diagram_inputs(d))[0]
+    t_kernel, mine = best_of(3, lambda: _inverses(normal))
+    t_lapack, theirs = best_of(3, lambda: np.linalg.inv(normal))
+    print(f"      {len(normal)} plane-normal inverses: _inverses {t_kernel:.4f} s, np.linalg.inv {t_lapack:.4f} s "
+          f"(ratio {t_lapack / t_kernel:.1f}x; largest relative difference "
+          f"{np.abs(mine - theirs).max() / np.abs(theirs).max():.1e})")
 
 
 if __name__ == "__main__":

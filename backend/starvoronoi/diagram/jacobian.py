@@ -377,6 +377,30 @@ def _collect_blocks(points_v, block, buf):
 
 
 @njit(cache=True)
+def _inverses(a):
+    """``(m, 3, 3)`` inverses of ``(m, 3, 3)`` matrices (adjugate over determinant). Instead of
+    ``np.linalg.inv``: LAPACK inverts each 3 x 3 as a solve with three right-hand sides, which threaded
+    OpenBLAS parallelises, and on a busy machine its threads' hand-offs made it 5 to 70 times slower."""
+    out = np.empty_like(a)
+    for v in range(a.shape[0]):
+        m = a[v]
+        c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+        c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+        c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+        inv_det = 1.0 / (m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02)
+        out[v, 0, 0] = c00 * inv_det
+        out[v, 1, 0] = c01 * inv_det
+        out[v, 2, 0] = c02 * inv_det
+        out[v, 0, 1] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) * inv_det
+        out[v, 1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) * inv_det
+        out[v, 2, 1] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) * inv_det
+        out[v, 0, 2] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) * inv_det
+        out[v, 1, 2] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) * inv_det
+        out[v, 2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) * inv_det
+    return out
+
+
+@njit(cache=True)
 def _assemble_csr(ainv, grads, points, block):
     """CSR arrays of ``dx/du = -A^-1 dphi/du`` (rows ``3 v + m``, columns ``3 block[p] + l``), duplicate
     points of one vertex summed."""
@@ -418,7 +442,7 @@ def points_jacobian(inputs, points, x, block, n_blocks):
     """Sparse ``(3 nv, 3 n_blocks)`` derivative of the vertices ``x`` w.r.t. the input points mapped to
     column blocks by ``block`` (``(n_points,)``, ``-1``: left out)."""
     normal, _ = plane_coefficients(inputs, points)
-    ainv = np.ascontiguousarray(np.linalg.inv(normal))
+    ainv = _inverses(np.ascontiguousarray(normal, dtype=np.float64))
     grads = np.ascontiguousarray(plane_gradients(inputs, points, x))
     indptr, indices, data = _assemble_csr(ainv, grads, np.ascontiguousarray(inputs.points),
                                           np.ascontiguousarray(block, dtype=np.int64))
