@@ -190,6 +190,12 @@ OBJECTIVES = [
     ("auxetic_l2", "Auxetic L2", "Expansion along y and z under a stretch along x (Eq. 19)"),
 ]
 
+SYMMETRIES = [
+    ("none", "None", "Every site free"),
+    ("mirror_yz", "Mirror y-z", "Sites in mirrored pairs (y <-> z); the sites must be even"),
+    ("quarter_turns_x", "Quarter turns about x", "Sites in fours turned by 90 degrees about x; a multiple of 4"),
+]
+
 
 class OptimizeSettings(bpy.types.PropertyGroup):
     source: EnumProperty(name="Source", items=[("PANEL", "Panel", "Settings below"),
@@ -207,6 +213,8 @@ class OptimizeSettings(bpy.types.PropertyGroup):
     strain: FloatProperty(name="Strain", default=0.01, min=1e-4, max=0.5)
     poisson_ratio: FloatProperty(name="Target Poisson's ratio", default=-0.7, min=-1.0, max=0.5)
     sites: IntProperty(name="Sites", default=3, min=1, max=16)
+    symmetry: EnumProperty(name="Symmetry", items=SYMMETRIES, default="none",
+                           description="Only the first sites are free, the others their images (eps_y = eps_z)")
     shape: EnumProperty(name="Metric", items=SHAPES, default="icosahedron")
     seed: IntProperty(name="Seed", default=0, min=0)
     size: FloatProperty(name="Cell size (m)", default=0.01, min=1e-6, precision=4)
@@ -225,7 +233,8 @@ class OptimizeSettings(bpy.types.PropertyGroup):
         else:
             objective = {"type": self.objective, "strain": self.strain, "target_poisson_ratio": self.poisson_ratio}
         return {"name": self.name or "design",
-                "cell": {"sites": self.sites, "metric": self.shape, "size": self.size, "seed": self.seed},
+                "cell": {"sites": self.sites, "metric": self.shape, "size": self.size, "seed": self.seed,
+                         "symmetry": self.symmetry},
                 "objective": objective, "optimizer": {"max_iterations": self.max_iterations},
                 "output": {"plots": False}}
 

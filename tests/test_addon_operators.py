@@ -341,6 +341,14 @@ def test_panel_design_configs_are_valid():
         settings.objective = objective
         config = validate_config(settings.config())
         assert config["objective"]["type"] == objective and config["cell"]["sites"] == settings.sites
+    settings.sites = 4
+    for symmetry in ("mirror_yz", "quarter_turns_x", "none"):
+        settings.symmetry = symmetry
+        assert validate_config(settings.config())["cell"]["symmetry"] == symmetry
+    settings.sites, settings.symmetry = 3, "mirror_yz"
+    with pytest.raises(ValueError, match="must be a multiple of it"):
+        validate_config(settings.config())
+    settings.symmetry = "none"
 
 
 def test_optimize_from_a_config_file(scene, tmp_path):
