@@ -91,6 +91,14 @@ def free_edges(triangles):
     return uniq[counts == 1]
 
 
+def free_edges_on_block_boundary(vertices, triangles, size):
+    """Whether every free edge of a 2 x 2 x 2 tiling lies in one outer plane of its block
+    ``[-size/2, 3 size/2]^3`` (a closed periodic foam has free edges there only)."""
+    ends = vertices[free_edges(triangles)]
+    outer = (np.abs(ends + 0.5 * size) < 1e-12) | (np.abs(ends - 1.5 * size) < 1e-12)
+    return bool(np.all(np.any(np.all(outer, axis=1), axis=1)))
+
+
 @pytest.fixture(scope="module")
 def random_cell():
     rng = np.random.default_rng(7)
@@ -185,9 +193,7 @@ def test_tiling_is_conforming(random_cell):
     """The 2x2x2 block has free edges only on its outer boundary (no exclusion: the foam is closed)."""
     a = random_cell.size
     vertices, triangles = random_cell.shell_mesh(exclude_self=False).tiled(2)
-    ends = vertices[free_edges(triangles)]
-    on_block = np.any(np.all((np.abs(ends + 0.5 * a) < 1e-12) | (np.abs(ends - 1.5 * a) < 1e-12), axis=1), axis=1)
-    assert np.all(on_block)
+    assert free_edges_on_block_boundary(vertices, triangles, a)
     assert len(np.unique(np.round(vertices, 12), axis=0)) == len(vertices)
 
 
@@ -268,25 +274,20 @@ def test_degenerate_lattices_give_valid_periodic_meshes(name, cell, exclude):
     assert refined.area == pytest.approx(shell.area, rel=1e-12)
     assert refined.quality()["max_edge"] <= 0.25 + 1e-12
     if not exclude:
-        vertices, triangles = shell.tiled(2)
-        ends = vertices[free_edges(triangles)]
-        outer = np.all((np.abs(ends + 0.5) < 1e-12) | (np.abs(ends - 1.5) < 1e-12), axis=1)
-        assert np.all(np.any(outer, axis=1))
+        assert free_edges_on_block_boundary(*shell.tiled(2), cell.size)
 
 
 @pytest.mark.parametrize("merge", [0.0, MERGE_TOLERANCE])
 def test_a_wall_holding_cell_edges(mirrored_cell, merge):
-    """The wall in the plane y = z meets the cell only along its edges there: the shell is valid, and as
-    mirror symmetric as the cell (every vertex's mirror image is a vertex, periodically)."""
+    """The wall in the plane y = z contains two of the cell's edges: the shell is valid, and as mirror
+    symmetric as the cell (every vertex's mirror image is a vertex, periodically)."""
     shell = mirrored_cell.shell_mesh(exclude_self=False, merge_tolerance=merge)
     PeriodicShell.from_mesh(shell)
     wall = shell.face_sites[:, 0] != shell.face_sites[:, 1]
     assert shell.triangle_areas[wall].sum() > 0.1
     images = np.mod(shell.vertices @ MIRROR_YZ.T + 0.5, 1.0)
     assert cKDTree(np.mod(shell.vertices + 0.5, 1.0), boxsize=1.0).query(images)[0].max() < 1e-12
-    vertices, triangles = shell.tiled(2)
-    ends = vertices[free_edges(triangles)]
-    assert np.all(np.any(np.all((np.abs(ends + 0.5) < 1e-12) | (np.abs(ends - 1.5) < 1e-12), axis=1), axis=1))
+    assert free_edges_on_block_boundary(*shell.tiled(2), mirrored_cell.size)
 
 
 def test_sc_cubes_are_the_cube_walls():

@@ -135,7 +135,7 @@ def image_base(base, symmetry_map):
     a rotation, its mirror image (faces reversed, so still outward) for a reflection."""
     if not symmetry_map.reflects:
         return base
-    return Metric(base.vertices @ np.asarray(symmetry_map.matrix, float).T, base.faces[:, ::-1].copy())
+    return Metric(symmetry_map.apply(base.vertices), base.faces[:, ::-1].copy())
 
 
 def symmetric_bases(generator_bases, symmetry):
@@ -412,13 +412,13 @@ class DesignSpace:
         generator = self.site_of() < m
         chain[generator, generator] = 1.0
         for k, symmetry_map in enumerate(self.symmetry, start=1):
-            g = np.asarray(symmetry_map.matrix, float)
-            h = g if symmetry_map.reflects else np.eye(3)
             for i in range(m):
                 j = k * m + i
-                chain[3 * j:3 * j + 3, 3 * i:3 * i + 3] = g
+                chain[3 * j:3 * j + 3, 3 * i:3 * i + 3] = symmetry_map.matrix
                 image_derivative = euler_matrix_derivative(design.euler[j]).reshape(3, 9).T
-                wanted = np.stack([g @ d @ h.T for d in euler_matrix_derivative(design.euler[i])]).reshape(3, 9).T
+                # R -> G R H^T is linear: the generator's rotation derivatives map the same way
+                wanted = np.stack([_image_rotation(symmetry_map, d)
+                                   for d in euler_matrix_derivative(design.euler[i])]).reshape(3, 9).T
                 chain[3 * n + 3 * j:3 * n + 3 * j + 3, 3 * n + 3 * i:3 * n + 3 * i + 3] = np.linalg.lstsq(
                     image_derivative, wanted, rcond=None)[0]
                 chain[offsets[j]:offsets[j + 1], offsets[i]:offsets[i + 1]] = np.eye(self.counts[i])
@@ -431,8 +431,7 @@ class DesignSpace:
         m = self.n_sites // (len(self.symmetry) + 1)
         for k, g in enumerate(self.symmetry, start=1):
             for i in range(m):
-                metrics[k * m + i] = Metric(metrics[i].vertices @ np.asarray(g.matrix, float).T,
-                                            self.base_metrics[k * m + i].faces)
+                metrics[k * m + i] = Metric(g.apply(metrics[i].vertices), self.base_metrics[k * m + i].faces)
         return metrics
 
     def cell(self, design):

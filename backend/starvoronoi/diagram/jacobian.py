@@ -46,6 +46,7 @@ from numba import njit
 
 from starvoronoi.geometry.metric import Metric, euler_matrix, euler_matrix_derivative
 
+from ._definitions import _solve3
 from .bounded import PLANE_BISECTOR, PLANE_BOUNDARY, PLANE_SEPARATOR, box_face_planes
 from .bsp import opposite_planes
 
@@ -378,25 +379,21 @@ def _collect_blocks(points_v, block, buf):
 
 @njit(cache=True)
 def _inverses(a):
-    """``(m, 3, 3)`` inverses of ``(m, 3, 3)`` matrices (adjugate over determinant). Instead of
-    ``np.linalg.inv``: LAPACK inverts each 3 x 3 as a solve with three right-hand sides, which threaded
-    OpenBLAS parallelises, and on a busy machine its threads' hand-offs made it 5 to 70 times slower."""
+    """``(m, 3, 3)`` inverses of ``(m, 3, 3)`` matrices, column by column with ``_solve3`` (pivoted
+    elimination). Instead of ``np.linalg.inv``: LAPACK inverts each 3 x 3 as a solve with three right-hand
+    sides, which threaded OpenBLAS parallelises, and on a busy machine its threads' hand-offs made it 5 to 70
+    times slower."""
     out = np.empty_like(a)
+    system = np.empty((3, 3))
+    unit = np.empty(3)
+    column = np.empty(3)
     for v in range(a.shape[0]):
-        m = a[v]
-        c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
-        c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
-        c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
-        inv_det = 1.0 / (m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02)
-        out[v, 0, 0] = c00 * inv_det
-        out[v, 1, 0] = c01 * inv_det
-        out[v, 2, 0] = c02 * inv_det
-        out[v, 0, 1] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) * inv_det
-        out[v, 1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) * inv_det
-        out[v, 2, 1] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) * inv_det
-        out[v, 0, 2] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) * inv_det
-        out[v, 1, 2] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) * inv_det
-        out[v, 2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) * inv_det
+        for c in range(3):
+            system[:] = a[v]
+            unit[:] = 0.0
+            unit[c] = 1.0
+            _solve3(system, unit, column)
+            out[v, :, c] = column
     return out
 
 
