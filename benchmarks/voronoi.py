@@ -7,7 +7,8 @@ Measured, all after JIT warm-up unless said otherwise:
 
 (i)   1000 random sites in the unit box, one randomly rotated regular icosahedron
       per site: ``sv.voronoi`` vs voro++ (``pyvoro2``, Euclidean) on the same
-      sites in the same run; ratio sv / voro++.
+      sites in the same run; ratio sv / voro++. Also the output sizes (planar faces
+      between two cells, once per cell) and the ratio of time per face.
 (ii)  the same star-shaped diagram rasterized at 128^3: every voxel centre
       labelled by its nearest site under the star distance (a serial Numba
       kernel with a uniform site grid and exact ring pruning); ratio raster / sv,
@@ -73,7 +74,15 @@ def time_voropp(sites, repeats):
 
     t, cells = best_of(repeats, run)
     vol = sum(c["volume"] for c in cells)
-    return t, vol
+    # output size: faces between two cells, counted once per cell (as each cell's surface has them)
+    faces = sum(sum(1 for f in c["faces"] if f["adjacent_cell"] >= 0) for c in cells)
+    return t, vol, faces
+
+
+def interface_faces(d):
+    """Planar faces between two cells, counted once per cell: a face is one cone pair's piece of a
+    bisector, ``(i, j, cone of i, cone of j)`` (``Diagram.interface_cones``)."""
+    return 2 * len(np.unique(np.column_stack([d.interface_sites, d.interface_cones]), axis=0))
 
 
 # --------------------------------------------------------------------------- voxel rasterization
@@ -307,11 +316,19 @@ def main(argv=None):
           f"+ {len(d.boundary)} boundary triangles; volume sum - 1 = {vols.sum() - 1:.1e})")
 
     if "voro" not in args.skip:
-        t_vo, vol = time_voropp(sites, max(repeats, 3))
+        t_vo, vol, faces_vo = time_voropp(sites, max(repeats, 3))
+        faces_sv = interface_faces(d)
         figures["voropp_time"] = t_vo
         figures["ratio_sv_over_voropp"] = t_sv / t_vo
+        figures["faces_per_cell_sv"] = faces_sv / n
+        figures["faces_per_cell_voropp"] = faces_vo / n
+        figures["ratio_per_face"] = (t_sv / faces_sv) / (t_vo / faces_vo)
         print(f"      voro++ (pyvoro2) {t_vo:8.3f} s   (Euclidean; volume sum - 1 = {vol - 1:.1e})")
         print(f"      ratio sv / voro++ = {t_sv / t_vo:.3g}x")
+        # the star diagram is the larger output: each bisector is split where either site's cone changes
+        print(f"      faces per cell: sv {faces_sv / n:.1f}, voro++ {faces_vo / n:.1f} "
+              f"({faces_sv / faces_vo:.3g}x as many); time per face: sv / voro++ = "
+              f"{figures['ratio_per_face']:.3g}x")
 
     if "raster" not in args.skip:
         print(f"\n(ii) voxel rasterization of the same diagram at {res}^3", flush=True)
