@@ -26,13 +26,25 @@ def _cell_hash(cx, cy, cz):
 
 
 @njit(cache=True)
-def _union_if_close(sorted_pos, parent, p, q, tol2):
-    """Join sorted points ``p`` and ``q`` if they lie within the weld distance."""
-    if (sorted_pos[p, 0] - sorted_pos[q, 0]) ** 2 + (sorted_pos[p, 1] - sorted_pos[q, 1]) ** 2 \
-            + (sorted_pos[p, 2] - sorted_pos[q, 2]) ** 2 <= tol2:
+def _union_if_close(pos, parent, p, q, tol2):
+    """Join points ``p`` and ``q`` if they lie within the weld distance."""
+    if (pos[p, 0] - pos[q, 0]) ** 2 + (pos[p, 1] - pos[q, 1]) ** 2 + (pos[p, 2] - pos[q, 2]) ** 2 <= tol2:
         a, b = _find_root(parent, p), _find_root(parent, q)
         if a != b:
             parent[max(a, b)] = min(a, b)
+
+
+@njit(cache=True)
+def _grid_slot(head, cells, cx, cy, cz):
+    """The slot of grid cell ``(cx, cy, cz)`` in an open-addressing table of each cell's last point
+    (``head``, a power of two long; a cell is known by its point's ``cells`` row), or the empty slot
+    where it would go."""
+    mask = head.shape[0] - 1
+    slot = _cell_hash(cx, cy, cz) & mask
+    while head[slot] >= 0 and (cells[head[slot], 0] != cx or cells[head[slot], 1] != cy
+                               or cells[head[slot], 2] != cz):
+        slot = (slot + 1) & mask
+    return slot
 
 
 @njit(cache=True)
@@ -40,9 +52,9 @@ def weld_points(pos, tol):
     """Label points closer than ``tol`` (transitively) with one component id, numbered in order of each
     component's first point. Returns ``(n_components, component)``.
 
-    Points are hashed into a grid of cells much larger than ``tol`` and sorted by cell, so a point meets
-    its partners among the points next to it in that order, and looks up a neighbouring cell only when it
-    lies within ``tol`` of the border between them (a few percent of points).
+    Points are hashed into a grid of cells much larger than ``tol`` (a hash table of cells, each with the
+    list of its points: no sort), so a point meets its partners in its own cell, and looks in a
+    neighbouring cell only when it lies within ``tol`` of the border between them (a few percent of points).
     """
     n = pos.shape[0]
     component = np.empty(n, dtype=np.int64)
@@ -52,33 +64,30 @@ def weld_points(pos, tol):
     lo = np.empty(3)
     for d in range(3):
         lo[d] = pos[:, d].min()
-    keys = np.empty(n, dtype=np.int64)
-    for p in range(n):
-        keys[p] = _cell_hash(np.int64((pos[p, 0] - lo[0]) / spacing), np.int64((pos[p, 1] - lo[1]) / spacing),
-                             np.int64((pos[p, 2] - lo[2]) / spacing))
-    order = np.argsort(keys)
-    # everything below works on the sorted copy, so memory is read in order
-    keys = keys[order]
-    sorted_pos = pos[order]
+    size = 16
+    while size < 2 * n:
+        size *= 2
+    head = np.full(size, -1, dtype=np.int64)
+    earlier = np.empty(n, dtype=np.int64)  # the point put in the same cell before this one, or -1
     cells = np.empty((n, 3), dtype=np.int64)
-    for r in range(n):
-        for d in range(3):
-            cells[r, d] = np.int64((sorted_pos[r, d] - lo[d]) / spacing)
     parent = np.arange(n)
     tol2 = tol * tol
-    # (a run of equal keys may mix cells whose hashes collide: joining by distance alone is still right)
-    run_start = 0
-    for r in range(n):
-        if keys[r] != keys[run_start]:
-            run_start = r
-        for q in range(run_start, r):
-            _union_if_close(sorted_pos, parent, r, q, tol2)
+    for p in range(n):
+        for d in range(3):
+            cells[p, d] = np.int64((pos[p, d] - lo[d]) / spacing)
+        slot = _grid_slot(head, cells, cells[p, 0], cells[p, 1], cells[p, 2])
+        earlier[p] = head[slot]
+        head[slot] = p
+        q = earlier[p]
+        while q >= 0:
+            _union_if_close(pos, parent, p, q, tol2)
+            q = earlier[q]
     low = np.empty(3, dtype=np.int64)
     high = np.empty(3, dtype=np.int64)
-    for r in range(n):
+    for p in range(n):
         near_border = False
         for d in range(3):
-            offset = sorted_pos[r, d] - lo[d] - cells[r, d] * spacing
+            offset = pos[p, d] - lo[d] - cells[p, d] * spacing
             low[d] = -1 if offset <= tol else 0
             high[d] = 1 if offset >= spacing - tol else 0
             near_border = near_border or low[d] != 0 or high[d] != 0
@@ -88,19 +97,16 @@ def weld_points(pos, tol):
             for dy in range(low[1], high[1] + 1):
                 for dz in range(low[2], high[2] + 1):
                     if dx != 0 or dy != 0 or dz != 0:
-                        key = _cell_hash(cells[r, 0] + dx, cells[r, 1] + dy, cells[r, 2] + dz)
-                        q = np.searchsorted(keys, key)
-                        while q < n and keys[q] == key:
-                            _union_if_close(sorted_pos, parent, r, q, tol2)
-                            q += 1
-    # number the components in order of their first point (in the input order)
+                        slot = _grid_slot(head, cells, cells[p, 0] + dx, cells[p, 1] + dy, cells[p, 2] + dz)
+                        q = head[slot]
+                        while q >= 0:
+                            _union_if_close(pos, parent, p, q, tol2)
+                            q = earlier[q]
+    # number the components in order of their first point
     root_label = np.full(n, -1, dtype=np.int64)
-    root_of = np.empty(n, dtype=np.int64)
-    for r in range(n):
-        root_of[order[r]] = _find_root(parent, r)
     n_components = 0
     for p in range(n):
-        root = root_of[p]
+        root = _find_root(parent, p)
         if root_label[root] < 0:
             root_label[root] = n_components
             n_components += 1
@@ -478,6 +484,39 @@ def repeated_triangles(triangles):
                 break
             slot = (slot + 1) & (size - 1)
     return repeated
+
+
+@njit(cache=True)
+def shared_group_edges(triangles, groups, n_vertices):
+    """Which triangle edges (``3 t + k``: corner ``k`` to ``k + 1``) another triangle of the same group has
+    too, either way round: the diagonals a group's triangulation drew. The edges are bucketed by their
+    lower vertex (a counting sort), and each bucket compared within itself."""
+    n_edges = 3 * triangles.shape[0]
+    first = np.zeros(n_vertices + 1, dtype=np.int64)
+    for t in range(triangles.shape[0]):
+        for k in range(3):
+            first[min(triangles[t, k], triangles[t, (k + 1) % 3]) + 1] += 1
+    for v in range(n_vertices):
+        first[v + 1] += first[v]
+    fill = first[:-1].copy()
+    bucket = np.empty(n_edges, dtype=np.int64)
+    for t in range(triangles.shape[0]):
+        for k in range(3):
+            low = min(triangles[t, k], triangles[t, (k + 1) % 3])
+            bucket[fill[low]] = 3 * t + k
+            fill[low] += 1
+    shared = np.zeros(n_edges, dtype=np.bool_)
+    for v in range(n_vertices):
+        for r in range(first[v], first[v + 1]):
+            e = bucket[r]
+            high = max(triangles[e // 3, e % 3], triangles[e // 3, (e % 3 + 1) % 3])
+            for q in range(r + 1, first[v + 1]):
+                o = bucket[q]
+                if groups[o // 3] == groups[e // 3] \
+                        and max(triangles[o // 3, o % 3], triangles[o // 3, (o % 3 + 1) % 3]) == high:
+                    shared[e] = True
+                    shared[o] = True
+    return shared
 
 
 @njit(cache=True, inline="always")

@@ -15,6 +15,31 @@ from ._planes import plane_of
 
 
 @njit(cache=True)
+def vertex_keys(vertex, item, n_items, nv):
+    """The sorted unique keys ``vertex * n_items + item`` of pairs (``np.unique`` of them): a counting
+    sort by vertex, then each vertex's few items sorted and deduplicated (a vertex meets a handful of
+    sites or cones, so this is linear where a global sort of a million keys is not)."""
+    first, by_vertex = members_by_vertex(vertex, nv)
+    keys = np.empty(vertex.shape[0], dtype=np.int64)
+    m = 0
+    for v in range(nv):
+        begin = m
+        for r in range(first[v], first[v + 1]):
+            key = v * n_items + item[by_vertex[r]]
+            # insertion into this vertex's sorted run, unless present
+            k = m
+            while k > begin and keys[k - 1] > key:
+                k -= 1
+            if k > begin and keys[k - 1] == key:
+                continue
+            for j in range(m, k, -1):
+                keys[j] = keys[j - 1]
+            keys[k] = key
+            m += 1
+    return keys[:m].copy()
+
+
+@njit(cache=True)
 def key_starts(keys, n_items, nv):
     """``starts (nv + 1,)``: the keys of vertex ``v`` are ``keys[starts[v]:starts[v + 1]]``."""
     starts = np.zeros(nv + 1, dtype=np.int64)

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._assemble_kernels import (chain_loops, repeated_triangles, simplify_loops, split_edges_on_grid,
-                                split_edges_within_groups, surplus_half_edges, triangulate_loops, untangle_loops,
-                                vertex_grid, weld_points)
+from ._assemble_kernels import (chain_loops, repeated_triangles, shared_group_edges, simplify_loops,
+                                split_edges_on_grid, split_edges_within_groups, surplus_half_edges, triangulate_loops,
+                                untangle_loops, vertex_grid, weld_points)
 from ._faces import KIND_BOUNDARY, KIND_INTERFACE
 from ._threads import item_ranges, map_ranges, whole_run_ranges
 
@@ -286,10 +286,7 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
         a = triangles.ravel()
         b = triangles[:, [1, 2, 0]].ravel()
         # loop edges were split already; only diagonals (edges two triangles of a group share) are new
-        edge, n_edges = _undirected_edge_ids(a, b)
-        _, inverse, counts = np.unique(np.repeat(groups, 3) * n_edges + edge, return_inverse=True,
-                                       return_counts=True)
-        edge_of = np.flatnonzero(counts[inverse] > 1)
+        edge_of = np.flatnonzero(shared_group_edges(triangles, groups, len(pos)))
         sf, st, tag = split_edges_at_vertices(pos, a[edge_of], b[edge_of], edge_of, used, tolerance)
         counts = np.bincount(tag, minlength=3 * len(triangles))
         if counts.max() <= 1:
@@ -314,14 +311,6 @@ def _split_triangles_at_vertices(pos, triangles, groups, tolerance, max_rounds=8
         triangles = np.vstack([triangles[keep], np.array(new_tris, dtype=np.int64).reshape(-1, 3)])
         groups = np.concatenate([groups[keep], np.array(new_groups, dtype=np.int64)])
     return triangles, groups
-
-
-def _undirected_edge_ids(a, b):
-    """An id per unordered vertex pair (so that keys built from it stay far below int64 limits)."""
-    n = np.int64(max(a.max(), b.max()) + 1) if len(a) else np.int64(1)
-    _, edge = np.unique(np.minimum(a, b) * n + np.maximum(a, b), return_inverse=True)
-    edge = edge.ravel().astype(np.int64)
-    return edge, np.int64(edge.max() + 1 if len(edge) else 1)
 
 
 def _group_normals(pos, he_from, he_to, he_group, n_groups):

@@ -16,7 +16,7 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _bounds, _cells, _faces
-from ._definitions import key_starts, members_by_vertex, vertex_definitions
+from ._definitions import key_starts, members_by_vertex, vertex_definitions, vertex_keys
 from ._planes import plane_coefficients
 from ._threads import item_ranges, map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
@@ -642,7 +642,9 @@ def _diagram(result, soup, sites, metrics, domain, planes, cones, weld_tol):
     groups = result.triangle_group
     labels = result.group_labels[groups]  # (kind, other, cone_i, cone_other, plane)
     cell = result.group_cell[groups]
-    used = np.unique(tri)
+    seen = np.zeros(len(result.vertices), dtype=bool)
+    seen[tri.ravel()] = True
+    used = np.flatnonzero(seen)
     renumber = -np.ones(len(result.vertices), dtype=np.int64)
     renumber[used] = np.arange(len(used))
     tri = renumber[tri]
@@ -691,9 +693,9 @@ def _vertex_incidence(nv, interfaces, interface_sites, interface_cones, boundary
     v_b = boundary.ravel()
     s_c = np.repeat(boundary_sites, 3)
     p_b = np.repeat(boundary_planes, 3)
-    site_keys = np.unique(np.concatenate([v_i * n_sites + s_a, v_i * n_sites + s_b, v_b * n_sites + s_c]))
-    cone_keys = np.unique(np.concatenate([v_i * n_cones + c_a, v_i * n_cones + c_b]))
-    boundary_keys = np.unique(v_b * n_boundary + p_b)
+    site_keys = vertex_keys(np.concatenate([v_i, v_i, v_b]), np.concatenate([s_a, s_b, s_c]), n_sites, nv)
+    cone_keys = vertex_keys(np.concatenate([v_i, v_i]), np.concatenate([c_a, c_b]), n_cones, nv)
+    boundary_keys = vertex_keys(v_b, p_b, n_boundary, nv)
     return _Incidence(site_keys, cone_keys, boundary_keys, n_sites, n_cones, n_boundary, cones.cone_site)
 
 
