@@ -162,3 +162,9 @@ def test_snap_sites_rejects_bad_arguments():
         sv.snap_sites(np.full((2, 3), 0.5), UNIT_BOX, bits=16.0)
     with pytest.raises(ValueError, match=r"sites must have shape \(n, 3\)"):
         sv.snap_sites(np.full((2, 2), 0.5), UNIT_BOX)
+    with pytest.raises(ValueError, match="sites contain NaN or infinite coordinates"):
+        sv.snap_sites([[0.5, 0.5, 0.5], [0.2, np.nan, 0.3]], UNIT_BOX)
+    with pytest.raises(ValueError, match=r"site 1 at \[0.2, 1.5, 0.3\] lies outside the domain's bounding box"):
+        sv.snap_sites([[0.5, 0.5, 0.5], [0.2, 1.5, 0.3]], UNIT_BOX)
+    with pytest.raises(ValueError, match=r"sites must be an \(n, 3\) array of numbers"):
+        sv.snap_sites([[0.5, 0.5, 0.5], [0.2, 0.3]], UNIT_BOX)

@@ -78,6 +78,11 @@ def test_non_numeric_sites():
         sv.voronoi([["a", "b", "c"]], ICO, BOX)
 
 
+def test_ragged_sites():
+    with pytest.raises(ValueError, match=r"sites must be an \(n, 3\) array of numbers"):
+        sv.voronoi([[0.1, 0.2, 0.3], [0.3, 0.4]], ICO, BOX)
+
+
 # ---------------------------------------------------------------- metrics
 
 
@@ -91,6 +96,13 @@ def test_complex_sites():
 def test_wrong_number_of_metrics(count):
     with pytest.raises(ValueError, match=r"(?i)metric"):
         sv.voronoi(GOOD, [ICO] * count, BOX)
+
+
+def test_vertices_and_faces_for_a_metric():
+    # a (vertices, faces) pair is one metric not yet built, not a list of two
+    with pytest.raises(ValueError, match=r"metrics\[0\] is a ndarray, not a starvoronoi.Metric \(from vertices "
+                                         r"and faces: starvoronoi.Metric\(vertices, faces\)\)"):
+        sv.voronoi(GOOD, (ICO.vertices, ICO.faces), BOX)
 
 
 def test_not_a_metric():

@@ -13,6 +13,7 @@ from scipy.spatial import cKDTree
 from starvoronoi import config
 from starvoronoi.geometry.clusters import clusters_up_to_sign
 from starvoronoi.geometry.domain import Domain
+from starvoronoi.geometry.mesh_checks import as_point_array
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import _bounds, _cells, _faces
@@ -245,18 +246,7 @@ def _separator_cone(cones):
 
 
 def _validate(sites, metrics, domain):
-    if np.iscomplexobj(sites):
-        raise ValueError("sites must be real coordinates, got complex numbers")
-    try:
-        sites = np.array(sites, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"sites must be an (n, 3) array of numbers: {error}") from None
-    if sites.ndim != 2 or sites.shape[1] != 3:
-        raise ValueError(f"sites must have shape (n, 3), got {sites.shape}")
-    if len(sites) == 0:
-        raise ValueError("sites is empty: at least one site is needed")
-    if not np.all(np.isfinite(sites)):
-        raise ValueError("sites contain NaN or infinite coordinates")
+    sites = as_point_array(sites, "sites")
     metrics = metrics_per_site(metrics, len(sites))
     if not isinstance(domain, Domain):
         raise ValueError(f"domain must be a starvoronoi.Box or Domain, got {type(domain).__name__}")

@@ -16,6 +16,8 @@ looked for: finding it needs a search of every edge's neighbourhood, several tim
 
 import numpy as np
 
+from starvoronoi.geometry.mesh_checks import as_point_array
+
 from ._assemble_kernels import flat_triangles, repeated_triangles, unpaired_cell_edges
 
 # a triangle with 2 x area below this x its longest edge squared has no shape (tests/naive.py's criterion)
@@ -75,9 +77,11 @@ def snap_sites(sites, domain, bits=16):
     """
     if not isinstance(bits, (int, np.integer)) or not 4 <= bits <= 40:
         raise ValueError(f"bits must be an integer from 4 to 40, got {bits!r}")
-    sites = np.asarray(sites, dtype=float)
-    if sites.ndim != 2 or sites.shape[1] != 3:
-        raise ValueError(f"sites must have shape (n, 3), got {sites.shape}")
+    sites = as_point_array(sites, "sites")
     lo, hi = (np.asarray(b, dtype=float) for b in domain.bounds)
+    outside = np.any((sites < lo) | (sites > hi), axis=1)
+    if np.any(outside):
+        k = int(np.flatnonzero(outside)[0])
+        raise ValueError(f"site {k} at {sites[k].tolist()} lies outside the domain's bounding box")
     steps = float(2 ** bits)
     return lo + np.round((sites - lo) / (hi - lo) * steps) / steps * (hi - lo)

@@ -1,4 +1,4 @@
-"""Validation of closed triangle meshes, shared by metrics and domains.
+"""Validation of points and of closed triangle meshes, shared by sites, metrics and domains.
 
 Every check raises ``ValueError`` with a message that names the problem and the
 offending face, edge or vertex, so users can fix their input.
@@ -31,6 +31,34 @@ class ClosedMesh:
     faces: np.ndarray
     edges: np.ndarray
     face_edges: np.ndarray
+
+
+def as_point_array(points, what):
+    """``points`` as a C-contiguous float64 ``(n, 3)`` array with ``n >= 1``, all finite.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what`` (e.g. ``"sites"``): not numbers, complex, ragged, wrong shape, empty, NaN or inf.
+    """
+    try:
+        points = np.array(points)
+    except (TypeError, ValueError) as error:  # ragged nested lists
+        raise ValueError(f"{what} must be an (n, 3) array of numbers: {error}") from None
+    if np.iscomplexobj(points):
+        raise ValueError(f"{what} must be real coordinates, got complex numbers")
+    try:
+        points = np.ascontiguousarray(points, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{what} must be an (n, 3) array of numbers: {error}") from None
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"{what} must have shape (n, 3), got {points.shape}")
+    if len(points) == 0:
+        raise ValueError(f"{what} is empty: at least one point is needed")
+    if not np.all(np.isfinite(points)):
+        k = int(np.flatnonzero(~np.all(np.isfinite(points), axis=1))[0])
+        raise ValueError(f"{what} contain NaN or infinite coordinates (row {k})")
+    return points
 
 
 def as_mesh_arrays(vertices, faces, what):

@@ -318,9 +318,11 @@ def metrics_per_site(metrics, n_sites):
     except TypeError:
         raise ValueError(f"metrics must be a starvoronoi.Metric or a sequence of {n_sites} Metric, got "
                          f"{type(metrics).__name__}") from None
-    if len(metrics) != n_sites:
-        raise ValueError(f"got {len(metrics)} metrics for {n_sites} sites: give one, or one per site")
+    # entries first: a (vertices, faces) pair is not two metrics
     for k, m in enumerate(metrics):
         if not isinstance(m, Metric):
-            raise ValueError(f"metrics[{k}] is a {type(m).__name__}, not a starvoronoi.Metric")
+            raise ValueError(f"metrics[{k}] is a {type(m).__name__}, not a starvoronoi.Metric (from vertices "
+                             "and faces: starvoronoi.Metric(vertices, faces))")
+    if len(metrics) != n_sites:
+        raise ValueError(f"got {len(metrics)} metrics for {n_sites} sites: give one, or one per site")
     return metrics
