@@ -106,7 +106,8 @@ def test_an_unevaluable_start_raises():
     def broken(z):
         raise EvaluationError("no shell")
 
-    with pytest.raises(EvaluationError):
+    # the reason reaches the caller
+    with pytest.raises(EvaluationError, match="the initial design cannot be evaluated: no shell"):
         run(broken)
 
 

@@ -80,6 +80,11 @@ def test_explicit_cell_spec_rebuilds_the_same_shell():
     direct = sv.UnitCell(sites, [base.with_radii(r).rotated(e) for e, r in zip(euler, radii)], size).shell_mesh()
     np.testing.assert_array_equal(shell.vertices, direct.vertices)
     np.testing.assert_array_equal(shell.triangles, direct.triangles)
+    # merge_tolerance 0: the exact diagram (not the default merging)
+    _, exact = specs.shell_from_spec({**spec, "merge_tolerance": 0})
+    np.testing.assert_array_equal(exact.vertices, sv.UnitCell(sites, [base.with_radii(r).rotated(e) for e, r in
+                                                                     zip(euler, radii)], size)
+                                  .shell_mesh(merge_tolerance=0).vertices)
     with pytest.raises(ValueError, match="either lattice or sites"):
         specs.cell_sites({"sites": sites.tolist(), "lattice": "bcc"})
     with pytest.raises(ValueError, match="2 metric specs for 3 sites"):

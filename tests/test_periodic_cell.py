@@ -32,7 +32,15 @@ def test_lattice_sites():
     assert r.shape == (5, 3) and np.all((r >= -a / 2) & (r < a / 2))
     assert np.array_equal(r, random_sites(5, a, seed=3, min_separation=0.1))
     with pytest.raises(ValueError, match="could not place"):
+        random_sites(4, a, seed=0, min_separation=0.7)
+    # layouts no placement reaches are refused at once, not after a million throws
+    with pytest.raises(ValueError, match=r"50 sites at least 0.5 \* size apart would fill 3.27 of the cell .* "
+                                         r"more than any packing reaches \(0.74\)"):
         random_sites(50, a, seed=0, min_separation=0.5)
+    with pytest.raises(ValueError, match=r"more than random placement reaches \(0.38\)"):
+        random_sites(100_000, a, seed=0, min_separation=0.02)
+    # two sites 0.8 apart fill 0.54: more than random sequential addition of many, and found
+    assert np.linalg.norm(np.diff(random_sites(2, 1.0, seed=0, min_separation=0.8), axis=0)) >= 0.8
     for n in (0, -2, 1.5, "3", None):
         with pytest.raises(ValueError, match="n must be a positive integer"):
             random_sites(n, a, seed=0)

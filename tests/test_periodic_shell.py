@@ -463,9 +463,10 @@ def test_merge_tolerance_zero_is_exact_and_larger_merges_more(random_cell):
     ([[0.1, 0, 0]], M.octahedron(), "1 cm", "size"),
     ([[0.1, 0, 0]], M.octahedron(), True, "size"),
     ([[0.1, 0]], M.octahedron(), 1.0, "shape"),
-    (np.zeros((0, 3)), M.octahedron(), 1.0, "shape"),
+    (np.zeros((0, 3)), M.octahedron(), 1.0, "sites is empty"),
     ([[0.1, np.nan, 0]], M.octahedron(), 1.0, "NaN"),
-    ([["a", 0, 0]], M.octahedron(), 1.0, "array of coordinates"),
+    ([["a", 0, 0]], M.octahedron(), 1.0, "array of numbers"),
+    ([[0.1, 0, 0], [0.2, 0]], M.octahedron(), 1.0, "array of numbers"),
     ([[0.1 + 0.1j, 0, 0]], M.octahedron(), 1.0, "complex"),
 ])
 def test_bad_cells_are_rejected(sites, metrics, size, match):

@@ -69,6 +69,7 @@ from starvoronoi.design.optimize import OptimizerSettings
 from starvoronoi.design.parameters import (LATTICES, METRIC_SHAPES, SYMMETRIES, DesignSpace, initial_design,
                                            symmetric_bases)
 from starvoronoi.mechanics import Material, NewtonOptions
+from starvoronoi.periodic.shell import MAX_MERGE_TOLERANCE
 
 DEFAULTS = {
     "cell": {"sites": 3, "lattice": "", "metric": "icosahedron", "size": 0.01, "seed": 0, "min_separation": 0.05,
@@ -252,7 +253,18 @@ def build(config):
                         site_move=p["site_move"], euler_move=p["euler_move"], radius_bounds=tuple(p["radius_bounds"]),
                         symmetry=symmetry)
     _check_radius_bounds(space)
+    try:
+        space.cell(initial)  # its sites checked as every design's are (coincident ones, say)
+    except ValueError as error:
+        raise ValueError(f"cell: the initial design: {error}") from None
     mesh = config["mesh"]
+    if not (math.isfinite(mesh["target_edge_length"]) and mesh["target_edge_length"] >= 1e-3) \
+            and mesh["target_edge_length"] != 0:
+        raise ValueError("mesh.target_edge_length must be 0 (the coarse shell) or at least 1e-3 (x cell size), "
+                         f"got {mesh['target_edge_length']}")
+    if not 0 <= mesh["merge_tolerance"] <= MAX_MERGE_TOLERANCE:  # (NaN fails too)
+        raise ValueError(f"mesh.merge_tolerance must be in [0, {MAX_MERGE_TOLERANCE}] (x cell size; 0: the "
+                         f"shell's default), got {mesh['merge_tolerance']}")
     mesh_settings = MeshSettings(exclude_self=mesh["exclude_self"],
                                  target_edge_length=mesh["target_edge_length"] or None,
                                  merge_tolerance=mesh["merge_tolerance"] or None)
@@ -273,8 +285,9 @@ def build(config):
         raise ValueError("optimizer.starts > 1 needs a random initial design (random sites or rotations): with "
                          "given sites and cell.euler every seed starts from the same design")
     newton = config["newton"]
-    if not (newton["tolerance"] > 0 and newton["max_iterations"] >= 1):
-        raise ValueError("newton.tolerance must be positive and newton.max_iterations at least 1")
+    if not (0 < newton["tolerance"] < math.inf and newton["max_iterations"] >= 1):
+        raise ValueError("newton.tolerance must be a positive finite number and newton.max_iterations at least 1, "
+                         f"got {newton['tolerance']} and {newton['max_iterations']}")
     return {
         "space": space,
         "objective": build_objective(config["objective"]),

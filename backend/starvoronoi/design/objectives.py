@@ -226,6 +226,9 @@ def profile_objective(section):
     model = _choice(section, "model", "nonlinear", {"nonlinear", "linear"})
     if not 0 < strain < 1:
         raise ValueError(f"objective.strain must be in (0, 1), got {strain}")
+    if count < 2:
+        # the closed-form scale w* fits a single energy exactly: the objective would be 0 for every design
+        raise ValueError(f"objective.directions must be at least 2, got {count}")
     directions = hemisphere_directions(count)
     target = profile_target(kind, directions, amplitude, axis)
     settings = {"target": kind, "amplitude": amplitude, "axis": axis.tolist(), "directions": count,

@@ -192,7 +192,8 @@ class Stop(Exception):
 class Evaluator:
     """Caches evaluations of ``evaluate(z) -> Evaluation`` by the exact point and counts them.
 
-    ``EvaluationError`` results are cached too (as None), so a failed point is not tried twice.
+    ``EvaluationError`` results are cached too (as None), so a failed point is not tried twice; the latest
+    such error is ``last_error`` (what a failed start reports).
     """
 
     def __init__(self, evaluate, should_stop=None, cache_size=8):
@@ -201,6 +202,7 @@ class Evaluator:
         self._cache = {}
         self._cache_size = cache_size
         self.count = 0
+        self.last_error = None
 
     def poll(self):
         """Raise :class:`Stop` if ``should_stop()`` says so."""
@@ -214,8 +216,9 @@ class Evaluator:
             self.count += 1
             try:
                 value = self._evaluate(np.array(z, dtype=float))
-            except EvaluationError:
+            except EvaluationError as error:
                 value = None
+                self.last_error = error
             if len(self._cache) >= self._cache_size:
                 self._cache.pop(next(iter(self._cache)))
             self._cache[key] = value
@@ -227,7 +230,8 @@ def start(evaluate, z0, settings):
     t0 = time.perf_counter()
     evaluation = evaluate(z0)
     if evaluation is None:
-        raise EvaluationError("the initial design cannot be evaluated")
+        reason = getattr(evaluate, "last_error", None)
+        raise EvaluationError("the initial design cannot be evaluated" + (f": {reason}" if reason else ""))
     state = OptimizerState(z=np.array(z0, dtype=float), objective=evaluation.objective,
                            moves={kind: settings.initial_move for kind in _kinds(settings)},
                            damping=settings.damping, next_step="gn" if settings.gauss_newton else "mma",

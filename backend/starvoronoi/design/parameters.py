@@ -306,8 +306,8 @@ class DesignSpace:
         if not (0 < self.euler_move <= 2 * np.pi):
             raise ValueError(f"euler_move must be in (0, 2 pi] radians, got {self.euler_move!r}")
         lo, hi = self.radius_bounds
-        if not (0 < lo <= 1 <= hi):
-            raise ValueError(f"radius_bounds must satisfy 0 < low <= 1 <= high, got {self.radius_bounds!r}")
+        if not (0 < lo <= 1 <= hi < np.inf):
+            raise ValueError(f"radius_bounds must satisfy 0 < low <= 1 <= high < inf, got {self.radius_bounds!r}")
         if not all(isinstance(g, SymmetryMap) for g in self.symmetry):
             raise ValueError("symmetry must be a tuple of SymmetryMap (see SYMMETRIES)")
         order = len(self.symmetry) + 1

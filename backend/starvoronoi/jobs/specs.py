@@ -169,9 +169,10 @@ def shell_from_spec(spec):
     spec = take(spec, "cell", CELL_KEYS)
     cell = cell_from_spec(spec)
     options = {}
-    for key in ("target_edge_length", "merge_tolerance"):
+    # (merge_tolerance 0 keeps the exact diagram; the shell checks its range)
+    for key, positive in (("target_edge_length", True), ("merge_tolerance", False)):
         if spec.get(key) is not None:
-            options[key] = number(spec, key, None, "cell", positive=True)
+            options[key] = number(spec, key, None, "cell", positive=positive)
     return cell, cell.shell_mesh(exclude_self=flag(spec, "exclude_self", True, "cell"), **options)
 
 

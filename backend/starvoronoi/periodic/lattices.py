@@ -44,6 +44,17 @@ def fcc_sites(size=0.01):
     return np.array([[h, h, h], [0.0, 0.0, h], [0.0, h, 0.0], [h, 0.0, 0.0]])
 
 
+DENSEST_PACKING_FRACTION = np.pi / np.sqrt(18.0)
+"""The largest volume fraction equal balls can fill (Kepler's bound, 0.74)."""
+
+RANDOM_JAMMING_FRACTION = 0.38
+"""The volume fraction at which random sequential addition of many equal spheres in 3D jams (0.384)."""
+
+MANY_SITES = 100
+"""From this many sites on, :func:`random_sites` holds a layout to :data:`RANDOM_JAMMING_FRACTION` (balls of
+diameter ``min_separation`` per site), fewer to :data:`DENSEST_PACKING_FRACTION`."""
+
+
 def random_sites(n, size=0.01, seed=None, min_separation=0.05):
     """``n`` uniformly random sites in the cell, at least ``min_separation * size`` apart periodically.
 
@@ -72,19 +83,26 @@ def random_sites(n, size=0.01, seed=None, min_separation=0.05):
     n = positive_integer(n, "n")
     if real_number(min_separation, "min_separation") < 0:
         raise ValueError(f"min_separation must be >= 0, got {min_separation!r}")
+    # Balls of diameter min_separation around the sites fill n pi s^3 / 6 of the cell: no placement exceeds
+    # the densest packing, and random throwing of many sites stops near its jamming fraction, in any number
+    # of tries (which would take hours to find out at thousands of sites)
+    filled = n * np.pi * min_separation ** 3 / 6.0
+    many = n >= MANY_SITES
+    limit = RANDOM_JAMMING_FRACTION if many else DENSEST_PACKING_FRACTION
+    if filled > limit:
+        raise ValueError(f"{n} sites at least {min_separation} * size apart would fill {filled:.2f} of the cell "
+                         f"with balls of that diameter, more than {'random placement' if many else 'any packing'} "
+                         f"reaches ({limit:.2f}): fewer sites or a smaller min_separation")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    sites = []
-    for _ in range(1000 * int(n)):
+    sites = np.empty((n, 3))
+    placed = 0
+    for _ in range(1000 * n):
         p = rng.uniform(-0.5 * a, 0.5 * a, 3)
-        ok = True
-        for q in sites:
-            delta = p - q
-            delta -= a * np.round(delta / a)
-            if np.linalg.norm(delta) < min_separation * a:
-                ok = False
-                break
-        if ok:
-            sites.append(p)
-            if len(sites) == n:
-                return np.array(sites)
+        delta = p - sites[:placed]
+        delta -= a * np.round(delta / a)
+        if np.all(np.linalg.norm(delta, axis=1) >= min_separation * a):
+            sites[placed] = p
+            placed += 1
+            if placed == n:
+                return sites
     raise ValueError(f"could not place {n} sites at least {min_separation} * size apart")

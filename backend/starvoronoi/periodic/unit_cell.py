@@ -31,6 +31,7 @@ from scipy.spatial import ConvexHull
 
 from starvoronoi.diagram import voronoi
 from starvoronoi.geometry.domain import Box
+from starvoronoi.geometry.mesh_checks import as_point_array
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import lattices
@@ -199,16 +200,7 @@ class UnitCell:
 
     def __init__(self, sites, metrics, size=0.01):
         a = positive_number(size, "size")
-        if np.iscomplexobj(sites):
-            raise ValueError("sites must be real coordinates, got complex numbers")
-        try:
-            sites = np.array(sites, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError("sites must be an (n, 3) array of coordinates") from None
-        if sites.ndim != 2 or sites.shape[1] != 3 or len(sites) == 0:
-            raise ValueError(f"sites must have shape (n, 3) with n > 0, got {sites.shape}")
-        if not np.all(np.isfinite(sites)):
-            raise ValueError("sites contain NaN or infinite coordinates")
+        sites = as_point_array(sites, "sites")
         outside = np.flatnonzero(np.any((sites < -0.5 * a) | (sites >= 0.5 * a), axis=1))
         if outside.size:
             k = int(outside[0])
