@@ -2,18 +2,23 @@
 
 Each subcommand lives in its own module under ``starvoronoi.commands`` and exposes two functions:
 ``add_parser(subparsers)``, which registers the subcommand and its options, and ``run(args)``, which
-does the work and returns the exit code. Errors the user can fix (``ValueError``, ``FileNotFoundError``)
-are printed as one line, without a traceback, and give exit code 2.
+does the work and returns the exit code. Errors the user can fix (``ValueError``, and the ``OSError`` of a bad
+path: missing, existing, not a directory, a directory, not permitted) are printed as one line, without a
+traceback, and give exit code 2.
 """
 
 import argparse
 import importlib
+import os
 import sys
 
 from starvoronoi import __version__
 
 # The modules under starvoronoi.commands, in the order ``--help`` lists them.
 COMMAND_MODULES = ("grade", "optimize")
+
+# Errors from a path the user gave; any other OSError (disk full, ...) keeps its traceback.
+PATH_ERRORS = (FileNotFoundError, FileExistsError, NotADirectoryError, IsADirectoryError, PermissionError)
 
 
 def build_parser():
@@ -49,8 +54,12 @@ def main(argv=None):
         parser.print_help()
         return 0
     try:
+        # Checked before the command runs, so that no work is done only to fail creating the directory.
+        out = getattr(args, "out", None)
+        if out is not None and os.path.exists(out) and not os.path.isdir(out):
+            raise ValueError(f"--out must be a directory, got the file {out!r}")
         return int(args.run(args) or 0)
-    except (ValueError, FileNotFoundError) as error:
+    except (ValueError, *PATH_ERRORS) as error:
         print(f"starvoronoi {args.command}: error: {error}", file=sys.stderr)
         return 2
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from starvoronoi._checks import real_array, real_number
 from starvoronoi.mechanics.energy import ShellEnergy
 from starvoronoi.mechanics.material import Material
 from starvoronoi.mechanics.periodic import PeriodicShell
@@ -74,11 +75,38 @@ def spherical_direction(theta, phi):
     return np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
 
 
-def _unit(direction):
-    d = np.asarray(direction, dtype=np.float64)
-    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
-        raise ValueError(f"direction must be a nonzero finite 3-vector, got {direction!r}")
-    return d / np.linalg.norm(d)
+def _units(directions, name="directions", many=True):
+    """Unit vectors along ``directions``: a nonzero finite 3-vector or, with ``many``, a non-empty ``(n, 3)`` array.
+
+    Raises ValueError naming ``name`` (and the index of a bad row), showing the input as given.
+    """
+    one = "a nonzero finite 3-vector"
+    requirement = f"{one} or a non-empty (n, 3) array of them" if many else one
+    d = real_array(directions, name, requirement)
+    if d.shape != (3,) and not (many and d.ndim == 2 and d.shape[0] > 0 and d.shape[1] == 3):
+        raise ValueError(f"{name} must be {requirement}, got {directions!r}")
+    rows = d.reshape(-1, 3)
+    scale = np.max(np.abs(rows), axis=1)  # nan for a row with a nan
+    bad = ~(np.isfinite(scale) & (scale > 0))
+    if bad.any():
+        if d.ndim == 1:
+            raise ValueError(f"{name} must be {one}, got {directions!r}")
+        i = int(np.argmax(bad))
+        raise ValueError(f"{name}[{i}] must be {one}, got {np.asarray(directions)[i].tolist()!r}")
+    # Dividing by the largest component first keeps the norm from overflowing (1e300) or underflowing (1e-300).
+    rows = rows / scale[:, None]
+    rows /= np.linalg.norm(rows, axis=1, keepdims=True)
+    return rows.reshape(d.shape)
+
+
+def _unit(direction, name="direction"):
+    """The unit vector along one nonzero finite 3-vector (see :func:`_units`)."""
+    return _units(direction, name, many=False)
+
+
+def _strain(value, name="strain"):
+    """``value`` as a float if it is a finite number > -1 (the stretch ``1 + eps`` must stay positive)."""
+    return real_number(value, name, "a finite number > -1", lambda eps: np.isfinite(eps) and eps > -1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,7 +181,7 @@ class StretchResult:
 
     def strain_along(self, u):
         """Engineering strain ``|F u| - 1`` along the unit vector ``u``."""
-        return float(np.linalg.norm(self.F @ _unit(u)) - 1.0)
+        return float(np.linalg.norm(self.F @ _unit(u, "u")) - 1.0)
 
     def poisson_ratio(self, u):
         """``-strain_along(u) / strain`` (e.g. ``nu_xy`` for ``d = x``, ``u = y``)."""
@@ -417,9 +445,7 @@ class Homogenization:
         -------
         float or (n,) float array
         """
-        d = np.asarray(directions, dtype=np.float64)
-        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        dyad = voigt_dyad(d)
+        dyad = voigt_dyad(_units(directions))
         compliance = np.linalg.solve(self._condensed()[0], dyad.reshape(-1, 6).T).T.reshape(dyad.shape)
         return 1.0 / np.sum(dyad * compliance, axis=-1)
 
@@ -463,18 +489,21 @@ class Homogenization:
         StretchResult
         """
         d = _unit(direction)
-        if not np.isfinite(strain) or strain <= -1.0:
-            raise ValueError(f"strain must be a finite number > -1, got {strain!r}")
+        strain = _strain(strain)
         if constraint not in ("exact", "penalty"):
             raise ValueError(f'constraint must be "exact" or "penalty", got {constraint!r}')
-        if constraint == "penalty" and not (np.isfinite(penalty) and penalty > 0):
-            raise ValueError(f"penalty must be positive, got {penalty!r}")
+        if constraint == "penalty":
+            penalty = real_number(penalty, "penalty", "positive", lambda k: np.isfinite(k) and k > 0)
         basis = gauge_basis(d)
         pmat = strain_parametrization(basis)
         target = (1.0 + strain) ** 2
-        q0 = self._linear_guess(d, strain, basis) if initial is None else np.array(initial, dtype=np.float64)
-        if q0.shape != (self.shell_energy.n_dofs,):
-            raise ValueError(f"initial must have shape ({self.shell_energy.n_dofs},), got {q0.shape}")
+        n_dofs = self.shell_energy.n_dofs
+        if initial is None:
+            q0 = self._linear_guess(d, strain, basis)
+        else:
+            q0 = real_array(initial, "initial", f"a ({n_dofs},) array")
+        if q0.shape != (n_dofs,):
+            raise ValueError(f"initial must have shape ({n_dofs},), got {q0.shape}")
         q0 = self._impose_stretch(q0, 1.0 + strain, d)
         fixed = self._fixed_dofs(constraint)
         objective = self._objective(pmat, fixed, penalty if constraint == "penalty" else 0.0, target)
@@ -507,10 +536,10 @@ class Homogenization:
 
         Parameters
         ----------
-        directions : (n, 3) array_like
-            E.g. :func:`sphere_directions` or :func:`spherical_direction`.
+        directions : (n, 3) or (3,) array_like
+            Nonzero, finite (normalized here); e.g. :func:`sphere_directions` or :func:`spherical_direction`.
         strain : float
-            The paper uses 0.01.
+            ``eps > -1``, for both paths; the paper uses 0.01.
         linear : bool
             Use the linear limit ``U = V E(d) eps^2 / 2`` instead of nonlinear equilibria.
         constraint : {"exact", "penalty"}
@@ -519,8 +548,8 @@ class Homogenization:
         -------
         StiffnessProfile
         """
-        d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
-        d = d / np.linalg.norm(d, axis=1, keepdims=True)
+        d = _units(directions).reshape(-1, 3)
+        strain = _strain(strain)
         if linear:
             energy = 0.5 * self.volume * self.youngs_modulus(d) * strain**2
             n = d.shape[0]
@@ -541,7 +570,7 @@ class Homogenization:
         ----------
         direction : (3,) array_like
         strains : (n,) array_like, optional
-            Monotonic strains; default ``linspace(0, 0.2, 21)``.
+            Non-empty, strictly monotonic, each ``> -1``; default ``linspace(0, 0.2, 21)``.
         constraint : {"exact", "penalty"}
         max_refinements : int
 
@@ -550,10 +579,18 @@ class Homogenization:
         StressStrainCurve
         """
         d = _unit(direction)
-        strains = np.linspace(0.0, 0.2, 21) if strains is None else np.asarray(strains, dtype=np.float64).ravel()
+        if strains is None:
+            strains = np.linspace(0.0, 0.2, 21)
+        else:
+            requirement = "a non-empty 1-D sequence of strictly monotonic finite numbers > -1"
+            given, strains = strains, real_array(strains, "strains", requirement)
+            if strains.ndim != 1 or strains.size == 0:
+                raise ValueError(f"strains must be {requirement}, got {given!r}")
+            for i, eps in enumerate(strains.tolist()):
+                _strain(eps, f"strains[{i}]")
         steps = np.diff(strains)
         if strains.size > 1 and not (np.all(steps > 0) or np.all(steps < 0)):
-            raise ValueError("strains must be strictly monotonic")
+            raise ValueError(f"strains must be strictly monotonic, got {strains.tolist()!r}")
         history = []  # (strain, dofs) of converged equilibria, most recent last
 
         def predict(eps):

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-import numpy as np
+from starvoronoi._checks import real_number
 
 
 @dataclass(frozen=True)
@@ -30,10 +30,7 @@ class Material:
 
     def __post_init__(self):
         for name in ("youngs_modulus", "poisson_ratio", "thickness"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not np.isscalar(value) or not np.isfinite(value):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, real_number(getattr(self, name), name, "a finite number"))
         if self.youngs_modulus <= 0:
             raise ValueError(f"youngs_modulus must be positive, got {self.youngs_modulus}")
         if self.thickness <= 0:

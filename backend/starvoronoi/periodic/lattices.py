@@ -7,7 +7,7 @@ periodic repetition gives the usual lattice.
 
 import numpy as np
 
-from ._checks import positive_integer, positive_number, real_number
+from starvoronoi._checks import positive_integer, positive_number, real_number
 
 
 def sc_sites(size=0.01):

@@ -26,11 +26,11 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from starvoronoi._checks import positive_integer, positive_number, real_number
 from starvoronoi.diagram.jacobian import boundary_gradient, design_arguments, metric_parameter_jacobian
 from starvoronoi.geometry.metric import euler_matrix
 
 from . import _clip, _quotient
-from ._checks import positive_integer, positive_number, real_number
 from ._clip import EDGE, FACE, VERTEX
 
 MERGE_TOLERANCE = 1e-2

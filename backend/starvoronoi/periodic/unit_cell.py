@@ -29,13 +29,13 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from starvoronoi._checks import positive_number
 from starvoronoi.diagram import voronoi
 from starvoronoi.geometry.domain import Box
 from starvoronoi.geometry.mesh_checks import as_point_array
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import lattices
-from ._checks import positive_number
 
 SUBDIVISIONS = 6
 """Sub-boxes per axis used to bound which periodic copies can matter (see the module notes)."""
