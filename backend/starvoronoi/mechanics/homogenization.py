@@ -93,7 +93,12 @@ def _units(directions, name="directions", many=True):
             raise ValueError(f"{name} must be {one}, got {directions!r}")
         i = int(np.argmax(bad))
         raise ValueError(f"{name}[{i}] must be {one}, got {np.asarray(directions)[i].tolist()!r}")
-    # Dividing by the largest component first keeps the norm from overflowing (1e300) or underflowing (1e-300).
+    # the plain norm where it is representable (the rounding every result so far was computed with)
+    with np.errstate(over="ignore", under="ignore"):
+        norm = np.linalg.norm(d) if d.ndim == 1 else np.linalg.norm(d, axis=-1, keepdims=True)
+    if np.all(np.isfinite(norm) & (norm >= np.finfo(float).tiny)):
+        return d / norm
+    # dividing by the largest component first keeps the norm from overflowing (1e300) or underflowing (1e-300)
     rows = rows / scale[:, None]
     rows /= np.linalg.norm(rows, axis=1, keepdims=True)
     return rows.reshape(d.shape)
