@@ -69,7 +69,7 @@ from starvoronoi.design.optimize import OptimizerSettings
 from starvoronoi.design.parameters import (LATTICES, METRIC_SHAPES, SYMMETRIES, DesignSpace, initial_design,
                                            symmetric_bases)
 from starvoronoi.mechanics import Material, NewtonOptions
-from starvoronoi.periodic.shell import MAX_MERGE_TOLERANCE
+from starvoronoi.periodic.shell import MAX_MERGE_TOLERANCE, MIN_TARGET_EDGE_LENGTH
 
 DEFAULTS = {
     "cell": {"sites": 3, "lattice": "", "metric": "icosahedron", "size": 0.01, "seed": 0, "min_separation": 0.05,
@@ -258,10 +258,10 @@ def build(config):
     except ValueError as error:
         raise ValueError(f"cell: the initial design: {error}") from None
     mesh = config["mesh"]
-    if not (math.isfinite(mesh["target_edge_length"]) and mesh["target_edge_length"] >= 1e-3) \
+    if not (math.isfinite(mesh["target_edge_length"]) and mesh["target_edge_length"] >= MIN_TARGET_EDGE_LENGTH) \
             and mesh["target_edge_length"] != 0:
-        raise ValueError("mesh.target_edge_length must be 0 (the coarse shell) or at least 1e-3 (x cell size), "
-                         f"got {mesh['target_edge_length']}")
+        raise ValueError(f"mesh.target_edge_length must be 0 (the coarse shell) or at least {MIN_TARGET_EDGE_LENGTH:g} "
+                         f"(x cell size), got {mesh['target_edge_length']}")
     if not 0 <= mesh["merge_tolerance"] <= MAX_MERGE_TOLERANCE:  # (NaN fails too)
         raise ValueError(f"mesh.merge_tolerance must be in [0, {MAX_MERGE_TOLERANCE}] (x cell size; 0: the "
                          f"shell's default), got {mesh['merge_tolerance']}")

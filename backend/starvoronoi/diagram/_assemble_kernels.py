@@ -4,6 +4,8 @@ import numpy as np
 from numba import njit, types
 from numba.typed import List
 
+from ._definitions import members_by_vertex
+
 _TRIANGLE = types.UniTuple(types.int64, 3)
 
 # Upper bound on the cells of the vertex grid used to find vertices on edges (a dense table of starts).
@@ -492,28 +494,20 @@ def shared_group_edges(triangles, groups, n_vertices):
     too, either way round: the diagonals a group's triangulation drew. The edges are bucketed by their
     lower vertex (a counting sort), and each bucket compared within itself."""
     n_edges = 3 * triangles.shape[0]
-    first = np.zeros(n_vertices + 1, dtype=np.int64)
+    low = np.empty(n_edges, dtype=np.int64)
+    high = np.empty(n_edges, dtype=np.int64)
     for t in range(triangles.shape[0]):
         for k in range(3):
-            first[min(triangles[t, k], triangles[t, (k + 1) % 3]) + 1] += 1
-    for v in range(n_vertices):
-        first[v + 1] += first[v]
-    fill = first[:-1].copy()
-    bucket = np.empty(n_edges, dtype=np.int64)
-    for t in range(triangles.shape[0]):
-        for k in range(3):
-            low = min(triangles[t, k], triangles[t, (k + 1) % 3])
-            bucket[fill[low]] = 3 * t + k
-            fill[low] += 1
+            a, b = triangles[t, k], triangles[t, (k + 1) % 3]
+            low[3 * t + k], high[3 * t + k] = min(a, b), max(a, b)
+    first, bucket = members_by_vertex(low, n_vertices)
     shared = np.zeros(n_edges, dtype=np.bool_)
     for v in range(n_vertices):
         for r in range(first[v], first[v + 1]):
             e = bucket[r]
-            high = max(triangles[e // 3, e % 3], triangles[e // 3, (e % 3 + 1) % 3])
             for q in range(r + 1, first[v + 1]):
                 o = bucket[q]
-                if groups[o // 3] == groups[e // 3] \
-                        and max(triangles[o // 3, o % 3], triangles[o // 3, (o % 3 + 1) % 3]) == high:
+                if high[o] == high[e] and groups[o // 3] == groups[e // 3]:
                     shared[e] = True
                     shared[o] = True
     return shared

@@ -45,6 +45,9 @@ merges can go a little further) and the area changes by less than ``δ a`` times
 cells and the paper's cases; refinement does not widen them). ``merge_tolerance=0`` keeps the exact
 diagram (only points within :data:`SNAP_TOLERANCE` are joined)."""
 
+MIN_TARGET_EDGE_LENGTH = 1e-3
+"""Smallest accepted ``target_edge_length`` (x cell size): finer refinement makes too many triangles."""
+
 MAX_MERGE_TOLERANCE = 0.05
 """Largest accepted ``merge_tolerance`` (x cell size): beyond it merging would erase real walls."""
 
@@ -362,7 +365,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
                          f"got {merge_tolerance!r}")
     if target_edge_length is not None:
         target_edge_length = positive_number(target_edge_length, "target_edge_length (m)")
-        if target_edge_length < 1e-3 * a:
+        if target_edge_length < MIN_TARGET_EDGE_LENGTH * a:
             raise ValueError(f"target_edge_length {target_edge_length!r} is below a / 1000: too many triangles")
     tol = SNAP_TOLERANCE * a
     merge = float(merge_tolerance) * a
