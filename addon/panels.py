@@ -186,7 +186,8 @@ class STARVORONOI_PT_optimize(SubPanel, bpy.types.Panel):
                 props(layout, optimize, "directions", "model")
             else:
                 layout.prop(optimize, "poisson_ratio")
-            props(layout, optimize, "strain", "sites", "symmetry", "shape", "seed", "size", "max_iterations")
+            props(layout, optimize, "strain", "sites", "symmetry", "shape", "seed", "size", "algorithm",
+                  "max_iterations")
         props(layout, optimize, "out_dir", "resume", "replace")
         layout.operator("starvoronoi.optimize", icon="PLAY")
         if operators.ACTIVE_JOBS:

@@ -197,6 +197,12 @@ SYMMETRIES = [
 ]
 
 
+OPTIMIZERS = [
+    ("mma", "MMA + Gauss-Newton", "Steps that must lower the objective (the paper's alternation)"),
+    ("adam", "Adam", "Gradient steps that run on across the jumps of the rebuilt mesh (auxetic targets)"),
+]
+
+
 class OptimizeSettings(bpy.types.PropertyGroup):
     source: EnumProperty(name="Source", items=[("PANEL", "Panel", "Settings below"),
                                                ("CONFIG", "Config file", "A design TOML (starvoronoi optimize)")],
@@ -218,7 +224,8 @@ class OptimizeSettings(bpy.types.PropertyGroup):
     shape: EnumProperty(name="Metric", items=SHAPES, default="icosahedron")
     seed: IntProperty(name="Seed", default=0, min=0)
     size: FloatProperty(name="Cell size (m)", default=0.01, min=1e-6, precision=4)
-    max_iterations: IntProperty(name="Iterations", default=20, min=0, max=1000)
+    max_iterations: IntProperty(name="Iterations", default=20, min=0, max=5000)
+    algorithm: EnumProperty(name="Optimizer", items=OPTIMIZERS, default="mma")
     out_dir: StringProperty(name="Run folder", subtype="DIR_PATH", default="",
                             description="Where the run's checkpoint and results go (empty: a temporary folder)")
     resume: BoolProperty(name="Resume", default=False, description="Continue the run in the run folder")
@@ -235,7 +242,8 @@ class OptimizeSettings(bpy.types.PropertyGroup):
         return {"name": self.name or "design",
                 "cell": {"sites": self.sites, "metric": self.shape, "size": self.size, "seed": self.seed,
                          "symmetry": self.symmetry},
-                "objective": objective, "optimizer": {"max_iterations": self.max_iterations},
+                "objective": objective,
+                "optimizer": {"algorithm": self.algorithm, "max_iterations": self.max_iterations},
                 "output": {"plots": False}}
 
 

@@ -349,6 +349,9 @@ def test_panel_design_configs_are_valid():
     with pytest.raises(ValueError, match="must be a multiple of it"):
         validate_config(settings.config())
     settings.symmetry = "none"
+    for algorithm in ("adam", "mma"):
+        settings.algorithm = algorithm
+        assert validate_config(settings.config())["optimizer"]["algorithm"] == algorithm
 
 
 def test_optimize_from_a_config_file(scene, tmp_path):

@@ -84,10 +84,11 @@ def test_resume_refuses_another_configuration(finished):
         run_optimization(with_changes(SMALL, cell={"seed": 4}), out, resume=True)
 
 
-def test_stop_and_resume_continue_like_one_run(tmp_path):
+@pytest.mark.parametrize("algorithm", ["mma", "adam"])
+def test_stop_and_resume_continue_like_one_run(tmp_path, algorithm):
     """Stop after the second iteration's checkpoint (should_stop, the in-progress iteration is discarded as by
     a kill), resume in a fresh call: the same iterates and final design as one uninterrupted run."""
-    config = with_changes(SMALL, optimizer={"max_iterations": 4})
+    config = with_changes(SMALL, optimizer={"max_iterations": 4, "algorithm": algorithm})
     straight = run_optimization(config, tmp_path / "straight")
     seen = []
     stopped = run_optimization(config, tmp_path / "split", progress=lambda i, f, m: seen.append(i),

@@ -32,9 +32,23 @@ boxes and the damping, and descent continues from there, ``hops`` times at most.
 ``numpy.random.default_rng((hop_seed, hop))``, so a run and its resumed continuation hop identically. The
 best design (``state.best_z``) is kept throughout; without hops it is the current one.
 
+Adam
+----
+``algorithm = "adam"`` replaces both kinds of step by Adam (Kingma & Ba 2015): each iteration moves from the
+current point by ``move * m_hat / sqrt(v_hat)`` (running means of the gradient and of its square), whether or not
+the objective falls, so a descent runs on across the walls instead of stalling at them; the best design is kept.
+The move starts at ``learning_rate`` (unit box, per variable). A failed evaluation halves it and tries again
+from the same point; an accepted one grows it by 1.5 up to the rate. When six failures in a row have brought
+it below 1/64 of the rate (a gradient that leads straight into designs with no stable equilibrium, which auxetic
+targets approach), the iteration jumps instead to a seeded random point within the rate of the current one
+and forgets the direction (``m``). After ``plateau`` iterations without a new best the run returns to the best
+design with half the rate (step ``"restart"``); ``converged`` means the rate fell below ``min_move``. Hops, if
+asked for, then restart Adam at ``learning_rate`` from near the best. Gauss-Newton, the trust boxes and the
+relative stagnation rule do not apply.
+
 Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
 ``converged`` (relative decrease below ``relative_tolerance`` over the last ``patience`` iterations since the
-start or the last hop); ``no_progress`` (every trust box in use shrank below ``min_move``); ``stopped``
+start or the last hop; for Adam, its rate below ``min_move``); ``no_progress`` (every trust box in use shrank below ``min_move``); ``stopped``
 (``should_stop()`` returned True).
 """
 
@@ -47,8 +61,16 @@ from scipy.optimize import lsq_linear
 
 from starvoronoi.design.measure import EvaluationError
 
-ALGORITHMS = {"mma": nlopt.LD_MMA, "ccsaq": nlopt.LD_CCSAQ}
-"""nlopt algorithms of the first-order steps."""
+NLOPT_ALGORITHMS = {"mma": nlopt.LD_MMA, "ccsaq": nlopt.LD_CCSAQ}
+"""nlopt algorithms of the first-order steps that alternate with Gauss-Newton."""
+
+ALGORITHMS = (*NLOPT_ALGORITHMS, "adam")
+
+ADAM_BETAS = (0.9, 0.999)
+"""Decay rates of Adam's first and second moments (Kingma & Ba's defaults)."""
+
+ADAM_JUMP_AFTER = 1.0 / 64.0
+"""Move (fraction of the rate) below which failed Adam trials give way to a random jump: six failures in a row."""
 
 
 @dataclass(frozen=True)
@@ -71,11 +93,13 @@ class OptimizerSettings:
     hops: int = 0
     hop_size: float = 0.1
     hop_seed: int = 0
+    learning_rate: float = 0.01
+    plateau: int = 100
 
     def __post_init__(self):
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f"optimizer.algorithm must be one of {sorted(ALGORITHMS)}, got {self.algorithm!r}")
-        for name in ("max_iterations", "mma_evaluations", "lm_tries", "patience"):
+        for name in ("max_iterations", "mma_evaluations", "lm_tries", "patience", "plateau"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "max_iterations" else 1):
                 raise ValueError(f"optimizer.{name} must be a positive integer, got {value!r}")
@@ -88,6 +112,10 @@ class OptimizerSettings:
         if not 0 < self.min_move <= self.initial_move <= self.max_move <= 1:
             raise ValueError("optimizer moves must satisfy 0 < min_move <= initial_move <= max_move <= 1, got "
                              f"{self.min_move}, {self.initial_move}, {self.max_move}")
+        if isinstance(self.learning_rate, bool) or not 0 < self.learning_rate <= 1 or (
+                self.algorithm == "adam" and self.learning_rate <= self.min_move):
+            raise ValueError(f"optimizer.learning_rate must be in (0, 1] (unit box), and above min_move = "
+                             f"{self.min_move} for Adam, got {self.learning_rate!r}")
         for name in ("damping", "objective_tolerance", "relative_tolerance"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
@@ -119,6 +147,57 @@ class Evaluation:
 
 
 @dataclass
+class AdamMoments:
+    """Adam's running moments of the unit-box gradient and its schedule (module notes).
+
+    Attributes
+    ----------
+    m, v : (n,) float arrays
+        Running means of the gradient and of its square.
+    m_count, v_count : int
+        Gradients averaged into each since it was last reset (their bias corrections).
+    rate : float
+        Current learning rate (unit box): the largest move.
+    since_best : int
+        Iterations since the last new best design.
+    jumps : int
+        Random jumps made after repeated failures.
+    """
+
+    m: np.ndarray
+    v: np.ndarray
+    m_count: int = 0
+    v_count: int = 0
+    rate: float = 0.01
+    since_best: int = 0
+    jumps: int = 0
+
+    def __post_init__(self):
+        self.m = np.array(self.m, dtype=float)
+        self.v = np.array(self.v, dtype=float)
+
+    def add(self, gradient):
+        """Average one gradient in."""
+        beta_m, beta_v = ADAM_BETAS
+        self.m = beta_m * self.m + (1.0 - beta_m) * gradient
+        self.v = beta_v * self.v + (1.0 - beta_v) * gradient * gradient
+        self.m_count += 1
+        self.v_count += 1
+
+    def forget_direction(self):
+        """Reset the first moment (after a jump), keeping the per-variable scales of the second."""
+        self.m[:] = 0.0
+        self.m_count = 0
+
+    def direction(self):
+        """``m_hat / sqrt(v_hat)``: about unit size in each variable the gradient has moved."""
+        beta_m, beta_v = ADAM_BETAS
+        m_hat = self.m / (1.0 - beta_m**self.m_count)
+        root_v = np.sqrt(self.v / (1.0 - beta_v**self.v_count))
+        return m_hat / (root_v + 1e-12 * np.max(root_v) + 1e-300)
+
+
+@dataclass
 class OptimizerState:
     """Everything the next iteration depends on (the checkpoint).
 
@@ -134,6 +213,8 @@ class OptimizerState:
         Its objective.
     hops : int
         Hops made (module notes).
+    adam : AdamMoments or None
+        Adam's moments (``algorithm = "adam"``).
     iteration : int
         Completed iterations.
     moves : dict
@@ -162,9 +243,12 @@ class OptimizerState:
     best_z: np.ndarray = None
     best_objective: float = None
     hops: int = 0
+    adam: AdamMoments = None
 
     def __post_init__(self):
         self.z = np.array(self.z, dtype=float)
+        if isinstance(self.adam, dict):
+            self.adam = AdamMoments(**self.adam)
         self.best_z = self.z.copy() if self.best_z is None else np.array(self.best_z, dtype=float)
         if self.best_objective is None:
             self.best_objective = self.objective
@@ -178,6 +262,8 @@ class OptimizerState:
         out = asdict(self)
         out["z"] = self.z.tolist()
         out["best_z"] = self.best_z.tolist()
+        if self.adam is not None:
+            out["adam"] = {**out["adam"], "m": self.adam.m.tolist(), "v": self.adam.v.tolist()}
         return out
 
     @classmethod
@@ -233,16 +319,25 @@ def start(evaluate, z0, settings):
         reason = getattr(evaluate, "last_error", None)
         raise EvaluationError("the initial design cannot be evaluated" + (f": {reason}" if reason else ""))
     state = OptimizerState(z=np.array(z0, dtype=float), objective=evaluation.objective,
-                           moves={kind: settings.initial_move for kind in _kinds(settings)},
-                           damping=settings.damping, next_step="gn" if settings.gauss_newton else "mma",
-                           evaluations=1)
+                           moves=_initial_moves(settings), damping=settings.damping,
+                           next_step=_kinds(settings)[0], evaluations=1)
+    if settings.algorithm == "adam":
+        state.adam = AdamMoments(np.zeros(len(state.z)), np.zeros(len(state.z)), rate=settings.learning_rate)
+        state.adam.add(evaluation.gradient)
     state.history.append({"iteration": 0, "objective": evaluation.objective, "step": "start", "accepted": True,
                           "moves": dict(state.moves), "evaluations": 1, "seconds": time.perf_counter() - t0})
     return state
 
 
 def _kinds(settings):
+    if settings.algorithm == "adam":
+        return ("adam",)
     return ("gn", "mma") if settings.gauss_newton else ("mma",)
+
+
+def _initial_moves(settings):
+    first = settings.learning_rate if settings.algorithm == "adam" else settings.initial_move
+    return {kind: first for kind in _kinds(settings)}
 
 
 def _trust_box(z, move):
@@ -295,7 +390,7 @@ def mma_step(evaluate, state, settings):
             grad[:] = evaluation.gradient / reference
         return evaluation.objective / reference
 
-    opt = nlopt.opt(ALGORITHMS[settings.algorithm], n)
+    opt = nlopt.opt(NLOPT_ALGORITHMS[settings.algorithm], n)
     opt.set_lower_bounds(lo)
     opt.set_upper_bounds(hi)
     opt.set_min_objective(f)
@@ -309,20 +404,76 @@ def mma_step(evaluate, state, settings):
     return best[0], best[1]
 
 
+def _jump(evaluate, state, center, size, rng, tries):
+    """Move to the first of ``tries`` seeded random points within ``size`` of ``center`` that can be evaluated;
+    its evaluation, or None (the state is left as it was)."""
+    for _ in range(tries):
+        trial = np.clip(center + rng.uniform(-size, size, len(center)), 0.0, 1.0)
+        evaluation = evaluate(trial)
+        if evaluation is not None:
+            state.z, state.objective = trial, evaluation.objective
+            return evaluation
+    return None
+
+
+def _restart_adam(adam, evaluation, rate):
+    """Adam from a new point: no direction yet, the given rate."""
+    adam.forget_direction()
+    adam.add(evaluation.gradient)
+    adam.rate, adam.since_best = rate, 0
+
+
 def hop(evaluate, state, settings):
     """Jump from the best point to a seeded random one near it (module notes); True if one was evaluated."""
     rng = np.random.default_rng((settings.hop_seed, state.hops))
     state.hops += 1
-    state.moves = {kind: settings.initial_move for kind in _kinds(settings)}
+    state.moves = _initial_moves(settings)
     state.damping = settings.damping
-    state.next_step = "gn" if settings.gauss_newton else "mma"
-    for _ in range(settings.lm_tries):
-        trial = np.clip(state.best_z + rng.uniform(-settings.hop_size, settings.hop_size, len(state.z)), 0.0, 1.0)
-        evaluation = evaluate(trial)
-        if evaluation is not None:
-            state.z, state.objective = trial, evaluation.objective
-            return True
-    return False
+    state.next_step = _kinds(settings)[0]
+    evaluation = _jump(evaluate, state, state.best_z, settings.hop_size, rng, settings.lm_tries)
+    if evaluation is not None and state.adam is not None:
+        _restart_adam(state.adam, evaluation, settings.learning_rate)
+    return evaluation is not None
+
+
+def adam_step(evaluate, state, settings):
+    """One Adam trial from the current point (module notes); the step's kind and whether it moved."""
+    adam = state.adam
+    trial = np.clip(state.z - state.moves["adam"] * adam.direction(), 0.0, 1.0)
+    evaluation = evaluate(trial)
+    if evaluation is not None:
+        state.z, state.objective = trial, evaluation.objective
+        adam.add(evaluation.gradient)
+        state.moves["adam"] = min(adam.rate, 1.5 * state.moves["adam"])
+        return "adam", True
+    state.moves["adam"] *= 0.5
+    if state.moves["adam"] >= ADAM_JUMP_AFTER * adam.rate:
+        return "adam", False
+    # the seed's third entry keeps these draws apart from the hops' (hop_seed, hop)
+    rng = np.random.default_rng((settings.hop_seed, adam.jumps, 1))
+    adam.jumps += 1
+    evaluation = _jump(evaluate, state, state.z, adam.rate, rng, settings.lm_tries)
+    state.moves["adam"] = adam.rate
+    if evaluation is None:
+        return "jump", False
+    _restart_adam(adam, evaluation, adam.rate)
+    return "jump", True
+
+
+def _after_adam_step(evaluate, state, settings):
+    """Count iterations without a new best; after ``plateau`` of them, return to the best with half the rate."""
+    adam = state.adam
+    adam.since_best = 0 if state.objective < state.best_objective else adam.since_best + 1
+    if adam.since_best < settings.plateau:
+        return False
+    evaluation = evaluate(state.best_z)
+    if evaluation is None:  # cannot happen to a point that was evaluated before, unless rounding differs
+        adam.rate, adam.since_best = 0.5 * adam.rate, 0
+    else:
+        state.z, state.objective = state.best_z.copy(), state.best_objective
+        _restart_adam(adam, evaluation, 0.5 * adam.rate)
+    state.moves["adam"] = adam.rate
+    return True
 
 
 def _record(evaluator, state, settings, kind, accepted, t0, before):
@@ -342,6 +493,12 @@ def iterate(evaluator, state, settings):
     kind = state.next_step
     if kind == "hop":
         _record(evaluator, state, settings, "hop", hop(evaluator, state, settings), t0, before)
+        return state
+    if kind == "adam":
+        kind, moved = adam_step(evaluator, state, settings)
+        if _after_adam_step(evaluator, state, settings):
+            kind = "restart"
+        _record(evaluator, state, settings, kind, moved, t0, before)
         return state
     steps = {"gn": gauss_newton_step, "mma": mma_step}
     outcome = None
@@ -379,6 +536,8 @@ def stop_reason(state, settings):
         return "max_iterations"
     if state.next_step == "hop" and state.hops < settings.hops:
         return None  # a hop is due (scheduled before a resume that may have raised max_iterations)
+    if state.adam is not None:
+        return "converged" if state.adam.rate < settings.min_move else None
     if max(state.moves.values()) < settings.min_move:
         return "no_progress"
     since = max([i for i, h in enumerate(state.history) if h["step"] == "hop"], default=0)

@@ -103,14 +103,17 @@ def plot_stress_strain(path, strains, target, curves):
 
 
 def plot_history(path, history):
-    """Objective per iteration (log scale), accepted steps marked by kind; with hops also the best so far."""
+    """Objective per iteration (log scale), accepted steps marked by kind; the best so far where it differs."""
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     it = [h["iteration"] for h in history]
     obj = [h["objective"] for h in history]
     ax.semilogy(it, obj, "-", color="0.5")
-    if any(h["step"] == "hop" for h in history):
-        ax.semilogy(it, np.minimum.accumulate(obj), "-", color="k", linewidth=1.5, label="best")
-    for kind, marker in (("gn", "o"), ("mma", "s"), ("gn+mma", "^"), ("hop", "x"), ("start", "*")):
+    best = np.minimum.accumulate(obj)
+    if np.any(best < obj):  # hops or Adam moved away from the best
+        ax.semilogy(it, best, "-", color="k", linewidth=1.5, label="best")
+    markers = (("gn", "o"), ("mma", "s"), ("gn+mma", "^"), ("adam", "."), ("jump", "+"), ("restart", "D"),
+               ("hop", "x"), ("start", "*"))
+    for kind, marker in markers:
         sel = [(h["iteration"], h["objective"]) for h in history if h["step"] == kind and h["accepted"]]
         if sel:
             ax.semilogy(*zip(*sel), marker, linestyle="none", label=kind)

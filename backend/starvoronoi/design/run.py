@@ -113,7 +113,10 @@ def progress_message(state):
         return f"start: objective {state.objective:.6g} ({last['seconds']:.1f} s)"
     verdict = "accepted" if last["accepted"] else "rejected"
     moves = ", ".join(f"{kind} {move:.3g}" for kind, move in last["moves"].items())
-    best = f", best {state.best_objective:.6g} (hop {state.hops})" if state.hops else ""
+    notes = [f"hop {state.hops}"] if state.hops else []
+    if state.adam is not None:
+        notes = [f"rate {state.adam.rate:.3g}", f"{state.adam.jumps} jumps", *notes]
+    best = f", best {state.best_objective:.6g} ({', '.join(notes)})" if notes else ""
     return (f"iteration {state.iteration}: objective {state.objective:.6g}{best} ({last['step']} {verdict}; moves "
             f"{moves}; {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
 
