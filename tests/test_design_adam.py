@@ -135,9 +135,9 @@ def test_stop_and_resume_gives_the_same_continuation():
 
     settings = OptimizerSettings(algorithm="adam", max_iterations=400, learning_rate=0.02, plateau=15)
     straight = optimize(Evaluator(fragile), np.array([0.9, 0.1]), settings)
-    steps = {h["step"] for h in straight.history}
-    assert {"adam", "jump", "restart"} <= steps
-    for cut in (37, 211):
+    assert {"adam", "jump", "restart"} <= {h["step"] for h in straight.history}
+    steps = [h["step"] for h in straight.history]
+    for cut in (steps.index("jump") + 1, steps.index("restart") + 2):
         seen = []
         stopped = optimize(Evaluator(fragile, lambda: len(seen) > cut), np.array([0.9, 0.1]), settings,
                            on_iteration=lambda s: seen.append(s.iteration))

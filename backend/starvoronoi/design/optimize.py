@@ -38,10 +38,10 @@ Adam
 current point by ``move * m_hat / sqrt(v_hat)`` (running means of the gradient and of its square), whether or not
 the objective falls, so a descent runs on across the walls instead of stalling at them; the best design is kept.
 The move starts at ``learning_rate`` (unit box, per variable). A failed evaluation halves it and tries again
-from the same point; an accepted one grows it by 1.5 up to the rate. When six failures in a row have brought
+from the same point; an accepted one grows it by 1.2 up to the rate. When six failures in a row have brought
 it below 1/64 of the rate (a gradient that leads straight into designs with no stable equilibrium, which auxetic
 targets approach), the iteration jumps instead to a seeded random point within the rate of the current one
-and forgets the direction (``m``). After ``plateau`` iterations without a new best the run returns to the best
+and forgets the direction (``m``, which then builds up again over about ten iterations). After ``plateau`` iterations without a new best the run returns to the best
 design with half the rate (step ``"restart"``); ``converged`` means the rate fell below ``min_move``. Hops, if
 asked for, then restart Adam at ``learning_rate`` from near the best. Gauss-Newton, the trust boxes and the
 relative stagnation rule do not apply.
@@ -69,6 +69,9 @@ ALGORITHMS = (*NLOPT_ALGORITHMS, "adam")
 ADAM_BETAS = (0.9, 0.999)
 """Decay rates of Adam's first and second moments (Kingma & Ba's defaults)."""
 
+ADAM_GROWTH = 1.2
+"""Growth of Adam's move after an accepted trial, back up to the rate after failures halved it."""
+
 ADAM_JUMP_AFTER = 1.0 / 64.0
 """Move (fraction of the rate) below which failed Adam trials give way to a random jump: six failures in a row."""
 
@@ -94,7 +97,7 @@ class OptimizerSettings:
     hop_size: float = 0.1
     hop_seed: int = 0
     learning_rate: float = 0.01
-    plateau: int = 100
+    plateau: int = 200
 
     def __post_init__(self):
         if self.algorithm not in ALGORITHMS:
@@ -154,8 +157,8 @@ class AdamMoments:
     ----------
     m, v : (n,) float arrays
         Running means of the gradient and of its square.
-    m_count, v_count : int
-        Gradients averaged into each since it was last reset (their bias corrections).
+    count : int
+        Gradients averaged in (the bias corrections).
     rate : float
         Current learning rate (unit box): the largest move.
     since_best : int
@@ -166,8 +169,7 @@ class AdamMoments:
 
     m: np.ndarray
     v: np.ndarray
-    m_count: int = 0
-    v_count: int = 0
+    count: int = 0
     rate: float = 0.01
     since_best: int = 0
     jumps: int = 0
@@ -181,19 +183,18 @@ class AdamMoments:
         beta_m, beta_v = ADAM_BETAS
         self.m = beta_m * self.m + (1.0 - beta_m) * gradient
         self.v = beta_v * self.v + (1.0 - beta_v) * gradient * gradient
-        self.m_count += 1
-        self.v_count += 1
+        self.count += 1
 
     def forget_direction(self):
-        """Reset the first moment (after a jump), keeping the per-variable scales of the second."""
+        """Zero the first moment, keeping the count: after a jump the steps grow back over about ten
+        iterations as the new direction builds up (the second moment keeps each variable's scale)."""
         self.m[:] = 0.0
-        self.m_count = 0
 
     def direction(self):
         """``m_hat / sqrt(v_hat)``: about unit size in each variable the gradient has moved."""
         beta_m, beta_v = ADAM_BETAS
-        m_hat = self.m / (1.0 - beta_m**self.m_count)
-        root_v = np.sqrt(self.v / (1.0 - beta_v**self.v_count))
+        m_hat = self.m / (1.0 - beta_m**self.count)
+        root_v = np.sqrt(self.v / (1.0 - beta_v**self.count))
         return m_hat / (root_v + 1e-12 * np.max(root_v) + 1e-300)
 
 
@@ -444,7 +445,7 @@ def adam_step(evaluate, state, settings):
     if evaluation is not None:
         state.z, state.objective = trial, evaluation.objective
         adam.add(evaluation.gradient)
-        state.moves["adam"] = min(adam.rate, 1.5 * state.moves["adam"])
+        state.moves["adam"] = min(adam.rate, ADAM_GROWTH * state.moves["adam"])
         return "adam", True
     state.moves["adam"] *= 0.5
     if state.moves["adam"] >= ADAM_JUMP_AFTER * adam.rate:
