@@ -107,6 +107,26 @@ def test_a_plateau_returns_to_the_best_with_half_the_rate():
     assert seen[-1][3] < OptimizerSettings().min_move
 
 
+def test_restarts_come_after_exactly_plateau_iterations_without_a_new_best_jumps_included():
+    def fragile(z):
+        if z[0] < 0.5:
+            raise EvaluationError("no shell")
+        return staircase(z)
+
+    plateau = 15
+    state = run(fragile, (0.9, 0.1), max_iterations=400, learning_rate=0.02, plateau=plateau)
+    steps = [h["step"] for h in state.history]
+    assert "jump" in steps and "restart" in steps
+    best, without = state.history[0]["objective"], 0
+    for h in state.history[1:]:
+        without = 0 if h["objective"] < best else without + 1
+        best = min(best, h["objective"])
+        assert (h["step"] == "restart") == (without == plateau)
+        if h["step"] == "restart":
+            assert h["objective"] == best
+            without = 0
+
+
 def test_hops_restart_adam_near_the_best():
     def two_wells(z):
         x, y = z

@@ -417,11 +417,12 @@ def _jump(evaluate, state, center, size, rng, tries):
     return None
 
 
-def _restart_adam(adam, evaluation, rate):
-    """Adam from a new point: no direction yet, the given rate."""
+def _restart_adam(adam, evaluation, rate=None):
+    """Adam from a new point: no direction yet; with a ``rate``, a new schedule (that rate, no plateau yet)."""
     adam.forget_direction()
     adam.add(evaluation.gradient)
-    adam.rate, adam.since_best = rate, 0
+    if rate is not None:
+        adam.rate, adam.since_best = rate, 0
 
 
 def hop(evaluate, state, settings):
@@ -457,7 +458,7 @@ def adam_step(evaluate, state, settings):
     state.moves["adam"] = adam.rate
     if evaluation is None:
         return "jump", False
-    _restart_adam(adam, evaluation, adam.rate)
+    _restart_adam(adam, evaluation)  # a jump is part of the plateau it may not end
     return "jump", True
 
 
