@@ -97,7 +97,7 @@ class OptimizerSettings:
     hop_size: float = 0.1
     hop_seed: int = 0
     learning_rate: float = 0.01
-    plateau: int = 200
+    plateau: int = 1000
 
     def __post_init__(self):
         if self.algorithm not in ALGORITHMS:
