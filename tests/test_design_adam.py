@@ -84,7 +84,7 @@ def test_failures_halve_the_move_then_jump_and_nothing_unevaluable_is_accepted()
         if step == "adam" and not accepted:
             assert np.array_equal(z, before[2]) and move == 0.5 * before[3]
         if step == "jump":
-            assert before[3] < 2 * ADAM_JUMP_AFTER * rate and move == rate  # the sixth failure in a row
+            assert before[3] < 2 * ADAM_JUMP_AFTER * rate and move == rate  # failures halved it below 1/64
             # a jump's draws may all fail too: then the point stays
             assert 0 < np.max(np.abs(z - before[2])) <= rate if accepted else np.array_equal(z, before[2])
     assert any(step == "jump" and accepted for step, accepted, _, _, _ in seen)

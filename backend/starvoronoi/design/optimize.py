@@ -17,9 +17,9 @@ One *iteration* is one step of the current kind, tried inside that kind's trust 
 Iterations alternate GN and MMA as in the paper (``alternate = False``: every iteration tries GN first,
 MMA only as its fallback); a GN step that fails falls back to MMA in the same iteration. A step is
 accepted only if it lowers the objective. Each kind keeps its own trust box (a rough landscape can defeat
-one kind at a scale where the other still works): an accepted step grows it by 1.5 (up to ``max_move``), a rejected one halves it. Evaluations
-that fail (no valid shell, a mechanism, a stretch test that does not converge, see :class:`EvaluationError`)
-count as rejected points.
+one kind at a scale where the other still works): an accepted step grows it by 1.5 (up to ``max_move``), a
+rejected one halves it. Evaluations that fail (no valid shell, a mechanism, a stretch test that does not
+converge, see :class:`EvaluationError`) count as rejected points.
 
 Hops (basin hopping)
 --------------------
@@ -35,21 +35,22 @@ best design (``state.best_z``) is kept throughout; without hops it is the curren
 Adam
 ----
 ``algorithm = "adam"`` replaces both kinds of step by Adam (Kingma & Ba 2015): each iteration moves from the
-current point by ``move * m_hat / sqrt(v_hat)`` (running means of the gradient and of its square), whether or not
-the objective falls, so a descent runs on across the walls instead of stalling at them; the best design is kept.
-The move starts at ``learning_rate`` (unit box, per variable). A failed evaluation halves it and tries again
-from the same point; an accepted one grows it by 1.2 up to the rate. When six failures in a row have brought
-it below 1/64 of the rate (a gradient that leads straight into designs with no stable equilibrium, which auxetic
-targets approach), the iteration jumps instead to a seeded random point within the rate of the current one
-and forgets the direction (``m``, which then builds up again over about ten iterations). After ``plateau`` iterations without a new best the run returns to the best
-design with half the rate (step ``"restart"``); ``converged`` means the rate fell below ``min_move``. Hops, if
-asked for, then restart Adam at ``learning_rate`` from near the best. Gauss-Newton, the trust boxes and the
-relative stagnation rule do not apply.
+current point by ``move * m_hat / sqrt(v_hat)`` (running means of the gradient and of its square), whether or
+not the objective falls, so a descent runs on across the walls instead of stalling at them; the best design is
+kept. The move starts at ``learning_rate`` (unit box, per variable). A failed evaluation halves it and tries
+again from the same point; an accepted one grows it by 1.2 up to the rate. When failures in a row have halved
+it below 1/64 of the rate (seven from the full rate: a gradient that leads straight into designs with no stable
+equilibrium, which auxetic targets approach), the iteration jumps instead to a seeded random point within the
+rate of the current one and forgets the direction (``m``, which builds up again over about ten iterations).
+After ``plateau`` iterations without a new best the run returns to the best design with half the rate (step
+``"restart"``); ``converged`` means the rate fell below ``min_move``. Hops, if asked for, then restart Adam at
+``learning_rate`` from near the best. Gauss-Newton, the trust boxes and the relative stagnation rule do not
+apply.
 
 Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
 ``converged`` (relative decrease below ``relative_tolerance`` over the last ``patience`` iterations since the
-start or the last hop; for Adam, its rate below ``min_move``); ``no_progress`` (every trust box in use shrank below ``min_move``); ``stopped``
-(``should_stop()`` returned True).
+start or the last hop; for Adam, its rate below ``min_move``); ``no_progress`` (every trust box in use shrank
+below ``min_move``); ``stopped`` (``should_stop()`` returned True).
 """
 
 import time
@@ -73,7 +74,8 @@ ADAM_GROWTH = 1.2
 """Growth of Adam's move after an accepted trial, back up to the rate after failures halved it."""
 
 ADAM_JUMP_AFTER = 1.0 / 64.0
-"""Move (fraction of the rate) below which failed Adam trials give way to a random jump: six failures in a row."""
+"""Move (fraction of the rate) below which failed Adam trials give way to a random jump (the seventh failure
+in a row from the full rate)."""
 
 
 @dataclass(frozen=True)
