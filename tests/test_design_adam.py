@@ -9,15 +9,11 @@ import pytest
 from starvoronoi.design.measure import EvaluationError
 from starvoronoi.design.optimize import (ADAM_JUMP_AFTER, Evaluation, Evaluator, OptimizerSettings, OptimizerState,
                                          optimize)
+from test_design_optimize import coupled_quadratic as quadratic
+from test_design_optimize import two_wells
 
 CENTER = np.array([0.3, 0.7])
-
-
-def quadratic(z):
-    """Residuals ``A (z - CENTER)`` with a non-diagonal ``A``: minimum 0 inside the box."""
-    A = np.array([[2.0, 0.5], [0.0, 1.0]])
-    r = A @ (z - CENTER)
-    return Evaluation(float(r @ r), 2.0 * r @ A, r, A)
+"""The minimum of :func:`quadratic`, and the staircase's."""
 
 
 def staircase(z, width=0.05, height=0.2):
@@ -128,12 +124,6 @@ def test_restarts_come_after_exactly_plateau_iterations_without_a_new_best_jumps
 
 
 def test_hops_restart_adam_near_the_best():
-    def two_wells(z):
-        x, y = z
-        r = np.array([4.0 * (x - 0.2) * (x - 0.8), 0.5 * (x - 0.8), y - 0.5])
-        J = np.array([[4.0 * (2.0 * x - 1.0), 0.0], [0.5, 0.0], [0.0, 1.0]])
-        return Evaluation(float(r @ r), 2.0 * r @ J, r, J)
-
     plain = run(two_wells, (0.1, 0.1), max_iterations=5000, learning_rate=0.01, plateau=20)
     assert plain.stop_reason == "converged" and plain.best_z[0] < 0.5  # in the near well
     hopped = run(two_wells, (0.1, 0.1), max_iterations=5000, learning_rate=0.01, plateau=20, hops=10,

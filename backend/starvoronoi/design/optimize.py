@@ -159,10 +159,10 @@ class AdamMoments:
     ----------
     m, v : (n,) float arrays
         Running means of the gradient and of its square.
-    count : int
-        Gradients averaged in (the bias corrections).
     rate : float
         Current learning rate (unit box): the largest move.
+    count : int
+        Gradients averaged in (the bias corrections).
     since_best : int
         Iterations since the last new best design.
     jumps : int
@@ -171,8 +171,8 @@ class AdamMoments:
 
     m: np.ndarray
     v: np.ndarray
+    rate: float
     count: int = 0
-    rate: float = 0.01
     since_best: int = 0
     jumps: int = 0
 
