@@ -91,7 +91,11 @@ def digest_folder(name, folder):
     for path in sorted(Path(folder).rglob("*")):
         if path.suffix == ".json":
             h.update(json.dumps(_without_timings(json.loads(path.read_text())), sort_keys=True).encode())
-        elif path.suffix in (".obj", ".ply", ".stl", ".npz", ".npy"):
+        elif path.suffix == ".npz":     # a zip: its member times differ from run to run
+            with np.load(path) as arrays:
+                for key in sorted(arrays.files):
+                    h.update(key.encode() + np.ascontiguousarray(arrays[key]).tobytes())
+        elif path.suffix in (".obj", ".ply", ".stl", ".npy"):
             h.update(path.read_bytes())
     print(f"{name:32s} {h.hexdigest()[:20]}")
 
