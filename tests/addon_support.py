@@ -16,3 +16,17 @@ if str(REPO) not in sys.path:
 
 ADDON = "addon"
 """The add-on's module name when enabled from the repository (installed, it is bl_ext.<repo>.starvoronoi)."""
+
+
+def import_bpy():
+    """``bpy``; skips the calling test module only on a Python the bpy 4.5 wheel is not built for.
+
+    On Python 3.11 the wheel is a dev dependency, so a missing ``bpy`` fails the tests instead of skipping them.
+    """
+    if sys.version_info[:2] != (3, 11):
+        import pytest
+
+        pytest.skip("the bpy 4.5 wheel exists for Python 3.11 only", allow_module_level=True)
+    import bpy
+
+    return bpy

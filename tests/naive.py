@@ -428,25 +428,31 @@ def is_closed_oriented(triangles):
 
 
 def solid_angles(points, vertices, triangles):
-    """``(n_points, n_triangles)`` signed solid angles (Van Oosterom–Strackee)."""
+    """``(n_points, n_triangles)`` signed solid angles, by L'Huilier's theorem.
+
+    The area of the spherical triangle cut out of the unit sphere is its spherical excess
+    ``E = 4 atan(sqrt(tan(s/2) tan((s-a)/2) tan((s-b)/2) tan((s-c)/2)))`` from its arc lengths
+    ``a, b, c`` and half-perimeter ``s``; the sign is that of ``det[a, b, c]``. A different formula
+    from the package's (Van Oosterom-Strackee, ``geometry/triangles.py``), so the two check each other.
+    """
     p = np.atleast_2d(np.asarray(points, float))
     v = np.asarray(vertices, float)
     t = np.asarray(triangles, np.int64).reshape(-1, 3)
     A, B, C = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
     out = np.empty((len(p), len(t)))
     chunk = max(1, 2_000_000 // max(1, len(t)))
+
+    def arc(x, y):  # angle between directions, accurate near 0 and pi
+        return np.arctan2(np.linalg.norm(np.cross(x, y), axis=2), np.einsum("nti,nti->nt", x, y))
+
     for s in range(0, len(p), chunk):
         ps = p[s : s + chunk, None, :]
         a, b, c = A[None] - ps, B[None] - ps, C[None] - ps
-        la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
-        num = np.einsum("nti,nti->nt", a, np.cross(b, c))
-        den = (
-            la * lb * lc
-            + np.einsum("nti,nti->nt", a, b) * lc
-            + np.einsum("nti,nti->nt", b, c) * la
-            + np.einsum("nti,nti->nt", c, a) * lb
-        )
-        out[s : s + chunk] = 2.0 * np.arctan2(num, den)
+        bc, ca, ab = arc(b, c), arc(c, a), arc(a, b)
+        half = (bc + ca + ab) / 2
+        product = np.tan(half / 2) * np.tan((half - bc) / 2) * np.tan((half - ca) / 2) * np.tan((half - ab) / 2)
+        excess = 4.0 * np.arctan(np.sqrt(np.clip(product, 0.0, None)))
+        out[s : s + chunk] = np.sign(np.einsum("nti,nti->nt", a, np.cross(b, c))) * excess
     return out
 
 

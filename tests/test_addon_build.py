@@ -13,7 +13,7 @@ import pytest
 
 import starvoronoi as sv
 
-pytest.importorskip("bpy")  # the build uses the extension tool of the bpy wheel
+addon_support.import_bpy()
 
 REPO = addon_support.REPO
 

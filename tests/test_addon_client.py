@@ -8,7 +8,7 @@ import sys
 import addon_support  # noqa: F401  (before bpy)
 import pytest
 
-pytest.importorskip("bpy")
+addon_support.import_bpy()
 from addon import client  # noqa: E402
 
 CELL = {"lattice": "sc", "metric": {"shape": "octahedron"}, "exclude_self": False}

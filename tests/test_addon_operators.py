@@ -8,7 +8,7 @@ import addon_support  # noqa: F401  (before bpy: scratch user folder, repository
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+bpy = addon_support.import_bpy()
 import addon_utils  # noqa: E402
 
 import starvoronoi as sv  # noqa: E402

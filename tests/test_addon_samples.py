@@ -8,7 +8,7 @@ import sys
 import addon_support
 import pytest
 
-pytest.importorskip("bpy")
+addon_support.import_bpy()
 
 SAMPLES = addon_support.REPO / "sample_files" / "blender"
 

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import addon_support  # noqa: F401  (before bpy)
 import pytest
 
-bpy = pytest.importorskip("bpy")
+bpy = addon_support.import_bpy()
 import addon_utils  # noqa: E402
 
 ADDON = addon_support.ADDON

@@ -32,6 +32,29 @@ def test_box_mesh_closed_volume_winding():
     assert naive.signed_volume(v, t[:, ::-1]) == pytest.approx(-6.0)
 
 
+def test_solid_angles_closed_forms():
+    # the octant triangle covers 1/8 of the sphere; a face of a cube seen from its centre 1/6 (two halves)
+    octant = naive.solid_angles([[0, 0, 0]], np.eye(3), [[0, 1, 2]])[0, 0]
+    assert octant == pytest.approx(np.pi / 2, rel=1e-14)
+    assert naive.solid_angles([[0, 0, 0]], np.eye(3), [[0, 2, 1]])[0, 0] == pytest.approx(-np.pi / 2, rel=1e-14)
+    square = np.array([[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], float)
+    halves = naive.solid_angles([[0, 0, 0]], square, [[0, 1, 2], [0, 2, 3]])[0]
+    assert halves.sum() == pytest.approx(4 * np.pi / 6, rel=1e-13)
+
+
+def test_solid_angles_agree_with_the_package_formula():
+    # two different formulas (L'Huilier here, Van Oosterom-Strackee in the package) check each other
+    from starvoronoi.geometry.triangles import signed_solid_angles
+
+    corners = RNG.normal(size=(500, 3, 3))
+    points = RNG.normal(size=(7, 3))
+    vertices = corners.reshape(-1, 3)
+    ours = naive.solid_angles(points, vertices, np.arange(len(vertices)).reshape(-1, 3))
+    rel = corners[None] - points[:, None, None, :]
+    theirs = signed_solid_angles(rel[:, :, 0], rel[:, :, 1], rel[:, :, 2])
+    np.testing.assert_allclose(ours, theirs, atol=1e-9)
+
+
 def test_winding_number_of_open_mesh_is_fractional():
     v, t = naive.box_mesh([0, 0, 0], [1, 1, 1])
     w = naive.winding_number([[0.5, 0.5, 0.5]], v, t[2:])[0]  # one face missing
@@ -189,13 +212,10 @@ def test_nearest_sites():
     assert lab[0] == 0
 
 
-def test_metric_distance_matches_library_if_available():
-    sv = pytest.importorskip("starvoronoi")
-    if not hasattr(sv, "Metric") or not hasattr(sv.Metric, "icosahedron"):
-        pytest.skip("sv.Metric not available yet")
-    m = sv.Metric.icosahedron()
-    if hasattr(m, "with_radii"):
-        m = m.with_radii(RNG.uniform(0.4, 1.6, len(m.vertices)))
+def test_metric_distance_matches_the_library():
+    import starvoronoi as sv
+
+    m = sv.Metric.icosahedron().with_radii(RNG.uniform(0.4, 1.6, 12))
     p = _random_points(300)
     np.testing.assert_allclose(
         m.distance(p), naive.star_distance(p, [0, 0, 0], m.vertices, m.faces), rtol=1e-10

@@ -3,6 +3,7 @@ file round trips read back with trimesh, named input errors."""
 
 import numpy as np
 import pytest
+import trimesh
 
 import starvoronoi as sv
 from starvoronoi.solid.mesh import closedness_defects
@@ -101,7 +102,6 @@ def test_cell_solid_copies_tile(bcc):
 
 @pytest.mark.parametrize("suffix", [".stl", ".3mf"])
 def test_saved_files_read_back_with_trimesh(bcc, tmp_path, suffix):
-    trimesh = pytest.importorskip("trimesh")
     _, solid = bcc
     path = tmp_path / f"cell{suffix}"
     solid.save(path)

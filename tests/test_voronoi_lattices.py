@@ -307,21 +307,9 @@ VERTEX_TYPES = {"3B", "2B1M", "2B1V", "1B1M1V", "1B2V", "2M1V", "MM1V", "1M2V", 
 
 
 def _type_names(d):
-    types = np.asarray(d.vertex_types)
-    if types.dtype.kind in "USO":
-        return {str(t) for t in types}
-    names = None
-    for holder in (d, sv, getattr(sv, "diagram", None)):
-        for attr in ("vertex_type_names", "VERTEX_TYPES", "VERTEX_TYPE_NAMES"):
-            names = getattr(holder, attr, None) if holder is not None else None
-            if names is not None:
-                break
-        if names is not None:
-            break
-    if names is None:
-        pytest.skip("d.vertex_types are integer codes and no code -> name table is exposed")
-    codes = [int(t) for t in types if int(t) >= 0]  # negative: "no listed type"
-    return {str(names[t]) for t in codes}
+    codes = np.asarray(d.vertex_types)
+    assert np.issubdtype(codes.dtype, np.integer)
+    return {sv.VERTEX_TYPES[c] for c in codes.tolist() if c >= 0}  # negative: "no listed type"
 
 
 def test_every_vertex_type_occurs():
@@ -335,13 +323,10 @@ def test_every_vertex_type_occurs():
             ico.with_radii(rng.uniform(0.4, 1.6, 12)).rotated(rng.uniform(0, 2 * np.pi, 3)) for _ in sites
         ]
         d = sv.voronoi(sites, metrics, box)
-        if not hasattr(d, "vertex_types"):
-            pytest.skip("the diagram does not expose d.vertex_types yet")
         names = _type_names(d)
         assert names <= VERTEX_TYPES, f"unknown vertex types {names - VERTEX_TYPES}"
-        if hasattr(d, "vertex_planes"):
-            vp = np.asarray(d.vertex_planes)
-            assert vp.shape == (len(d.vertices), 3) and np.issubdtype(vp.dtype, np.integer)
+        vp = np.asarray(d.vertex_planes)
+        assert vp.shape == (len(d.vertices), 3) and np.issubdtype(vp.dtype, np.integer)
         seen |= names
         if seen == VERTEX_TYPES:
             break

@@ -13,16 +13,13 @@ import numpy as np
 import pytest
 
 import starvoronoi as sv
+from starvoronoi.geometry.shapes import l_shape_domain
 
 sys.path.insert(0, os.path.dirname(__file__))
 import naive  # noqa: E402
 
 
 def l_shape():
-    try:
-        from starvoronoi.geometry.shapes import l_shape_domain
-    except ImportError:  # not there yet: build our own
-        return sv.Domain(*naive.l_shape_mesh(1.0))
     return l_shape_domain(1.0)
 
 

@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 import starvoronoi as sv
+from starvoronoi.geometry.shapes import l_shape_domain
 
 sys.path.insert(0, os.path.dirname(__file__))
 import naive  # noqa: E402
@@ -38,10 +39,6 @@ CHECK = dict(samples_per_triangle=1, max_sample_points=6000, n_winding_points=15
 
 
 def l_shape():
-    try:
-        from starvoronoi.geometry.shapes import l_shape_domain
-    except ImportError:
-        return sv.Domain(*naive.l_shape_mesh(1.0))
     return l_shape_domain(1.0)
 
 
