@@ -80,7 +80,7 @@ def bcc_frame():
 def _without_timings(value):
     if isinstance(value, dict):
         return {k: _without_timings(v) for k, v in sorted(value.items())
-                if not any(w in k for w in ("time", "timing", "second", "elapsed", "dir", "path", "files"))}
+                if not any(w in k for w in ("time", "timing", "second", "elapsed", "dir", "path", "files", "code_version"))}
     if isinstance(value, list):
         return [_without_timings(v) for v in value]
     return value
