@@ -24,7 +24,7 @@ from scipy.sparse.linalg import splu
 
 import starvoronoi as sv
 from starvoronoi.mechanics import Homogenization, PeriodicShell, sphere_directions
-from starvoronoi.mechanics.homogenization import strain_parametrization
+from starvoronoi.mechanics.gauge import strain_parametrization
 from starvoronoi.mechanics.meshes import cubic_foam
 from starvoronoi.mechanics.solvers import Factorization
 from timing import best_of  # benchmarks/timing.py

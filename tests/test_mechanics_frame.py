@@ -9,7 +9,7 @@ import pytest
 
 import starvoronoi as sv
 from starvoronoi.mechanics.frame import FrameHomogenization, PeriodicFrame, cayley, cayley_vector
-from starvoronoi.mechanics.homogenization import gauge_basis, strain_parametrization
+from starvoronoi.mechanics.gauge import gauge_basis, strain_parametrization
 
 M = sv.Metric
 A = 0.01

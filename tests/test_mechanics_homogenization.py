@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import cumulative_simpson
 
 from starvoronoi.mechanics import Homogenization, sphere_directions, spherical_direction
-from starvoronoi.mechanics.homogenization import gauge_basis, strain_parametrization
+from starvoronoi.mechanics.gauge import gauge_basis, strain_parametrization
 from starvoronoi.mechanics.meshes import cubic_foam
-from test_mechanics_periodic import perturbed
+from test_mechanics_shell_cell import perturbed
 
 A = 0.01
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from starvoronoi.mechanics import Homogenization, Material
-from starvoronoi.mechanics.homogenization import gauge_basis
+from starvoronoi.mechanics.gauge import gauge_basis
 from starvoronoi.mechanics.meshes import cubic_foam
 
 STRAIN_MESSAGE = "strain must be a finite number > -1, got "

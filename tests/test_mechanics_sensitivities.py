@@ -5,7 +5,7 @@ import pytest
 
 from starvoronoi.mechanics import Homogenization, NewtonOptions, PeriodicShell
 from starvoronoi.mechanics.meshes import cubic_foam
-from test_mechanics_periodic import perturbed
+from test_mechanics_shell_cell import perturbed
 
 A = 0.01
 TIGHT = NewtonOptions(tolerance=1e-12)

@@ -33,3 +33,14 @@ def positive_integer(value, name):
     """``value`` as a positive int (integral floats such as ``2.0`` accepted)."""
     number = real_number(value, name, "a positive integer", lambda v: np.isfinite(v) and v >= 1 and v == int(v))
     return int(number)
+
+
+def integer_array(value, name, ndim):
+    """``value`` as a C-contiguous int64 array with ``ndim`` dimensions; integral floats are accepted."""
+    array = np.asarray(value)
+    if array.ndim != ndim:
+        raise ValueError(f"{name} must have {ndim} dimension(s), got shape {array.shape}")
+    if array.size and not np.issubdtype(array.dtype, np.integer):
+        if not (np.issubdtype(array.dtype, np.floating) and np.all(np.isfinite(array)) and np.all(array == np.round(array))):
+            raise ValueError(f"{name} must hold integers")
+    return np.ascontiguousarray(array, dtype=np.int64)

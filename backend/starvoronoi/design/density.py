@@ -39,7 +39,7 @@ import numpy as np
 
 from starvoronoi.mechanics.bounds import (directional_youngs_moduli, hashin_shtrikman_upper, hill_average,
                                           hill_youngs_modulus)
-from starvoronoi.mechanics.homogenization import sphere_directions
+from starvoronoi.mechanics.directions import sphere_directions
 
 REPORT_DIRECTIONS = 500
 """Directions (Fibonacci sphere) over which a result's ``E_min / E_max`` is taken."""

@@ -33,7 +33,7 @@ import numpy as np
 
 from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
-from starvoronoi.mechanics.homogenization import strain_parametrization
+from starvoronoi.mechanics.gauge import strain_parametrization
 from starvoronoi.mechanics.tensors import voigt_dyad
 
 LINEAR_STEP = 1e-3

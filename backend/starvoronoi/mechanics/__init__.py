@@ -7,20 +7,15 @@ A cell solid (a thickened cell) and a :class:`Material` make a :class:`SolidHomo
 the volumetric finite-element check of the shell model.
 """
 
-from starvoronoi.mechanics.homogenization import (
-    Homogenization,
-    StiffnessProfile,
-    StressStrainCurve,
-    StretchResult,
-    StretchSensitivities,
-    sphere_directions,
-    spherical_direction,
-)
+from starvoronoi.mechanics.directions import sphere_directions, spherical_direction
+from starvoronoi.mechanics.homogenization import Homogenization
 from starvoronoi.mechanics.frame import FrameHomogenization, PeriodicFrame
 from starvoronoi.mechanics.material import Material
-from starvoronoi.mechanics.periodic import PeriodicShell
+from starvoronoi.mechanics.shell_cell import PeriodicShell
 from starvoronoi.mechanics.solid_fe import SolidHomogenization
 from starvoronoi.mechanics.solvers import NewtonOptions
+from starvoronoi.mechanics.stretch_results import (StiffnessProfile, StressStrainCurve, StretchResult,
+                                                  StretchSensitivities)
 
 __all__ = [
     "FrameHomogenization",

@@ -31,7 +31,7 @@ McMeeking & Wadley, Nature 543, 533, 2017) and 0.512 for ``nu_s = 0.45``.
 import numpy as np
 
 from starvoronoi._checks import real_array, real_number
-from starvoronoi.mechanics.tensors import voigt_dyad
+from starvoronoi.mechanics.tensors import uniaxial_compliance
 
 _NORMAL = np.zeros((6, 6))
 _NORMAL[:3, :3] = 1.0
@@ -107,9 +107,7 @@ def hill_youngs_modulus(C):
 def directional_youngs_moduli(C, directions):
     """``E(d) (n,)`` along unit directions ``(n, 3)`` (``1 / E = b^T C^-1 b``, ``b = d (x) d``) and
     ``dE/dC (n, 6, 6)`` (``E^2 g g^T`` with ``g = C^-1 b``)."""
-    C = _tensor(C)
-    dyad = voigt_dyad(np.asarray(directions, dtype=float))
-    g = np.linalg.solve(C, dyad.T).T
+    dyad, g = uniaxial_compliance(_tensor(C), np.asarray(directions, dtype=float))
     E = 1.0 / np.sum(dyad * g, axis=1)
     return E, (E**2)[:, None, None] * g[:, :, None] * g[:, None, :]
 

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from starvoronoi.mechanics import _shell_kernels as kernels
-from starvoronoi.mechanics.periodic import topology as periodic_topology
+from starvoronoi.mechanics.shell_cell import topology as periodic_topology
 
 
 @dataclass(frozen=True)

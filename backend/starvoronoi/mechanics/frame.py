@@ -35,13 +35,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from starvoronoi._checks import integer_array, positive_number
 from starvoronoi.mechanics import _array_jets as jets
 from starvoronoi.mechanics.energy import Evaluation
-from starvoronoi.mechanics.homogenization import Homogenization, _units, gauge_rotation
+from starvoronoi.mechanics.gauge import gauge_rotation
+from starvoronoi.mechanics.homogenization import Homogenization
 from starvoronoi.mechanics.material import Material
-from starvoronoi.mechanics.periodic import PERIODICITY_TOLERANCE, _int_array
+from starvoronoi.mechanics.shell_cell import PERIODICITY_TOLERANCE
 from starvoronoi.mechanics.solvers import NewtonOptions
-from starvoronoi.mechanics.tensors import voigt_dyad
 
 
 # ----------------------------------------------------------------------------- rotations
@@ -136,14 +137,12 @@ class PeriodicFrame:
         if nodes.ndim != 2 or nodes.shape[1] != 3 or len(nodes) == 0 or not np.all(np.isfinite(nodes)):
             raise ValueError(f"nodes must be a finite (nv, 3) array, nv > 0, got shape {nodes.shape}")
         nv = len(nodes)
-        size = self.size
-        if isinstance(size, bool) or not np.isscalar(size) or not np.isfinite(size) or size <= 0:
-            raise ValueError(f"size must be a positive finite number, got {size!r}")
-        edges = _int_array(self.edges, "edges", 2)
+        size = positive_number(self.size, "size")
+        edges = integer_array(self.edges, "edges", 2)
         if edges.shape[1:] != (2,) or len(edges) == 0 or edges.min() < 0 or edges.max() >= nv:
             raise ValueError(f"edges must be a (m, 2) array of node indices in [0, {nv}), m > 0")
-        source = _int_array(self.periodic_source, "periodic_source", 1)
-        shift = _int_array(self.periodic_shift, "periodic_shift", 2)
+        source = integer_array(self.periodic_source, "periodic_source", 1)
+        shift = integer_array(self.periodic_shift, "periodic_shift", 2)
         if source.shape != (nv,) or shift.shape != (nv, 3) or source.min() < 0 or source.max() >= nv:
             raise ValueError(f"periodic_source must be ({nv},) node indices and periodic_shift ({nv}, 3)")
         if np.any(source[source] != source):
@@ -155,7 +154,7 @@ class PeriodicFrame:
         lengths = np.linalg.norm(nodes[edges[:, 1]] - nodes[edges[:, 0]], axis=1)
         if lengths.min() <= 1e-12 * size:
             raise ValueError(f"strut {int(np.argmin(lengths))} has zero length")
-        for name, value in (("nodes", nodes), ("edges", edges), ("size", float(size)),
+        for name, value in (("nodes", nodes), ("edges", edges), ("size", size),
                             ("periodic_source", source), ("periodic_shift", shift)):
             object.__setattr__(self, name, value)
 
@@ -472,14 +471,6 @@ class FrameHomogenization(Homogenization):
     def relative_density(self):
         """Solid volume fraction ``sum pi r^2 L / a^3`` (slender estimate: joint overlaps double-counted)."""
         return float(np.sum(np.pi * self.radii**2 * self.frame.lengths) / self.volume)
-
-    def poisson_ratio(self, direction, lateral):
-        """Linear Poisson's ratio ``-e(u) / e(d)`` under uniaxial stress along ``d = direction``, ``u = lateral``
-        (``e(u) = u . strain . u``; e.g. ``nu_xy`` for ``d = x``, ``u = y``)."""
-        d = voigt_dyad(_units(direction, "direction", many=False))
-        u = voigt_dyad(_units(lateral, "lateral", many=False))
-        strain = np.linalg.solve(self._condensed()[0], d)  # Voigt, engineering shear: e . (u (x) u) = u . e . u
-        return float(-(strain @ u) / (strain @ d))
 
     def _impose_stretch(self, q, stretch, direction):
         """:meth:`Homogenization._impose_stretch` on the positions; rotations are left as they are."""

@@ -7,7 +7,7 @@ lattice vector.
 
 import numpy as np
 
-from starvoronoi.mechanics.periodic import PeriodicShell
+from starvoronoi.mechanics.shell_cell import PeriodicShell
 
 
 class _LatticeVertices:

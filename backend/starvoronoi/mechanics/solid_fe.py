@@ -49,9 +49,8 @@ from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from starvoronoi._checks import positive_integer, positive_number, real_array, real_number
-from starvoronoi.mechanics.homogenization import _unit, _units
 from starvoronoi.mechanics.material import Material
-from starvoronoi.mechanics.tensors import VOIGT, directional_youngs_modulus, poisson_ratio
+from starvoronoi.mechanics.tensors import VOIGT, TensorMeasures
 
 FACE_TOLERANCE = 1e-8
 """Distance, relative to ``a``, within which a point is on a cube face or matches its twin."""
@@ -405,7 +404,7 @@ def _quiet_stdout():
         os.close(null)
 
 
-class SolidHomogenization:
+class SolidHomogenization(TensorMeasures):
     """Linear periodic homogenization of a cell solid by P2 tetrahedra (see the module docstring).
 
     Parameters
@@ -513,14 +512,6 @@ class SolidHomogenization:
             U = macro + P @ W
             self._tensor = (U.T @ (K @ U)) / self.cell_size**3
         return self._tensor.copy()
-
-    def youngs_modulus(self, directions):
-        """Directional Young's modulus ``E(d)`` (Pa) of unit ``directions (3,)`` or ``(n, 3)`` (paper §4.3)."""
-        return directional_youngs_modulus(self.elasticity_tensor(), _units(directions))
-
-    def poisson_ratio(self, load, transverse):
-        """``-strain along transverse / strain along load`` under uniaxial stress along ``load`` (both normalized)."""
-        return poisson_ratio(self.elasticity_tensor(), _unit(load, "load"), _unit(transverse, "transverse"))
 
     def convergence(self, steps=2, ratio=np.sqrt(2.0)):
         """Tensors at ``element_size * ratio^k`` for ``k = steps, ..., 1, 0`` (coarse to this one) and their changes.

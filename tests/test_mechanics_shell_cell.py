@@ -9,9 +9,9 @@ import scipy.sparse as sp
 
 from starvoronoi.mechanics import Homogenization, Material, NewtonOptions, PeriodicShell
 from starvoronoi.mechanics.energy import ShellEnergy
-from starvoronoi.mechanics.homogenization import gauge_basis, strain_parametrization
+from starvoronoi.mechanics.gauge import gauge_basis, strain_parametrization
 from starvoronoi.mechanics.meshes import corrugated_sheet, cubic_foam
-from starvoronoi.mechanics.periodic import topology
+from starvoronoi.mechanics.shell_cell import topology
 from starvoronoi.mechanics.solvers import Factorization, lowest_mode
 
 

@@ -1,4 +1,5 @@
-"""The periodic shell of one unit cell, and its elements across the periodic identification (paper §3.4).
+"""The input of the shell mechanics: the periodic shell of one unit cell (:class:`PeriodicShell`), and its elements
+across the periodic identification (:func:`topology`) (paper §3.4).
 
 A :class:`PeriodicShell` is plain arrays: the triangulated interfaces of one cell of
 side ``a`` (the cube ``[-a/2, a/2]^3``) with every vertex, including those on the
@@ -18,21 +19,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from starvoronoi._checks import integer_array, positive_number
+
 PERIODICITY_TOLERANCE = 1e-9
 """Largest accepted ``|X_v - (X_src + a shift)|``, relative to the cell size ``a``."""
 
 DEGENERACY_TOLERANCE = 1e-12
 """A rest triangle is degenerate when twice its area is below this times its longest edge squared."""
-
-
-def _int_array(value, name, ndim):
-    array = np.asarray(value)
-    if array.ndim != ndim:
-        raise ValueError(f"{name} must have {ndim} dimension(s), got shape {array.shape}")
-    if array.size and not np.issubdtype(array.dtype, np.integer):
-        if not (np.issubdtype(array.dtype, np.floating) and np.all(np.isfinite(array)) and np.all(array == np.round(array))):
-            raise ValueError(f"{name} must hold integers")
-    return np.ascontiguousarray(array, dtype=np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,17 +66,14 @@ class PeriodicShell:
         if not np.all(np.isfinite(vertices)):
             raise ValueError("rest_vertices must be finite")
         nv = vertices.shape[0]
-        size = self.size
-        if isinstance(size, bool) or not np.isscalar(size) or not np.isfinite(size) or size <= 0:
-            raise ValueError(f"size must be a positive finite number, got {size!r}")
-        size = float(size)
-        triangles = _int_array(self.triangles, "triangles", 2)
+        size = positive_number(self.size, "size")
+        triangles = integer_array(self.triangles, "triangles", 2)
         if triangles.shape[1:] != (3,) or triangles.shape[0] == 0:
             raise ValueError(f"triangles must have shape (nt, 3), nt > 0, got {triangles.shape}")
         if triangles.min() < 0 or triangles.max() >= nv:
             raise ValueError(f"triangle indices must lie in [0, {nv})")
-        source = _int_array(self.periodic_source, "periodic_source", 1)
-        shift = _int_array(self.periodic_shift, "periodic_shift", 2)
+        source = integer_array(self.periodic_source, "periodic_source", 1)
+        shift = integer_array(self.periodic_shift, "periodic_shift", 2)
         if source.shape != (nv,):
             raise ValueError(f"periodic_source must have shape ({nv},), got {source.shape}")
         if shift.shape != (nv, 3):
