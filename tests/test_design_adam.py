@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from starvoronoi.design.measure import EvaluationError
-from starvoronoi.design.optimize import (ADAM_JUMP_AFTER, Evaluation, Evaluator, OptimizerSettings, OptimizerState,
-                                         optimize)
+from starvoronoi.design.optimize import Evaluation, Evaluator, OptimizerSettings, OptimizerState, optimize
+from starvoronoi.design.steps.adam import ADAM_JUMP_AFTER
 from test_design_optimize import coupled_quadratic as quadratic
 from test_design_optimize import two_wells
 
