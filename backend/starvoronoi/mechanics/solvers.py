@@ -223,53 +223,9 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
     -------
     NewtonResult
     """
-    timings = dict(assembly=0.0, factorization=0.0, solve=0.0, line_search=0.0, factorizations=0)
-    # Diagonal scale in the units of the Hessian: energy_scale / dof_scale^2.
-    shift_diagonal = energy_scale / dof_scale**2
-
-    def evaluate(q):
-        start = time.perf_counter()
-        out = objective(q, 2)
-        timings["assembly"] += time.perf_counter() - start
-        return out
-
-    def factorize(matrix):
-        start = time.perf_counter()
-        fac = Factorization(matrix)
-        timings["factorization"] += time.perf_counter() - start
-        timings["factorizations"] += 1
-        return fac
-
-    def shifted(hessian, mu):
-        """``(factorization, mu)`` of ``H + mu diag(|H_ii|)`` for the smallest positive definite ``mu >= mu`` tried."""
-        metric = sp.diags(np.maximum(np.abs(hessian.diagonal()), options.initial_shift * shift_diagonal))
-        while mu <= MAX_SHIFT:
-            fac = factorize(hessian + mu * metric)
-            if fac.positive_definite:
-                return fac, mu
-            mu *= 10.0
-        return None, mu
-
-    def escape(q, energy, hessian):
-        """A lower point along the Hessian's lowest (negative-curvature) mode, or None."""
-        start = time.perf_counter()
-        direction = lowest_mode(hessian, shift_diagonal)
-        timings["saddle_escape"] = timings.get("saddle_escape", 0.0) + time.perf_counter() - start
-        if direction is None:
-            return None
-        direction = direction / np.max(np.abs(direction) / dof_scale)
-        alpha = options.saddle_step
-        for _ in range(options.max_backtracks):
-            trials = [q + alpha * direction, q - alpha * direction]
-            values = [objective(trial, 0)[0] for trial in trials]
-            best = int(np.nanargmin(values)) if np.any(np.isfinite(values)) else 0
-            if np.isfinite(values[best]) and values[best] < energy - 1e-12 * (abs(energy) + energy_scale):
-                return trials[best]
-            alpha *= 0.5
-        return None
-
+    newton = _Newton(objective, dof_scale, energy_scale, options)
     q = np.array(q0, dtype=np.float64)
-    energy, gradient, hessian = evaluate(q)
+    energy, gradient, hessian = newton.evaluate(q)
     certified = False  # whether the last step was a full one with a positive definite exact Hessian
     kept = None  # a positive definite exact factorization still worth reusing
     shift = 0.0  # the last relative diagonal shift that made the Hessian positive definite
@@ -288,34 +244,31 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
             kept = None
         fac = None
         if residual <= options.tolerance and not certified:
-            fac = factorize(hessian)
+            fac = newton.factorize(hessian)
             certified = fac.positive_definite
             if not certified:
-                lower = escape(q, energy, hessian) if escapes < options.max_saddle_escapes else None
+                lower = newton.escape(q, energy, hessian) if escapes < options.max_saddle_escapes else None
                 if lower is None:
                     message = "stationary point whose Hessian is not positive definite (not a strict minimum)"
                     break
                 escapes += 1
                 q = lower
-                energy, gradient, hessian = evaluate(q)
+                energy, gradient, hessian = newton.evaluate(q)
                 continue
         if residual <= options.tolerance and certified:
             converged, message = True, "converged"
             break
         if iterations >= options.max_iterations:
             break
-        fac = fac or kept or factorize(hessian)
+        fac = fac or kept or newton.factorize(hessian)
         exact = fac.positive_definite
         kept = fac if exact and options.reuse_contraction > 0 else None
         if not exact:
-            fac, shift = shifted(hessian, max(options.initial_shift, 0.1 * shift))
+            fac, shift = newton.shifted(hessian, max(options.initial_shift, 0.1 * shift))
         if fac is None:
             message = "could not make the Hessian positive definite"
             break
-        start = time.perf_counter()
-        step = -fac.solve(gradient)
-        timings["solve"] += time.perf_counter() - start
-        slope = float(gradient @ step)
+        step, slope = newton.step(fac, gradient)
         if exact and _newton_step_within(step, slope, dof_scale, energy_scale, options.tolerance):
             # The correction to the equilibrium is below tolerance in every dof and in energy,
             # though the gradient may not be: it cannot be resolved below ~|H| ulp(q), which
@@ -326,10 +279,88 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
             residual = _scaled_residual(energy, gradient, dof_scale, energy_scale)
             converged, message = True, "converged (Newton correction below tolerance)"
             break
+        alpha = newton.line_search(q, energy, step, slope, exact)
+        if alpha is None:
+            message = "line search failed"
+            break
+        q = q + alpha * step
+        iterations += 1
+        certified = exact and alpha == 1.0
+        energy, gradient, hessian = newton.evaluate(q)
+    return NewtonResult(
+        q=q, energy=float(energy), iterations=iterations, residual=residual, converged=converged,
+        message=message, timings=newton.timings,
+    )
+
+
+class _Newton:
+    """The parts of one :func:`minimize` run: timed evaluation, factorizations (exact or shifted), the solve,
+    the saddle escape and the line search, sharing the objective, scales, options and ``timings``."""
+
+    def __init__(self, objective, dof_scale, energy_scale, options):
+        self.objective, self.dof_scale, self.energy_scale, self.options = objective, dof_scale, energy_scale, options
+        self.timings = dict(assembly=0.0, factorization=0.0, solve=0.0, line_search=0.0, factorizations=0)
+        # Diagonal scale in the units of the Hessian: energy_scale / dof_scale^2.
+        self.shift_diagonal = energy_scale / dof_scale**2
+
+    def evaluate(self, q):
+        """``(energy, gradient, hessian)`` at ``q``, timed as assembly."""
         start = time.perf_counter()
+        out = self.objective(q, 2)
+        self.timings["assembly"] += time.perf_counter() - start
+        return out
+
+    def factorize(self, matrix):
+        start = time.perf_counter()
+        fac = Factorization(matrix)
+        self.timings["factorization"] += time.perf_counter() - start
+        self.timings["factorizations"] += 1
+        return fac
+
+    def shifted(self, hessian, mu):
+        """``(factorization, mu)`` of ``H + mu diag(|H_ii|)`` for the smallest positive definite ``mu >= mu`` tried."""
+        floor = self.options.initial_shift * self.shift_diagonal
+        metric = sp.diags(np.maximum(np.abs(hessian.diagonal()), floor))
+        while mu <= MAX_SHIFT:
+            fac = self.factorize(hessian + mu * metric)
+            if fac.positive_definite:
+                return fac, mu
+            mu *= 10.0
+        return None, mu
+
+    def step(self, fac, gradient):
+        """The Newton step ``-H^-1 g`` of a factorization and its slope ``g . step``."""
+        start = time.perf_counter()
+        step = -fac.solve(gradient)
+        self.timings["solve"] += time.perf_counter() - start
+        return step, float(gradient @ step)
+
+    def escape(self, q, energy, hessian):
+        """A lower point along the Hessian's lowest (negative-curvature) mode, or None."""
+        start = time.perf_counter()
+        direction = lowest_mode(hessian, self.shift_diagonal)
+        self.timings["saddle_escape"] = self.timings.get("saddle_escape", 0.0) + time.perf_counter() - start
+        if direction is None:
+            return None
+        direction = direction / np.max(np.abs(direction) / self.dof_scale)
+        alpha = self.options.saddle_step
+        for _ in range(self.options.max_backtracks):
+            trials = [q + alpha * direction, q - alpha * direction]
+            values = [self.objective(trial, 0)[0] for trial in trials]
+            best = int(np.nanargmin(values)) if np.any(np.isfinite(values)) else 0
+            if np.isfinite(values[best]) and values[best] < energy - 1e-12 * (abs(energy) + self.energy_scale):
+                return trials[best]
+            alpha *= 0.5
+        return None
+
+    def line_search(self, q, energy, step, slope, exact):
+        """Armijo backtracking along ``step`` (a shifted full step is extended while the energy drops); the step
+        length, or None if no length is accepted."""
+        start = time.perf_counter()
+        objective, options = self.objective, self.options
         alpha, accepted = 1.0, False
         # Below this the energy difference drowns in rounding: a positive definite Newton step is trusted.
-        negligible = -slope < 1e-13 * (abs(energy) + energy_scale)
+        negligible = -slope < 1e-13 * (abs(energy) + self.energy_scale)
         for _ in range(options.max_backtracks):
             trial, _, _ = objective(q + alpha * step, 0)
             if np.isfinite(trial) and (trial <= energy + options.armijo * alpha * slope or (negligible and alpha == 1.0)):
@@ -344,15 +375,5 @@ def minimize(objective, q0, dof_scale, energy_scale, options=NewtonOptions()):
                 if not (np.isfinite(longer) and longer < trial):
                     break
                 alpha, trial = 2.0 * alpha, longer
-        timings["line_search"] += time.perf_counter() - start
-        if not accepted:
-            message = "line search failed"
-            break
-        q = q + alpha * step
-        iterations += 1
-        certified = exact and alpha == 1.0
-        energy, gradient, hessian = evaluate(q)
-    return NewtonResult(
-        q=q, energy=float(energy), iterations=iterations, residual=residual, converged=converged,
-        message=message, timings=timings,
-    )
+        self.timings["line_search"] += time.perf_counter() - start
+        return alpha if accepted else None
