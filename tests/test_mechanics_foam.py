@@ -95,6 +95,16 @@ def test_poisson_ratio_from_F(thick_foam):
     assert result.poisson_ratio([0, 0, 1]) == pytest.approx(-S[2, 0] / S[0, 0], rel=1e-4)
 
 
+def test_linear_poisson_ratio_is_the_closed_form(thick_foam):
+    """The tensor's ``poisson_ratio`` (shared with the frame and the solid): ``nu / (2 + nu)`` on this foam, for
+    any load along an axis and any transverse direction perpendicular to it (normalized, sign-free)."""
+    nu = THICK.poisson_ratio
+    assert thick_foam.poisson_ratio([1, 0, 0], [0, 1, 0]) == pytest.approx(nu / (2 + nu), rel=1e-6)
+    assert thick_foam.poisson_ratio([0, 0, -3], [2, -2, 0]) == pytest.approx(nu / (2 + nu), rel=1e-6)
+    with pytest.raises(ValueError, match="transverse must be a nonzero finite 3-vector"):
+        thick_foam.poisson_ratio([1, 0, 0], [0, 0, 0])
+
+
 def test_penalty_constraint_relaxes_towards_the_exact_one(thick_foam):
     exact = thick_foam.stretch([1, 0, 0], 0.01)
     paper = thick_foam.stretch([1, 0, 0], 0.01, constraint="penalty")

@@ -34,7 +34,7 @@ import numpy as np
 from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
 from starvoronoi.mechanics.gauge import strain_parametrization
-from starvoronoi.mechanics.tensors import voigt_dyad
+from starvoronoi.mechanics.tensors import uniaxial_compliance
 
 LINEAR_STEP = 1e-3
 """Strain step of the Richardson-extrapolated difference along each unit-strain mode (linear path)."""
@@ -312,8 +312,7 @@ def _linear(sim, curves, gradients):
     d = np.concatenate([np.repeat(np.asarray(c.direction, float)[None], len(c.strains), axis=0) for c in curves])
     eps = np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
     C = sim.elasticity_tensor()
-    dyad = voigt_dyad(d)  # (K, 6)
-    compliance = np.linalg.solve(C, dyad.T).T  # C^-1 (d x d)
+    dyad, compliance = uniaxial_compliance(C, d)  # (K, 6): d x d and C^-1 (d x d)
     modulus = 1.0 / np.sum(dyad * compliance, axis=1)
     energies = 0.5 * sim.volume * modulus * eps**2
     dU_dX = None

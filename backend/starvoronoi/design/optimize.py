@@ -238,9 +238,11 @@ class Evaluator:
                        for z, evaluated in points[-self._cache_size:]}
 
 
-def step_rule(settings):
-    """The step rule of ``settings.algorithm`` (:mod:`starvoronoi.design.steps`)."""
-    return Adam(settings) if settings.algorithm == "adam" else TrustRegion(settings)
+def step_rule(settings, state=None):
+    """The step rule (:mod:`starvoronoi.design.steps`) of ``settings.algorithm``, or of the checkpointed ``state``
+    (which has Adam's moments or not): a resumed run goes on with the rule it was started with."""
+    adam = settings.algorithm == "adam" if state is None else state.adam is not None
+    return Adam(settings) if adam else TrustRegion(settings)
 
 
 def start(evaluate, z0, settings, rule):
@@ -325,7 +327,7 @@ def optimize(evaluator, z0=None, settings=OptimizerSettings(), state=None, on_it
     OptimizerState
         Its ``best_z`` and ``best_objective`` are the result.
     """
-    rule = step_rule(settings)
+    rule = step_rule(settings, state)
     if state is None:
         state = start(evaluator, z0, settings, rule)
         if on_iteration is not None:

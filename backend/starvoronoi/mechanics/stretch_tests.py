@@ -9,11 +9,10 @@ from starvoronoi.mechanics.gauge import gauge_basis, strain_parametrization
 from starvoronoi.mechanics.linear_response import LinearResponse
 from starvoronoi.mechanics.solvers import minimize
 from starvoronoi.mechanics.stretch_results import StiffnessProfile, StressStrainCurve, StretchResult
-from starvoronoi.mechanics.tensors import VOIGT, voigt_dyad
+from starvoronoi.mechanics.tensors import VOIGT, uniaxial_compliance, voigt_dyad
 
 DEFAULT_PENALTY = 1e3
 """The paper's constraint penalty ``k`` (J), for ``constraint="penalty"``."""
-
 
 
 def _strain(value, name="strain"):
@@ -28,8 +27,7 @@ class StretchTests(LinearResponse):
         """Degrees of freedom of the linear (small-strain) response to the stretch test, in the gauge of ``basis``."""
         try:
             C, W = self._condensed()
-            dyad = voigt_dyad(direction)
-            e = np.linalg.solve(C, dyad)
+            dyad, e = uniaxial_compliance(C, direction)
             e *= strain / (dyad @ e)  # uniaxial stress along d with d^T e d = strain
         except np.linalg.LinAlgError:
             W, e = np.zeros((3 * self._nf, 6)), strain * voigt_dyad(direction)
