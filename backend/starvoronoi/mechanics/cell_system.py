@@ -21,7 +21,7 @@ class CellSystem:
 
     Attributes read by the parts built on it: ``shell``, ``material``, ``options``, ``shell_energy`` (with
     ``evaluate``, ``positions``, ``rest_derivatives``, ``topology``, ``n_dofs``), ``_nf`` (rows of ``y``),
-    ``_rest_free (nf, 3)``, ``_energy_scale``, ``_dof_scale``, ``_gauge_dofs``.
+    ``_rest_free (nf, 3)``, ``_energy_scale``, ``_dof_scale``, ``_gauge_dofs`` (all set by :meth:`_set_energy`).
 
     Parameters
     ----------
@@ -38,14 +38,20 @@ class CellSystem:
         self.shell = PeriodicShell.from_mesh(shell)
         self.material = material
         self.options = options
-        self.shell_energy = ShellEnergy(self.shell, material)
-        self._nf = self.shell_energy.n_free
-        top = self.shell_energy.topology
-        self._rest_free = self.shell.rest_vertices[top.free]
+        energy = ShellEnergy(self.shell, material)
         a = self.shell.size
-        self._energy_scale = material.stretch_stiffness * a**2
-        self._dof_scale = np.concatenate([np.full(3 * self._nf, a), np.ones(6)])
-        self._gauge_dofs = (3 * top.gauge[:, None] + np.arange(3)).ravel()
+        self._set_energy(energy, self.shell.rest_vertices[energy.topology.free], material.stretch_stiffness * a**2,
+                         np.concatenate([np.full(3 * energy.n_free, a), np.ones(6)]))
+
+    def _set_energy(self, energy, rest_free, energy_scale, dof_scale):
+        """The attributes the parts read (class notes) for an ``energy`` whose rows of ``y`` are at rest
+        ``rest_free``; Newton's residual is scaled by ``energy_scale`` (J) and ``dof_scale`` (per dof)."""
+        self.shell_energy = energy
+        self._nf = len(rest_free)
+        self._rest_free = rest_free
+        self._energy_scale = energy_scale
+        self._dof_scale = dof_scale
+        self._gauge_dofs = (3 * energy.topology.gauge[:, None] + np.arange(3)).ravel()
         self._masks = {}
         self._condensation = None
 

@@ -455,18 +455,14 @@ class FrameHomogenization(Homogenization):
         self.radii = strut_radii(radius, self.frame.lengths)
         self.material = material
         self.options = options
-        self.shell_energy = FrameEnergy(self.frame, material, self.radii)
-        top = self.shell_energy.topology
-        nf = len(top.free)
-        self._nf = 2 * nf
-        self._rest_free = np.vstack([self.frame.nodes[top.free], np.zeros((nf, 3))])
+        energy = FrameEnergy(self.frame, material, self.radii)
+        free = energy.topology.free
+        nf = len(free)
         a = self.frame.size
         # the bending energy scale EI/a: the smaller of the two, so bending-dominated frames converge as tightly
-        self._energy_scale = float(np.mean(self.shell_energy.bending_stiffness)) / a
-        self._dof_scale = np.concatenate([np.full(3 * nf, a), np.ones(3 * nf + 6)])
-        self._gauge_dofs = (3 * top.gauge[:, None] + np.arange(3)).ravel()
-        self._masks = {}
-        self._condensation = None
+        self._set_energy(energy, np.vstack([self.frame.nodes[free], np.zeros((nf, 3))]),
+                         float(np.mean(energy.bending_stiffness)) / a,
+                         np.concatenate([np.full(3 * nf, a), np.ones(3 * nf + 6)]))
 
     def relative_density(self):
         """Solid volume fraction ``sum pi r^2 L / a^3`` (slender estimate: joint overlaps double-counted)."""
