@@ -547,7 +547,7 @@ def test_cell_errors_name_the_panel_settings(scene):
 
 
 def test_a_refinement_past_the_triangle_limit_is_refused_before_it_runs(scene):
-    from starvoronoi.jobs.specs import MAX_TRIANGLES
+    from starvoronoi.specs import MAX_TRIANGLES
 
     cell = scene.starvoronoi.cell
     cell.refine, cell.edge_length, cell.tiles = True, 0.5, 2  # 0.5 % of the cell: millions of triangles

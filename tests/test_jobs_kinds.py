@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import starvoronoi as sv
-from starvoronoi import grading
+from starvoronoi import grading, specs
 from starvoronoi.geometry.orientation import orient_pieces
-from starvoronoi.jobs import run, specs
+from starvoronoi.jobs import run
 from starvoronoi.mechanics import sphere_directions
 
 

@@ -33,3 +33,70 @@ def positive_integer(value, name):
     """``value`` as a positive int (integral floats such as ``2.0`` accepted)."""
     number = real_number(value, name, "a positive integer", lambda v: np.isfinite(v) and v >= 1 and v == int(v))
     return int(number)
+
+
+# ---------------------------------------------------------------- values of a spec, named by their key path
+# (the spec layer, starvoronoi.specs, reads every config table and job payload with these: one message form,
+# "<key path>: <problem>", e.g. "cell.size: must be positive, got -1")
+
+
+def fail(path, problem):
+    """Raise ``ValueError("<path>: <problem>")``."""
+    raise ValueError(f"{path}: {problem}")
+
+
+def key_path(path, key):
+    """``path.key`` (``key`` alone at the top level)."""
+    return f"{path}.{key}" if path else key
+
+
+def table(value, path, allowed, renamed=None):
+    """``value`` as a dict whose keys are all in ``allowed`` (None: an empty one).
+
+    ``renamed`` maps old key names to their new ones: an old key is refused with a message saying what to
+    rename it to (unknown keys are never ignored: a typo must not fall back to a default).
+    """
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        fail(path, f"must be a table (dict), got {type(value).__name__}")
+    for key in value:
+        if key not in allowed:
+            hint = f"; rename {key} to {renamed[key]}" if renamed and key in renamed else ""
+            fail(key_path(path, key),
+                 f"unknown key (unknown keys are refused; allowed: {', '.join(allowed)}){hint}")
+    return value
+
+
+def finite(value, path, positive=False, minimum=None, integer=False):
+    """``value`` as a finite float (an int with ``integer``; integral floats such as ``2.0`` accepted)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        fail(path, f"must be a finite number, got {value!r}")
+    if integer and int(value) != value:
+        fail(path, f"must be an integer, got {value!r}")
+    if positive and value <= 0:
+        fail(path, f"must be positive, got {value!r}")
+    if minimum is not None and value < minimum:
+        fail(path, f"must be at least {minimum}, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def boolean(value, path):
+    """``value`` if it is true or false."""
+    if not isinstance(value, bool):
+        fail(path, f"must be true or false, got {value!r}")
+    return value
+
+
+def choice(value, path, choices):
+    """``value`` if it is one of ``choices``."""
+    if isinstance(value, (dict, list)) or value not in choices:
+        fail(path, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
+
+
+def vector(value, path, length=3):
+    """``value`` as a list of ``length`` finite floats."""
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        fail(path, f"must be a list of {length} numbers, got {value!r}")
+    return [finite(v, f"{path}[{k}]") for k, v in enumerate(value)]

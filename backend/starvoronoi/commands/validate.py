@@ -1,6 +1,6 @@
 """``starvoronoi validate INPUT --thickness H --out DIR``: the shell model's tensor beside the solid's (volumetric FE).
 
-INPUT is a cell spec (JSON, as the jobs take it: ``starvoronoi.jobs.specs``; optionally
+INPUT is a cell spec (JSON, as the jobs take it: ``starvoronoi.specs``; optionally
 ``{"cell": {...}, "material": {...}}``) or a design run's ``result.json`` (its final design). Written to
 DIR: ``validation.json`` (the shell tensor at the cell's mesh and refined to ``a / --refined``, the
 solid's, directional Young's moduli along the axes and Poisson's ratios of each) and
@@ -46,7 +46,7 @@ def add_parser(subparsers):
 
 def load_cell(path):
     """``(cell, shell, material, refined_options)`` of a cell spec JSON or a design ``result.json``."""
-    from starvoronoi.jobs import specs
+    from starvoronoi import specs
 
     data = json.loads(Path(path).read_text())
     if not isinstance(data, dict):

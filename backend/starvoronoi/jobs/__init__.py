@@ -18,7 +18,7 @@ and writes events, one JSON object per line, to stdout (nothing else is ever wri
 Each run ends with exactly one of ``result``, ``error``, ``cancelled``; it has ``"warnings": ["...", ...]``
 when the job warned (e.g. a diagram with open cells: ``DiagramDefectWarning``). Arrays travel in ``.npz`` files:
 ``inputs`` name archives the client wrote, ``files`` name archives the job wrote into ``out_dir`` (a fresh
-temporary directory when omitted). ``params`` are JSON values: the specs of :mod:`.specs` and the
+temporary directory when omitted). ``params`` are JSON values: the specs of :mod:`starvoronoi.specs` and the
 parameters listed on each job function in :mod:`.kinds` (unknown keys are errors). Jobs run one at a
 time; a cancel request, EOF on stdin or SIGTERM makes the running job stop at its next check and report
 ``cancelled``. Lengths are in metres, energies in J, stresses in Pa.

@@ -1,6 +1,6 @@
 """The job kinds: ``function(params, inputs, context) -> {"files": {...}, "summary": {...}}``.
 
-``params`` are JSON values (specs in :mod:`.specs`), ``inputs`` map names to ``.npz`` files the client
+``params`` are JSON values (specs in :mod:`starvoronoi.specs`), ``inputs`` map names to ``.npz`` files the client
 wrote, ``context`` is a :class:`~.protocol.JobContext`. Files in the result are ``.npz`` archives whose
 arrays are listed in each function's docstring; the summary holds JSON scalars for the user.
 
@@ -15,9 +15,10 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.orientation import orient_pieces
 from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
+from starvoronoi.specs import (flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take,
+                               vector)
 
 from .protocol import JobCancelled
-from .specs import flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take, vector
 
 
 def tiling(shell, k):
@@ -80,7 +81,7 @@ def unit_cell(params, inputs, context):
     Files: ``mesh``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (wound consistently per piece),
     ``labels (nt,)`` (lower site of each triangle), ``cells (nt,)`` (the block's cell each triangle bounds),
     ``sources (nv,)``, ``shifts (nv, 3)`` (see :func:`tiling`), ``sites (n, 3)`` m. A refinement past
-    :data:`~.specs.MAX_TRIANGLES` in the block is refused.
+    :data:`~starvoronoi.specs.MAX_TRIANGLES` in the block is refused.
     """
     params = take(params, "params", ("cell", "tiles"))
     k = _tiles(params)
