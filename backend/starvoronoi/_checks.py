@@ -1,6 +1,8 @@
 """Argument checks shared by the layers: a ``ValueError`` that names the argument and what it must be, never
 NumPy's TypeError (which names none) or a silently wrong result."""
 
+from pathlib import Path
+
 import numpy as np
 
 
@@ -100,3 +102,15 @@ def vector(value, path, length=3):
     if not isinstance(value, (list, tuple)) or len(value) != length:
         fail(path, f"must be a list of {length} numbers, got {value!r}")
     return [finite(v, f"{path}[{k}]") for k, v in enumerate(value)]
+
+
+def existing_file(value, path, base):
+    """The absolute path of an existing file named relative to the folder ``base``."""
+    if not isinstance(value, str):
+        fail(path, f"must be a file path, got {value!r}")
+    file = (Path(base) / value).resolve()
+    if file.is_dir():
+        fail(path, f"{str(file)!r} is a folder, not a mesh file")
+    if not file.is_file():
+        fail(path, f"file {str(file)!r} does not exist")
+    return str(file)

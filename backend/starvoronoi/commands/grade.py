@@ -1,6 +1,6 @@
 """``starvoronoi grade CONFIG.toml --out DIR``: a graded infill, its meshes and its stiffness plot.
 
-The configuration format is described in :mod:`starvoronoi.grading.config`; the files written in
+The configuration format is described in :mod:`starvoronoi.grading.settings`; the files written in
 :mod:`starvoronoi.grading.run`. Progress goes to stderr, the summary (counts and files) to stdout.
 """
 

@@ -29,7 +29,7 @@ def add_parser(subparsers):
 
 def _infill(path):
     """The graded infill a grading configuration describes (as ``starvoronoi grade`` builds it)."""
-    from starvoronoi.grading.config import build_metric, load_config
+    from starvoronoi.grading.settings import build_metric, load_config
     from starvoronoi.grading.fields import as_site_metrics
     from starvoronoi.grading.infill import graded_infill
     from starvoronoi.grading.run import _prefixed, build_domain, build_field, build_layout

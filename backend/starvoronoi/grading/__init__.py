@@ -15,11 +15,11 @@
     summary = grading.run_grading("sample_files/grading/fig1_beam.toml", "out/")   # the CLI's `grade`
 
 Modules: :mod:`.layouts` (sites filling a part), :mod:`.fields` (metric fields), :mod:`.infill` (the
-diagram, exclusion, shell), :mod:`.stiffness` (pointwise homogenized stiffness, plot), :mod:`.config`
+diagram, exclusion, shell), :mod:`.stiffness` (pointwise homogenized stiffness, plot), :mod:`.settings`
 (TOML configuration), :mod:`.run` (the whole run).
 """
 
-from .config import build_metric, load_config
+from .settings import build_metric, load_config
 from .fields import AxisRanges, CallableField, ControlPlanes, ControlPoints, blend_metrics, shepard_weights
 from .infill import (EXCLUSION_MODES, GradedInfill, ShellSurface, distinct_metrics, excluded_interfaces,
                      graded_infill)

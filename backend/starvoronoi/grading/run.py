@@ -22,7 +22,7 @@ from starvoronoi.geometry.domain import Box, Domain
 from starvoronoi.io import read_mesh
 from starvoronoi.mechanics import Material
 
-from .config import build_metric, load_config
+from .settings import build_metric, load_config
 from .fields import AXES, AxisRanges, ControlPlanes, ControlPoints, as_site_metrics
 from .infill import distinct_metrics, graded_infill
 from .layouts import lattice_layout, random_layout
@@ -143,7 +143,7 @@ def run_grading(config, out_dir, progress=None, should_stop=None):
     Parameters
     ----------
     config : dict, str or Path
-        A configuration (:func:`~.config.load_config`) or a TOML file.
+        A configuration (:func:`~.settings.load_config`) or a TOML file.
     out_dir : str or Path
         Output directory (created if needed).
     progress : callable, optional

@@ -17,6 +17,7 @@ from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
 from starvoronoi.specs import (flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take,
                                vector)
+from starvoronoi.specs.grading import LayoutSpec
 
 from .protocol import JobCancelled
 
@@ -217,36 +218,19 @@ def _load(inputs, name, keys):
         return [archive[key] for key in keys]
 
 
-LAYOUT_KEYS = {"random": ("kind", "count", "seed", "min_separation", "clearance"),
-               "lattice": ("kind", "lattice", "cell_size", "origin", "rotation", "jitter", "seed", "clearance")}
-
-
 def layout_from_spec(spec, domain):
-    """A :class:`~starvoronoi.grading.SiteLayout` in ``domain`` from a layout spec.
+    """A :class:`~starvoronoi.grading.SiteLayout` in ``domain`` from a layout spec
+    (:class:`~starvoronoi.specs.grading.LayoutSpec`; none: 20 random sites).
 
     ``{"kind": "random", "count": 20, "seed": 0, "min_separation": null, "clearance": null}`` or
     ``{"kind": "lattice", "lattice": "bcc", "cell_size": ..., "origin": [0, 0, 0], "rotation": [0, 0, 0],
     "jitter": 0, "seed": 0, "clearance": null}`` (lengths in the domain's unit, angles in radians;
     :func:`~starvoronoi.grading.random_layout`, :func:`~starvoronoi.grading.lattice_layout`).
     """
-    from starvoronoi import grading
+    from starvoronoi.grading.run import build_layout
 
-    spec = spec or {"kind": "random"}
-    kind = spec.get("kind") if isinstance(spec, dict) else None
-    if kind not in LAYOUT_KEYS:
-        raise ValueError(f"params.layout.kind must be one of {sorted(LAYOUT_KEYS)}, got {kind!r}")
-    spec = take(spec, "params.layout", LAYOUT_KEYS[kind])
-    optional = {key: number(spec, key, None, "params.layout", positive=True)
-                for key in ("min_separation", "clearance") if spec.get(key) is not None}
-    seed = number(spec, "seed", 0, "params.layout", integer=True)
-    if kind == "random":
-        count = number(spec, "count", 20, "params.layout", positive=True, integer=True)
-        return grading.random_layout(domain, count, seed, **optional)
-    return grading.lattice_layout(
-        domain, spec.get("lattice", "bcc"), number(spec, "cell_size", None, "params.layout", positive=True),
-        vector(spec.get("origin", [0.0, 0.0, 0.0]), 3, "params.layout.origin"),
-        vector(spec.get("rotation", [0.0, 0.0, 0.0]), 3, "params.layout.rotation"),
-        number(spec, "jitter", 0.0, "params.layout"), seed, **optional)
+    layout = LayoutSpec.from_dict(spec or {"kind": "random"}, "params.layout", default_kind=None, default_count=20)
+    return build_layout(layout.to_dict(), domain)
 
 
 def field_from_spec(spec, n_sites):
@@ -320,7 +304,7 @@ def infill(params, inputs, context):
 def grade(params, inputs, context):
     """A grading run from a configuration file (:func:`starvoronoi.grading.run_grading`).
 
-    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.config`). Inputs: ``domain`` (optional; as for
+    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.settings`). Inputs: ``domain`` (optional; as for
     :func:`infill`), replacing the configuration's domain. The run's files stay in ``out_dir``.
 
     Files: ``infill`` (as for :func:`infill`, from the run's ``shell.obj`` and ``sites.npz``, plus each site's

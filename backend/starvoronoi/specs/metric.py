@@ -17,11 +17,10 @@ Older names still read from configuration files: ``rotation`` (for ``euler``) an
 """
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from starvoronoi._checks import choice, fail, finite, key_path, table, vector
+from starvoronoi._checks import choice, existing_file, fail, finite, key_path, table, vector
 from starvoronoi.geometry.metric import Metric
 
 METRIC_SHAPES = ("tetrahedron", "octahedron", "cube", "icosahedron", "subdivided_octahedron")
@@ -79,7 +78,7 @@ class MetricSpec:
                 fail(path, f"give at most one of {old!r} and {new!r}")
         if "shape" in spec and "mesh" in spec:
             fail(path, "give exactly one of 'shape' or 'mesh'")
-        mesh = _mesh_file(spec["mesh"], key_path(path, "mesh"), base) if "mesh" in spec else None
+        mesh = existing_file(spec["mesh"], key_path(path, "mesh"), base) if "mesh" in spec else None
         radii, random_radii = _radii(spec, path)
         scale = None
         if "scale" in spec:
@@ -195,14 +194,3 @@ def _range(value, path):
         fail(path, f"must be [lo, hi] with 0 < lo <= hi, got {[lo, hi]}")
     return lo, hi
 
-
-def _mesh_file(value, path, base):
-    """The absolute path of an existing mesh file named relative to ``base``."""
-    if not isinstance(value, str):
-        fail(path, f"must be a file path, got {value!r}")
-    file = (Path(base) / value).resolve()
-    if file.is_dir():
-        fail(path, f"{str(file)!r} is a folder, not a mesh file")
-    if not file.is_file():
-        fail(path, f"file {str(file)!r} does not exist")
-    return str(file)

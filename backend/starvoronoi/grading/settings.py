@@ -1,0 +1,274 @@
+"""Grading run settings: a TOML file (or a dict of the same shape), validated and completed.
+
+Sections and keys (defaults in brackets; lengths in the part's unit unless marked m)::
+
+    name = "fig1"                                # [the file's stem, or "grading"]
+    [domain]                                     # exactly one of box / mesh
+    box = { lo = [-6, -1, -1], hi = [6, 1, 1] }
+    mesh = "../meshes/l_shape.obj"               # relative to the config file; OBJ / PLY / STL
+    scale = 1.0                                  # mesh coordinates are multiplied by this [1.0]
+    translate = [0, 0, 0]                        # then shifted by this [0, 0, 0]
+
+    [layout]
+    kind = "lattice"                             # "lattice" or "random" ["lattice"]
+    lattice = "bcc"                              # "sc", "bcc", "fcc" ["bcc"]
+    cell_size = 0.5                              # required for lattices
+    origin = [0.25, 0.25, 0.25]                  # [0, 0, 0]
+    rotation = [0, 0, 0]                         # Euler angles, radians [0, 0, 0]
+    jitter = 0.0                                 # x cell_size [0]
+    count = 500                                  # random layouts only (required)
+    min_separation = 0.05                        # random only [a quarter of the mean spacing]
+    clearance = 0.05                             # gap to the boundary [0.1 x cell size / spacing]
+    seed = 0                                     # [0]
+
+    [metrics.M1]                                 # one metric spec (starvoronoi.specs.metric) per name
+    shape = "icosahedron"                        # a library shape, or mesh = "file.obj"
+    radii = { random = [0.4, 1.6] }              # vertex radii x uniform random factors (seeded)
+    radii = [...]                                # or explicit vertex radii
+    scale = [1, 1, 1]                            # stretch along the metric's axes [none]
+    euler = [0, 0, 0]                            # Euler angles applied last, radians
+    seed = 1                                     # seed of the random factors [0]
+                                                 # (older names, still read and kept in the normalized
+                                                 # table: rotation = [...], radius_factors = [lo, hi])
+
+    [field]
+    kind = "ranges"                              # "ranges", "points", "planes" or "constant"
+    axis = "x"                                   # ranges: "x", "y", "z" or a 3-vector ["x"]
+    ranges = [{ metric = "M1", hi = -4.0 }, { metric = "M2", lo = -0.5, hi = 0.5 }, { metric = "M3", lo = 4.0 }]
+    points = [{ at = [0, 0, 0], metric = "M1" }] # points
+    planes = [{ point = [0, 0, 0], normal = [1, 0, 0], metric = "M1" }]   # planes
+    power = 2.0                                  # points / planes [2.0]
+    metric = "M1"                                # constant
+
+    [infill]
+    exclusion = "same_metric"                    # "same_metric", "lattice", "none" ["same_metric"]
+    skin = false                                 # add the part's boundary to the shell [false]
+    formats = ["obj"]                            # any of "obj", "ply", "stl" [["obj"]]
+
+    [stiffness]
+    enabled = true                               # [true]
+    lattice = "bcc"                              # [the layout's; required for random layouts]
+    cell_size = 0.01                             # m [0.01]
+    strain = 0.01                                # [0.01]
+    direction = [1, 0, 0]                        # [the ranges axis, else x]
+    refinement = 0.125                           # x cell_size, or false for the coarse shell [0.125]
+    material = { youngs_modulus = 1e9, poisson_ratio = 0.45, thickness = 3e-4 }   # Pa, -, m
+    plot_axis = "x"                              # position axis of the plot [the ranges axis, else x]
+
+Every error is a ``ValueError`` naming the offending key (``layout.cell_size``, ``field.ranges[1].metric``).
+"""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+
+from starvoronoi._checks import boolean, choice, existing_file, fail, finite, table, vector
+from starvoronoi.specs import MaterialSpec, MetricSpec, read_toml
+from starvoronoi.specs.grading import LayoutSpec
+
+from .fields import AXES
+from .infill import EXCLUSION_MODES
+from .layouts import LATTICE_BASES
+
+MESH_FORMATS = ("obj", "ply", "stl")
+FIELD_KINDS = ("ranges", "points", "planes", "constant")
+
+_SECTIONS = ("name", "domain", "layout", "metrics", "field", "infill", "stiffness")
+
+
+def _axis(value, key):
+    if isinstance(value, str):
+        return choice(value, key, tuple(AXES))
+    axis = vector(value, key)
+    if not any(axis):
+        fail(key, "must not be the zero vector")
+    return axis
+
+
+def _domain(spec, base):
+    table(spec, "domain", ("box", "mesh", "scale", "translate"))
+    if ("box" in spec) == ("mesh" in spec):
+        fail("domain", "give exactly one of 'box' or 'mesh'")
+    out = {}
+    if "box" in spec:
+        box = table(spec["box"], "domain.box", ("lo", "hi"))
+        for corner in ("lo", "hi"):
+            if corner not in box:
+                fail(f"domain.box.{corner}", "is required")
+        lo, hi = vector(box["lo"], "domain.box.lo"), vector(box["hi"], "domain.box.hi")
+        if not all(a < b for a, b in zip(lo, hi)):
+            fail("domain.box", f"needs lo < hi in every coordinate, got lo={lo}, hi={hi}")
+        out["box"] = {"lo": lo, "hi": hi}
+    else:
+        out["mesh"] = existing_file(spec["mesh"], "domain.mesh", base)
+    out["scale"] = finite(spec.get("scale", 1.0), "domain.scale", positive=True)
+    out["translate"] = vector(spec.get("translate", [0.0, 0.0, 0.0]), "domain.translate")
+    return out
+
+
+def metric_table(spec, key, base):
+    """The normalized ``metrics.NAME`` table of a metric table: its spec (:class:`~starvoronoi.specs.MetricSpec`)
+    in this file's names (``rotation``, ``radius_factors``; the form stored in ``result.json``)."""
+    metric = MetricSpec.from_dict(spec, key, base=base, old_names=True)
+    if metric.euler == "random":
+        fail(f"{key}.euler", "must be 3 angles (a named metric is one metric; random rotations are per site)")
+    out = {"shape": metric.shape} if metric.mesh is None else {"mesh": metric.mesh}
+    if metric.random_radii is not None:
+        out["radius_factors"] = list(metric.random_radii)
+    if metric.radii is not None:
+        out["radii"] = list(metric.radii)
+    if metric.scale is not None:
+        out["scale"] = list(metric.scale)
+    return {**out, "rotation": list(metric.euler), "seed": metric.seed}
+
+
+def _metric_name(value, key, metrics):
+    if value not in metrics:
+        fail(key, f"names no metric (defined: {', '.join(sorted(metrics)) or 'none'})")
+    return value
+
+
+def _field(spec, metrics):
+    table(spec, "field", ("kind", "axis", "ranges", "points", "planes", "power", "metric"))
+    if "kind" not in spec:
+        fail("field.kind", f"is required (one of {', '.join(FIELD_KINDS)})")
+    kind = choice(spec["kind"], "field.kind", FIELD_KINDS)
+    uses = {"ranges": ("axis", "ranges"), "points": ("points", "power"), "planes": ("planes", "power"),
+            "constant": ("metric",)}[kind]
+    for key in spec:
+        if key != "kind" and key not in uses:
+            fail(f"field.{key}", f"does not apply to a {kind} field")
+    out = {"kind": kind}
+    if kind == "constant":
+        out["metric"] = _metric_name(spec.get("metric"), "field.metric", metrics)
+        return out
+    if kind != "ranges":
+        out["power"] = finite(spec.get("power", 2.0), "field.power", positive=True)
+    entries = spec.get(kind)
+    if not isinstance(entries, list) or not entries:
+        fail(f"field.{kind}", "must be a non-empty list of tables")
+    allowed = {"ranges": ("metric", "lo", "hi"), "points": ("metric", "at"),
+               "planes": ("metric", "point", "normal")}[kind]
+    normalized = []
+    for k, entry in enumerate(entries):
+        where = f"field.{kind}[{k}]"
+        table(entry, where, allowed)
+        item = {"metric": _metric_name(entry.get("metric"), f"{where}.metric", metrics)}
+        if kind == "ranges":
+            for bound, open_allowed, which in (("lo", k == 0, "first"), ("hi", k == len(entries) - 1, "last")):
+                if bound in entry:
+                    item[bound] = finite(entry[bound], f"{where}.{bound}")
+                elif not open_allowed:
+                    fail(f"{where}.{bound}", f"is required (only the {which} range may be left open)")
+        else:
+            for name in allowed[1:]:
+                if name not in entry:
+                    fail(f"{where}.{name}", "is required")
+                item[name] = vector(entry[name], f"{where}.{name}")
+            if kind == "planes" and not any(item["normal"]):
+                fail(f"{where}.normal", "must not be the zero vector")
+        normalized.append(item)
+    out[kind] = normalized
+    if kind == "ranges":
+        out["axis"] = _axis(spec.get("axis", "x"), "field.axis")
+    return out
+
+
+def _infill(spec):
+    table(spec, "infill", ("exclusion", "skin", "formats"))
+    formats = spec.get("formats", ["obj"])
+    if not isinstance(formats, list) or not formats:
+        fail("infill.formats", f"must be a non-empty list of {', '.join(MESH_FORMATS)}")
+    return {
+        "exclusion": choice(spec.get("exclusion", "same_metric"), "infill.exclusion", EXCLUSION_MODES),
+        "skin": boolean(spec.get("skin", False), "infill.skin"),
+        "formats": [choice(f, f"infill.formats[{k}]", MESH_FORMATS) for k, f in enumerate(formats)],
+    }
+
+
+def _stiffness(spec, layout, field):
+    table(spec, "stiffness", ("enabled", "lattice", "cell_size", "strain", "direction", "refinement", "material",
+                              "plot_axis"))
+    default_axis = field.get("axis", "x")
+    out = {"enabled": boolean(spec.get("enabled", True), "stiffness.enabled")}
+    lattice = spec.get("lattice", layout.get("lattice"))
+    if lattice is not None:
+        out["lattice"] = choice(lattice, "stiffness.lattice", tuple(LATTICE_BASES))
+    elif out["enabled"]:
+        fail("stiffness.lattice", "is required for a random layout (the periodic cell needs a lattice)")
+    out["cell_size"] = finite(spec.get("cell_size", 0.01), "stiffness.cell_size", positive=True)
+    out["strain"] = finite(spec.get("strain", 0.01), "stiffness.strain", positive=True)
+    out["direction"] = _axis(spec.get("direction", default_axis), "stiffness.direction")
+    refinement = spec.get("refinement", 0.125)
+    if refinement is False:
+        out["refinement"] = False
+    else:
+        out["refinement"] = finite(refinement, "stiffness.refinement", positive=True)
+        if out["refinement"] > 1:
+            fail("stiffness.refinement", f"must be at most 1 (x cell_size), got {refinement!r}")
+    out["material"] = MaterialSpec.from_dict(spec.get("material", {}), "stiffness.material").to_dict()
+    out["plot_axis"] = _axis(spec.get("plot_axis", default_axis), "stiffness.plot_axis")
+    return out
+
+
+def load_config(source):
+    """Read and validate a grading configuration.
+
+    Parameters
+    ----------
+    source : str, Path or dict
+        A TOML file, or a dict of the same shape (relative file names then resolve against the current
+        directory).
+
+    Returns
+    -------
+    dict
+        The configuration with every default filled in and file names made absolute (module notes);
+        itself a valid ``source`` that loads to the same dict.
+
+    Raises
+    ------
+    ValueError
+        Malformed TOML, a missing, unknown or invalid key (the message starts with the key's path).
+    FileNotFoundError
+        If ``source`` is a path that does not exist.
+    """
+    if isinstance(source, dict):
+        raw, base, stem = copy.deepcopy(source), Path.cwd(), "grading"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise FileNotFoundError(f"config file {str(path)!r} does not exist")
+        raw, base, stem = read_toml(path), path.resolve().parent, path.stem
+    table(raw, "", _SECTIONS)
+    for section in ("domain", "layout", "metrics", "field"):
+        if section not in raw:
+            fail(section, "section is required")
+    name = raw.get("name", stem)
+    if not isinstance(name, str) or not name:
+        fail("name", f"must be a non-empty string, got {name!r}")
+    if not isinstance(raw["metrics"], dict) or not raw["metrics"]:
+        fail("metrics", "must define at least one metric table, e.g. [metrics.M1]")
+    metrics = {key: metric_table(spec, f"metrics.{key}", base) for key, spec in raw["metrics"].items()}
+    layout = LayoutSpec.from_dict(raw["layout"]).to_dict()
+    field = _field(raw["field"], metrics)
+    return {
+        "name": name,
+        "domain": _domain(raw["domain"], base),
+        "layout": layout,
+        "metrics": metrics,
+        "field": field,
+        "infill": _infill(raw.get("infill", {})),
+        "stiffness": _stiffness(raw.get("stiffness", {}), layout, field),
+    }
+
+
+def build_metric(spec):
+    """The :class:`Metric` of one validated ``metrics.NAME`` table (:meth:`~starvoronoi.specs.MetricSpec.metric`).
+
+    Radii: the base shape's vertex radii times uniform random factors in ``radius_factors`` (seeded by
+    ``seed``; the paper's perturbed icosahedra use [0.4, 1.6]) or the explicit ``radii``; then the
+    rotation.
+    """
+    return MetricSpec.from_dict(spec, base=Path.cwd(), old_names=True).metric()
