@@ -80,7 +80,7 @@ def test_a_crashed_task_is_reported_and_the_sweep_goes_on(client, tmp_path, monk
             raise RuntimeError("injected crash\nlast line of the crash")
         return evaluate(spec, material, options)
 
-    from starvoronoi.design.config import build, validate_config
+    from starvoronoi.design.settings import build, validate_config
 
     parts = build(validate_config({"cell": {"sites": 2, "metric": "octahedron", "seed": 2},
                                    "objective": sweep_module.EVALUATE_OBJECTIVE}))

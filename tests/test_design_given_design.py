@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from starvoronoi.design import run_optimization, validate_config
-from starvoronoi.design.config import build
+from starvoronoi.design.settings import build
 
 RANDOM = {
     "name": "given",

@@ -8,7 +8,7 @@ from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.design import DesignProblem, DesignSpace, initial_design, validate_config
-from starvoronoi.design.config import build
+from starvoronoi.design.settings import build
 from starvoronoi.design.objectives import build_objective
 from starvoronoi.design.parameters import SYMMETRIES, SymmetryMap, symmetric_bases, with_images
 from starvoronoi.geometry.metric import euler_matrix, euler_matrix_derivative

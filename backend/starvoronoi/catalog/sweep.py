@@ -7,7 +7,7 @@ Sweep configuration (TOML)::
     [[entry]]                       # one design target or cell, any number of them
     kind = "evaluate"               # "evaluate": homogenize the configured cell as it is
     [entry.cell]                    # the design configuration's [cell], [mesh], [material], [newton] tables
-    sites = 2                       # (design/config.py), with the same defaults and checks
+    sites = 2                       # (design/settings.py), with the same defaults and checks
     seed = 3
 
     [[entry]]
@@ -60,9 +60,10 @@ import numpy as np
 from starvoronoi._folder_lock import locked_folder
 from starvoronoi.catalog.cells import cell_spec, evaluate_spec
 from starvoronoi.catalog.store import Catalog
-from starvoronoi.design.config import build, load_config, read_toml, validate_config
 from starvoronoi.design.parameters import Design
 from starvoronoi.design.run import code_version, read_json, run_optimization, write_json
+from starvoronoi.design.settings import build, load_config, validate_config
+from starvoronoi.specs import read_toml
 
 KINDS = ("evaluate", "design")
 EVALUATE_TABLES = ("cell", "mesh", "material", "newton")

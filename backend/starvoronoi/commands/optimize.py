@@ -1,6 +1,6 @@
 """``starvoronoi optimize CONFIG.toml --out DIR [--resume]``: run an inverse-design job (starvoronoi.design)."""
 
-from starvoronoi.design import EvaluationError, load_config, run_optimization
+from starvoronoi.design import DesignSettings, EvaluationError, run_optimization
 
 
 def add_parser(subparsers):
@@ -19,7 +19,7 @@ def add_parser(subparsers):
 
 def run(args):
     """Run the job, printing one progress line per iteration; exit code 0."""
-    config = load_config(args.config)
+    config = DesignSettings.read(args.config)  # read once: the run takes the settings as they are
 
     def progress(iteration, objective, message):
         print(message, flush=True)

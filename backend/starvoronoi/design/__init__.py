@@ -8,11 +8,11 @@
 Modules: :mod:`.parameters` (the design vector ``u``), :mod:`.measure` (design -> stretch tests with exact
 design derivatives), :mod:`.objectives` (paper Eqs. 14-19, registry), :mod:`.density` (relative density
 with its gradient, stiffness-per-weight terms and figures), :mod:`.optimize` (nlopt MMA alternating
-with Levenberg-Marquardt), :mod:`.problem`, :mod:`.config` (TOML), :mod:`.run` (jobs: checkpoint, resume,
+with Levenberg-Marquardt), :mod:`.problem`, :mod:`.settings` (TOML configurations, :class:`DesignSettings`), :mod:`.run` (jobs: checkpoint, resume,
 result files), :mod:`.plots`.
 """
 
-from starvoronoi.design.config import build, load_config, validate_config
+from starvoronoi.design.settings import DesignSettings, build, load_config, validate_config
 from starvoronoi.design.measure import Curve, EvaluationError, MeshSettings, StrutSettings, measure
 from starvoronoi.design.objectives import OBJECTIVES, Objective, Residuals, register_objective
 from starvoronoi.design.optimize import OptimizerSettings, OptimizerState, optimize
@@ -24,6 +24,7 @@ __all__ = [
     "OBJECTIVES",
     "Curve",
     "Design",
+    "DesignSettings",
     "DesignProblem",
     "DesignSpace",
     "EvaluationError",

@@ -35,6 +35,7 @@ from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
 from starvoronoi.mechanics.homogenization import strain_parametrization
 from starvoronoi.mechanics.tensors import voigt_dyad
+from starvoronoi.specs import MeshSpec
 
 LINEAR_STEP = 1e-3
 """Strain step of the Richardson-extrapolated difference along each unit-strain mode (linear path)."""
@@ -64,6 +65,11 @@ class MeshSettings:
         length = None if self.target_edge_length is None else self.target_edge_length * cell.size
         return cell.shell_mesh(exclude_self=self.exclude_self, target_edge_length=length,
                                merge_tolerance=self.merge_tolerance)
+
+    def spec(self, size):
+        """The :class:`~starvoronoi.specs.MeshSpec` (lengths in m) of a cell of ``size``."""
+        length = None if self.target_edge_length is None else self.target_edge_length * size
+        return MeshSpec(self.exclude_self, length, self.merge_tolerance)
 
     def homogenization(self, shell, material, options):
         return Homogenization(shell, material, options)
@@ -97,6 +103,10 @@ class StrutSettings:
 
     def build(self, cell):
         return cell.strut_network(exclude_self=self.exclude_self, merge_tolerance=self.merge_tolerance)
+
+    def spec(self, size):
+        """The :class:`~starvoronoi.specs.MeshSpec` of the cell's shell (the struts' cell, unrefined)."""
+        return MeshSpec(self.exclude_self, None, self.merge_tolerance)
 
     def homogenization(self, network, material, options):
         return FrameHomogenization(network, material, self.radius * network.size, options)

@@ -50,7 +50,7 @@ import numpy as np
 
 from starvoronoi._folder_lock import locked_folder
 from starvoronoi.design import plots
-from starvoronoi.design.config import build, load_config, validate_config, with_defaults
+from starvoronoi.design.settings import DesignSettings, with_defaults
 from starvoronoi.design.density import stiffness_report
 from starvoronoi.design.measure import Curve, EvaluationError, build_shell, measure
 from starvoronoi.design.objectives import PROFILE_TARGETS, STRESS_TARGETS, profile_target
@@ -202,8 +202,8 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
 
     Parameters
     ----------
-    config : dict or str or Path
-        A configuration (:mod:`.config`) or the path of its TOML file.
+    config : dict or str or Path or DesignSettings
+        A configuration (:mod:`.settings`), the path of its TOML file, or its settings already read.
     out_dir : str or Path
         Output directory (created).
     resume : bool
@@ -233,13 +233,13 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
     EvaluationError
         If the initial design cannot be evaluated.
     """
-    config = validate_config(config) if isinstance(config, dict) else load_config(config)
+    settings = DesignSettings.read(config)
     report = _reporter(progress, fraction_progress)
     with locked_folder(out_dir):
-        if config["optimizer"]["starts"] > 1:
-            return _run_starts(config, Path(out_dir), resume, report, should_stop)
-        iterations = config["optimizer"]["max_iterations"]
-        return _run_one(config, out_dir, resume, _share(report, "", 0, 0, iterations, iterations), should_stop)
+        if settings.config["optimizer"]["starts"] > 1:
+            return _run_starts(settings.config, Path(out_dir), resume, report, should_stop)
+        iterations = settings.config["optimizer"]["max_iterations"]
+        return _run_one(settings, out_dir, resume, _share(report, "", 0, 0, iterations, iterations), should_stop)
 
 
 def _reporter(progress, fraction_progress):
@@ -314,7 +314,7 @@ def _run_starts(config, out, resume, report, should_stop):
         if not reused:
             tag = f"start {k + 1}/{n} (seed {single['cell']['seed']}): "
             try:
-                result = _run_one(single, directory, resume or phase_first > 0,
+                result = _run_one(DesignSettings.of(single), directory, resume or phase_first > 0,
                                   _share(report, tag, phase_done, phase_first, phase_span, total), should_stop)
             except EvaluationError as error:
                 raise EvaluationError(f"{tag}{error}") from None
@@ -356,9 +356,9 @@ def _run_starts(config, out, resume, report, should_stop):
     return combined
 
 
-def _run_one(config, out_dir, resume, progress, should_stop):
-    parts = build(config)
-    problem = DesignProblem(parts["space"], parts["objective"], parts["material"], parts["mesh"], parts["newton"])
+def _run_one(settings, out_dir, resume, progress, should_stop):
+    config = settings.config
+    problem = DesignProblem(settings.space, settings.objective, settings.material, settings.mesh, settings.newton)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     checkpoint = out / "checkpoint.json"
@@ -382,7 +382,7 @@ def _run_one(config, out_dir, resume, progress, should_stop):
 
     z0 = problem.space.to_unit(problem.space.initial)
     try:
-        state = optimize(evaluator, z0, parts["optimizer"], state, on_iteration)
+        state = optimize(evaluator, z0, settings.optimizer, state, on_iteration)
     except Stop:  # stopped before the start was evaluated: nothing to keep
         result = {"status": "stopped", "stop_reason": "stopped", "name": config["name"], "history": []}
         write_json(out / "result.json", result)

@@ -333,22 +333,6 @@ def grade(params, inputs, context):
             "summary": {"name": summary["name"], **summary["counts"], "out_dir": summary["out_dir"]}}
 
 
-def _design_cell_spec(config, final, cell):
-    """The cell spec (:mod:`.specs`) of a design run's final parameters and its built (wrapped) ``cell``."""
-    mesh = config["mesh"]
-    names = config["cell"]["metric"]
-    names = names if isinstance(names, list) else [names] * len(cell.sites)
-    size = cell.size
-    return {
-        "sites": cell.sites.tolist(),
-        "size": size,
-        "metric": [{"shape": name, "euler": e, "radii": r} for name, e, r in zip(names, final["euler"], final["radii"])],
-        "exclude_self": mesh["exclude_self"],
-        "target_edge_length": mesh["target_edge_length"] * size or None,
-        "merge_tolerance": mesh["merge_tolerance"] or None,
-    }
-
-
 def optimize(params, inputs, context):
     """An inverse-design run (:func:`starvoronoi.design.run_optimization`) and the mesh of its best design.
 
@@ -365,21 +349,19 @@ def optimize(params, inputs, context):
     params = take(params, "params", ("config", "config_file", "resume", "tiles"))
     if ("config" in params) == ("config_file" in params):
         raise ValueError("params: give exactly one of config (a dict) or config_file (a TOML path)")
-    config = design.validate_config(params["config"]) if "config" in params else design.load_config(
-        params["config_file"])
+    settings = design.DesignSettings.read(params["config"] if "config" in params else params["config_file"])
     k = _tiles(params)
     result = design.run_optimization(
-        config, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
+        settings, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
         fraction_progress=lambda fraction, iteration, objective, message: context.progress(
             fraction, message, iteration=iteration, objective=objective))
     if "parameters" not in result:  # stopped before the first evaluation
         raise JobCancelled()
     final = result["parameters"]["final"]
-    parts = design.build(config)
-    cell = parts["space"].cell(design.Design(np.array(final["sites"]), np.array(final["euler"]),
+    cell = settings.space.cell(design.Design(np.array(final["sites"]), np.array(final["euler"]),
                                              tuple(np.array(r) for r in final["radii"])))
-    shell = parts["mesh"].build(cell)
-    spec = _design_cell_spec(config, final, cell)
+    shell = settings.mesh.build(cell)
+    spec = settings.cell_spec(cell, final).to_dict()
     files, summary = _cell_mesh(context, cell, shell, k)
     files["result"] = str(context.out_dir / "result.json")
     summary.update(status=result["status"], stop_reason=result["stop_reason"], iterations=result["iterations"],

@@ -1,4 +1,5 @@
-"""Design-run configuration files (TOML): validation, defaults, and the objects they describe.
+"""Design-run settings: configuration files (TOML) validated, with defaults, and the objects they describe
+(:class:`DesignSettings`, built once per run).
 
 A configuration has these tables (every key optional but ``objective.type``; defaults below)::
 
@@ -65,8 +66,7 @@ Unknown tables or keys, and values of the wrong type, raise ``ValueError`` namin
 
 import copy
 import math
-import tomllib
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -75,8 +75,10 @@ from starvoronoi.design.objectives import build_objective
 from starvoronoi.design.optimize import OptimizerSettings
 from starvoronoi.design.parameters import (LATTICES, METRIC_SHAPES, SYMMETRIES, DesignSpace, initial_design,
                                            symmetric_bases)
-from starvoronoi.mechanics import Material, NewtonOptions
+from starvoronoi._checks import choice
+from starvoronoi.mechanics import NewtonOptions
 from starvoronoi.periodic.shell import MAX_MERGE_TOLERANCE, MIN_TARGET_EDGE_LENGTH
+from starvoronoi.specs import CellSpec, MaterialSpec, MetricSpec, read_toml
 
 MAX_SITES = 1000
 """Most sites of a design cell (``cell.sites``): a safeguard against a typo, far above what a design run
@@ -130,7 +132,8 @@ def with_defaults(config):
 
 
 def validate_config(config):
-    """The normalized configuration (defaults filled in), checked completely.
+    """The normalized configuration (defaults filled in), checked completely (:meth:`DesignSettings.read` keeps
+    the objects built on the way).
 
     Parameters
     ----------
@@ -146,6 +149,13 @@ def validate_config(config):
     ValueError
         Naming the bad table or key.
     """
+    config = _normalized(config)
+    build(config)  # every remaining check happens where the values are used
+    return config
+
+
+def _normalized(config):
+    """The configuration with defaults filled in, its tables and types checked (the values: by :func:`build`)."""
     if not isinstance(config, dict):
         raise ValueError(f"a configuration must be a table (dict), got {type(config).__name__}")
     config = copy.deepcopy(config)
@@ -167,7 +177,6 @@ def validate_config(config):
     if config:
         raise ValueError(f"unknown table or key {sorted(config)[0]!r}")
     out["objective"] = objective
-    build(out)  # every remaining check happens where the values are used
     return out
 
 
@@ -181,16 +190,6 @@ def load_config(path):
         Bad TOML, or a bad key (named).
     """
     return validate_config(read_toml(path))
-
-
-def read_toml(path):
-    """The tables of a TOML file; bad TOML is a ``ValueError`` naming the file."""
-    path = Path(path)
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"{path}: not valid TOML: {error}") from error
 
 
 def _symmetry(cell, n_sites):
@@ -210,10 +209,8 @@ def _base_metrics(cell, n_sites, symmetry):
     if len(names) != n_generators:
         raise ValueError(f"cell.metric lists {len(names)} metrics for {n_generators} "
                          f"{'generator sites' if symmetry else 'sites'}")
-    for name in names:
-        if name not in METRIC_SHAPES:
-            raise ValueError(f"cell.metric {name!r} is not one of {sorted(METRIC_SHAPES)}")
-    return symmetric_bases([METRIC_SHAPES[name]() for name in names], symmetry)
+    return symmetric_bases([MetricSpec(shape=choice(name, "cell.metric", tuple(sorted(METRIC_SHAPES)))).metric()
+                            for name in names], symmetry)
 
 
 def _sites(cell):
@@ -347,10 +344,6 @@ def build(config):
     if starts > 1 and (cell["lattice"] or isinstance(cell["sites"], list)) and cell["euler"]:
         raise ValueError("optimizer.starts > 1 needs a random initial design (random sites or rotations): with "
                          "given sites and cell.euler every seed starts from the same design")
-    material = config["material"]
-    for key, what in (("youngs_modulus", "Pa"), ("thickness", "m")):
-        if not (math.isfinite(material[key]) and material[key] > 0):
-            raise ValueError(f"material.{key} must be a positive number ({what}), got {material[key]}")
     newton = config["newton"]
     if not (0 < newton["tolerance"] < math.inf and newton["max_iterations"] >= 1):
         raise ValueError("newton.tolerance must be a positive finite number and newton.max_iterations at least 1, "
@@ -358,8 +351,53 @@ def build(config):
     return {
         "space": space,
         "objective": build_objective(config["objective"]),
-        "material": Material(**config["material"]),
+        "material": MaterialSpec.from_dict(config["material"]).material(),
         "mesh": mesh_settings,
         "newton": NewtonOptions(tolerance=newton["tolerance"], max_iterations=newton["max_iterations"]),
         "optimizer": OptimizerSettings(**optimizer),
     }
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """A design run's settings, built once: the normalized configuration (stored in checkpoints and results)
+    and the objects it describes (:func:`build`)."""
+
+    config: dict
+    space: object
+    objective: object
+    material: object
+    mesh: object
+    newton: object
+    optimizer: object
+
+    @classmethod
+    def read(cls, source):
+        """The settings of a configuration dict or TOML file (settings are returned as they are).
+
+        Raises
+        ------
+        FileNotFoundError
+        ValueError
+            Naming the bad table or key.
+        """
+        if isinstance(source, cls):
+            return source
+        config = _normalized(source if isinstance(source, dict) else read_toml(source))
+        return cls(config=config, **build(config))  # every remaining check happens where the values are used
+
+    @classmethod
+    def of(cls, config):
+        """The settings of an already normalized configuration (:func:`validate_config`'s, or one derived from it)."""
+        return cls(config=config, **build(config))
+
+    def cell_spec(self, cell, final):
+        """The :class:`~starvoronoi.specs.CellSpec` of a run's ``final`` parameters (``Design.to_dict()``)
+        and their built (wrapped) ``cell``: explicit sites, a metric spec per site, the mesh settings in
+        metres."""
+        names = self.config["cell"]["metric"]
+        names = names if isinstance(names, list) else [names] * len(cell.sites)
+        metrics = tuple(MetricSpec(shape=name, euler=tuple(e), radii=tuple(r))
+                        for name, e, r in zip(names, final["euler"], final["radii"]))
+        return CellSpec(size=cell.size, lattice=None, sites=tuple(map(tuple, cell.sites.tolist())), metrics=metrics,
+                        mesh=self.mesh.spec(cell.size))
