@@ -1,4 +1,8 @@
-"""Scene and object settings of the panels, and their translation into job parameters (``starvoronoi.jobs``)."""
+"""Scene and object settings of the panels, and their translation into job parameters (``starvoronoi.jobs``).
+
+The payloads follow the backend's JSON schema (:mod:`.payload_schema`, generated from ``starvoronoi.specs``):
+the shapes and lattices offered are the schema's, and every metric, cell and layout payload is checked against
+it before a job starts, so the panels cannot drift from what the backend reads."""
 
 import math
 
@@ -7,19 +11,80 @@ import numpy as np
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 
-SHAPES = [
-    ("icosahedron", "Icosahedron", "12 vertices"),
-    ("octahedron", "Octahedron", "6 vertices (L1 metric)"),
-    ("tetrahedron", "Tetrahedron", "4 vertices"),
-    ("cube", "Cube", "8 vertices"),
-    ("subdivided_octahedron", "Subdivided octahedron", "18 vertices"),
-]
-LATTICES = [
-    ("bcc", "BCC", "Body-centred cubic: 2 sites"),
-    ("fcc", "FCC", "Face-centred cubic: 4 sites"),
-    ("sc", "SC", "Simple cubic: 1 site"),
-    ("random", "Random", "Random sites (seeded)"),
-]
+from .payload_schema import SCHEMA
+
+
+def schema_errors(value, schema, path):
+    """Where ``value`` breaks the JSON ``schema`` (the subset :mod:`.payload_schema` uses), as messages."""
+    if "$ref" in schema:
+        schema = SCHEMA["$defs"][schema["$ref"].rsplit("/", 1)[1]]
+    if "oneOf" in schema:
+        forms = [schema_errors(value, form, path) for form in schema["oneOf"]]
+        return [] if any(not errors for errors in forms) else min(forms, key=len)
+    if "const" in schema and value != schema["const"]:
+        return [f"{path} must be {schema['const']!r}, got {value!r}"]
+    if "enum" in schema and value not in schema["enum"]:
+        return [f"{path} must be one of {schema['enum']}, got {value!r}"]
+    kind = schema.get("type")
+    types = {"object": dict, "array": (list, tuple), "number": (int, float), "integer": int, "boolean": bool,
+             "null": type(None)}
+    if kind and (not isinstance(value, types[kind]) or (kind in ("number", "integer") and isinstance(value, bool))):
+        return [f"{path} must be of type {kind}, got {value!r}"]
+    if kind == "object":
+        errors = [f"{path}.{key} is required" for key in schema.get("required", ()) if key not in value]
+        for key, item in value.items():
+            if key not in schema["properties"]:
+                errors.append(f"{path}.{key} is not a key the backend reads")
+            else:
+                errors += schema_errors(item, schema["properties"][key], f"{path}.{key}")
+        return errors
+    if kind == "array":
+        if not schema.get("minItems", 0) <= len(value) <= schema.get("maxItems", len(value)):
+            return [f"{path} has {len(value)} entries"]
+        return [e for k, item in enumerate(value) for e in schema_errors(item, schema.get("items", {}), f"{path}[{k}]")]
+    bounds = (("minimum", lambda v, b: v >= b), ("exclusiveMinimum", lambda v, b: v > b),
+              ("exclusiveMaximum", lambda v, b: v < b))
+    return [f"{path} = {value!r} breaks {name} {schema[name]}" for name, holds in bounds
+            if name in schema and not holds(value, schema[name])]
+
+
+def checked(payload, name):
+    """``payload`` if it is a valid ``name`` spec (``"metric"``, ``"cell"``, ``"layout"``) of the schema.
+
+    Raises
+    ------
+    ValueError
+        Naming the first problem (a panel value the backend would refuse, or a panel out of date).
+    """
+    errors = schema_errors(payload, SCHEMA["$defs"][name], name)
+    if errors:
+        raise ValueError(f"the {name} settings do not fit the backend's spec: {errors[0]}")
+    return payload
+
+
+def schema_items(name, key, labels):
+    """Enum items ``(value, label, description)`` of the schema's choices for ``name.key``, in the order of
+    ``labels`` (value -> (label, description)); a choice without a label, or a label without a choice, is an
+    error at registration, not a wrong menu."""
+    choices = SCHEMA["$defs"][name]["properties"][key]["enum"]
+    if set(choices) != set(labels):
+        raise RuntimeError(f"the panels' {name}.{key} choices {sorted(labels)} differ from the backend's {choices}")
+    return [(value, *labels[value]) for value in labels]
+
+
+SHAPES = schema_items("metric", "shape", {
+    "icosahedron": ("Icosahedron", "12 vertices"),
+    "octahedron": ("Octahedron", "6 vertices (L1 metric)"),
+    "tetrahedron": ("Tetrahedron", "4 vertices"),
+    "cube": ("Cube", "8 vertices"),
+    "subdivided_octahedron": ("Subdivided octahedron", "18 vertices"),
+})
+LATTICES = schema_items("cell", "lattice", {
+    "bcc": ("BCC", "Body-centred cubic: 2 sites"),
+    "fcc": ("FCC", "Face-centred cubic: 4 sites"),
+    "sc": ("SC", "Simple cubic: 1 site"),
+    "random": ("Random", "Random sites (seeded)"),
+})
 EXCLUSIONS = [
     ("none", "None", "Keep every face: closed cells"),
     ("same_metric", "Same metric", "Drop faces between lattice-equivalent sites with the same metric"),
@@ -79,16 +144,11 @@ class MetricSettings(bpy.types.PropertyGroup):
                               description="Largest random factor of a vertex radius")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the random rotations and radii")
 
-    def spec(self, shape=None, rotation=None, scale=None):
-        """The metric spec; ``shape``/``rotation``/``scale`` override the stored values."""
-        spec = {"shape": shape or self.shape, "seed": self.seed}
-        spec["euler"] = "random" if self.random_rotation and rotation is None else list(rotation or self.rotation)
-        stretch = list(scale or self.scale)
-        if any(abs(s - 1.0) > 1e-12 for s in stretch):
-            spec["scale"] = stretch
-        if self.random_radii:
-            spec["radii"] = {"random": sorted([self.radius_min, self.radius_max])}
-        return spec
+    def spec(self, shape=None):
+        """The metric spec; ``shape`` overrides the stored one."""
+        euler = "random" if self.random_rotation else list(self.rotation)
+        return metric_spec(shape or self.shape, self.seed, euler, list(self.scale),
+                           (self.radius_min, self.radius_max) if self.random_radii else None)
 
     def draw(self, layout, shape=True, random_rotation=True):
         if shape:
@@ -146,7 +206,7 @@ class CellSettings(bpy.types.PropertyGroup):
             spec.update(n_sites=self.n_sites, seed=self.seed)
         if self.refine:
             spec["target_edge_length"] = self.edge_length / 100.0 * self.size
-        return spec
+        return checked(spec, "cell")
 
 
 class RangeItem(bpy.types.PropertyGroup):
@@ -316,6 +376,17 @@ class SceneSettings(bpy.types.PropertyGroup):
     optimize: PointerProperty(type=OptimizeSettings, description="Inverse-design settings")
 
 
+def metric_spec(shape, seed, euler, scale, radius_range=None):
+    """The metric spec (``starvoronoi.specs.MetricSpec``, checked against the schema) of a shape, its seed,
+    Euler angles (or ``"random"``), per-axis stretch (left out when 1) and random radius factors (or None)."""
+    spec = {"shape": shape, "seed": seed, "euler": euler}
+    if any(abs(s - 1.0) > 1e-9 for s in scale):
+        spec["scale"] = scale
+    if radius_range is not None:
+        spec["radii"] = {"random": sorted(radius_range)}
+    return checked(spec, "metric")
+
+
 def empty_euler(obj):
     """World rotation of an object as XYZ Euler angles (radians), the metric convention."""
     return list(obj.matrix_world.to_euler("XYZ"))
@@ -346,6 +417,7 @@ def infill_params(scene):
     else:
         layout = {"kind": "lattice", "lattice": s.lattice, "cell_size": s.cell_size, "seed": s.seed,
                   "origin": [0.5 * s.cell_size] * 3}
+    checked(layout, "layout")
     if s.mode == "BOUNDED":
         return {"layout": layout, "field": {"kind": "constant", "metric": s.metric.spec()},
                 "exclusion": "none", "skin": True}
@@ -365,12 +437,8 @@ def infill_params(scene):
         points = []
         for empty in empties:
             control = empty.starvoronoi_control
-            metric = {"shape": s.metric.shape, "euler": empty_euler(empty), "seed": control.seed}
-            scale = empty_scale(empty)
-            if any(abs(v - 1.0) > 1e-9 for v in scale):
-                metric["scale"] = scale
-            if control.random_radii:
-                metric["radii"] = {"random": sorted([control.radius_min, control.radius_max])}
+            metric = metric_spec(s.metric.shape, control.seed, empty_euler(empty), empty_scale(empty),
+                                 (control.radius_min, control.radius_max) if control.random_radii else None)
             points.append({"at": list(empty.matrix_world.translation), "metric": metric})
         field = {"kind": "points", "power": s.power, "points": points}
     return {"layout": layout, "field": field, "exclusion": s.exclusion, "skin": s.skin}
