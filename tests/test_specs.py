@@ -120,6 +120,15 @@ def test_every_bad_cell_value_is_named(table, message):
         CellSpec.from_dict(table)
 
 
+def test_a_metric_that_does_not_fit_its_shape_is_named_when_built():
+    spec = CellSpec.from_dict({"lattice": "bcc", "metric": [{"shape": "cube"}, {"radii": [1.0, 2.0]}]})
+    with pytest.raises(ValueError, match=r"^cell\.metric\[1\]: radii must have shape \(12,\) \(one per vertex: "
+                                         r"icosahedron has 12 vertices\), got 2 radii$"):
+        spec.cell()
+    with pytest.raises(ValueError, match=r"^cell\.metric: lists 2 metric specs for 1 sites$"):
+        CellSpec.from_dict({"lattice": "sc", "metric": [{}, {}]}).cell()
+
+
 @pytest.mark.parametrize("table, message", [
     ({"youngs_modulus": -1.0}, r"^material\.youngs_modulus: must be positive"),
     ({"poisson_ratio": 0.5}, r"^material\.poisson_ratio: must lie in \(-1, 0\.5\), got 0\.5$"),

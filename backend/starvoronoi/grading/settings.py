@@ -61,8 +61,6 @@ Every error is a ``ValueError`` naming the offending key (``layout.cell_size``, 
 import copy
 from pathlib import Path
 
-import numpy as np
-
 from starvoronoi._checks import boolean, choice, existing_file, fail, finite, table, vector
 from starvoronoi.specs import MaterialSpec, MetricSpec, read_toml
 from starvoronoi.specs.grading import LayoutSpec

@@ -141,12 +141,12 @@ class CellSpec:
             return lattices.random_sites(self.n_sites, self.size, self.seed, self.min_separation)
         return getattr(lattices, f"{self.lattice}_sites")(self.size)
 
-    def site_metrics(self, n_sites):
-        """One metric per site."""
-        self.check_metric_count(n_sites)
+    def site_metrics(self, n_sites, path="cell"):
+        """One metric per site (a spec that does not fit its shape is named: ``cell.metric[1]: radii ...``)."""
+        self.check_metric_count(n_sites, path)
         if len(self.metrics) == 1:
-            return self.metrics[0].build(n_sites)
-        return [m.metric() for m in self.metrics]
+            return _named(key_path(path, "metric"), self.metrics[0].build, n_sites)
+        return [_named(f"{key_path(path, 'metric')}[{k}]", m.metric) for k, m in enumerate(self.metrics)]
 
     def cell(self):
         """The :class:`UnitCell`."""
@@ -162,6 +162,14 @@ class CellSpec:
             coarse = cell.shell_mesh(exclude_self=self.mesh.exclude_self, merge_tolerance=self.mesh.merge_tolerance)
             check_refined_size(coarse.area, self.mesh.target_edge_length, cell.size, tiles)
         return cell, cell.shell_mesh(**options)
+
+
+def _named(path, build, *args):
+    """``build(*args)``, a ``ValueError`` prefixed by ``path``."""
+    try:
+        return build(*args)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
 
 
 def _sites(value, path):
