@@ -11,7 +11,7 @@ import pytest
 import starvoronoi as sv
 from starvoronoi import design, grading, specs
 from starvoronoi.specs import CellSpec, MaterialSpec, MeshSpec, MetricSpec
-from starvoronoi.specs.grading import LayoutSpec
+from starvoronoi.specs.grading import FieldEntry, FieldSpec, LayoutSpec
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -152,6 +152,37 @@ def test_every_bad_material_value_is_named(table, message):
 def test_every_bad_layout_value_is_named(table, message):
     with pytest.raises(ValueError, match=message):
         LayoutSpec.from_dict(table)
+
+
+def test_field_specs_round_trip_with_names_or_metric_specs():
+    names = {"M1", "M2"}
+
+    def named(value, path):
+        if value not in names:
+            raise ValueError(f"{path}: names no metric")
+        return value
+
+    table = {"kind": "planes", "power": 3.0, "planes": [{"metric": "M1", "point": [0.0, 0.0, 0.0],
+                                                         "normal": [1.0, 0.0, 0.0]}]}
+    field = FieldSpec.from_dict(table, named)
+    assert field == FieldSpec("planes", entries=(FieldEntry("M1", point=(0.0, 0.0, 0.0), normal=(1.0, 0.0, 0.0)),),
+                              power=3.0)
+    assert field.to_dict() == table
+    payload = {"kind": "ranges", "axis": [0.0, 1.0, 0.0],
+               "ranges": [{"lo": None, "hi": 0.5, "metric": {"shape": "cube"}}, {"lo": 0.5, "hi": None, "metric": None}]}
+    field = FieldSpec.from_dict(payload, MetricSpec.from_dict, "params.field", open_ends_only=False)
+    assert [e.metric for e in field.entries] == [MetricSpec(shape="cube"), MetricSpec()]
+    assert field.axis == (0.0, 1.0, 0.0) and field.entries[1].hi is None
+    with pytest.raises(ValueError, match=r"^field\.ranges\[1\]\.lo: is required \(only the first range may be left open\)$"):
+        FieldSpec.from_dict({"kind": "ranges", "ranges": [{"metric": "M1", "hi": 0.5}, {"metric": "M2"}]}, named)
+    with pytest.raises(ValueError, match=r"^params\.field\.kind: must be one of 'constant', 'ranges', 'points'"):
+        FieldSpec.from_dict({"kind": "planes"}, MetricSpec.from_dict, "params.field",
+                            kinds=("constant", "ranges", "points"))
+    with pytest.raises(ValueError, match=r"^field\.planes\[0\]\.normal: must not be the zero vector$"):
+        FieldSpec.from_dict({"kind": "planes", "planes": [{"metric": "M1", "point": [0, 0, 0], "normal": [0, 0, 0]}]},
+                            named)
+    with pytest.raises(ValueError, match=r"^field\.power: does not apply to a ranges field$"):
+        FieldSpec.from_dict({"kind": "ranges", "power": 2.0, "ranges": [{"metric": "M1"}]}, named)
 
 
 def test_older_metric_names_are_read_from_files_and_refused_in_payloads_with_the_new_name():

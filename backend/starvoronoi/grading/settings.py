@@ -63,25 +63,19 @@ from pathlib import Path
 
 from starvoronoi._checks import boolean, choice, existing_file, fail, finite, table, vector
 from starvoronoi.specs import MaterialSpec, MetricSpec, read_toml
-from starvoronoi.specs.grading import LayoutSpec
+from starvoronoi.specs.grading import FieldSpec, LayoutSpec, axis
 
-from .fields import AXES
 from .infill import EXCLUSION_MODES
 from .layouts import LATTICE_BASES
 
 MESH_FORMATS = ("obj", "ply", "stl")
-FIELD_KINDS = ("ranges", "points", "planes", "constant")
 
 _SECTIONS = ("name", "domain", "layout", "metrics", "field", "infill", "stiffness")
 
 
 def _axis(value, key):
-    if isinstance(value, str):
-        return choice(value, key, tuple(AXES))
-    axis = vector(value, key)
-    if not any(axis):
-        fail(key, "must not be the zero vector")
-    return axis
+    direction = axis(value, key)
+    return direction if isinstance(direction, str) else list(direction)
 
 
 def _domain(spec, base):
@@ -128,49 +122,7 @@ def _metric_name(value, key, metrics):
 
 
 def _field(spec, metrics):
-    table(spec, "field", ("kind", "axis", "ranges", "points", "planes", "power", "metric"))
-    if "kind" not in spec:
-        fail("field.kind", f"is required (one of {', '.join(FIELD_KINDS)})")
-    kind = choice(spec["kind"], "field.kind", FIELD_KINDS)
-    uses = {"ranges": ("axis", "ranges"), "points": ("points", "power"), "planes": ("planes", "power"),
-            "constant": ("metric",)}[kind]
-    for key in spec:
-        if key != "kind" and key not in uses:
-            fail(f"field.{key}", f"does not apply to a {kind} field")
-    out = {"kind": kind}
-    if kind == "constant":
-        out["metric"] = _metric_name(spec.get("metric"), "field.metric", metrics)
-        return out
-    if kind != "ranges":
-        out["power"] = finite(spec.get("power", 2.0), "field.power", positive=True)
-    entries = spec.get(kind)
-    if not isinstance(entries, list) or not entries:
-        fail(f"field.{kind}", "must be a non-empty list of tables")
-    allowed = {"ranges": ("metric", "lo", "hi"), "points": ("metric", "at"),
-               "planes": ("metric", "point", "normal")}[kind]
-    normalized = []
-    for k, entry in enumerate(entries):
-        where = f"field.{kind}[{k}]"
-        table(entry, where, allowed)
-        item = {"metric": _metric_name(entry.get("metric"), f"{where}.metric", metrics)}
-        if kind == "ranges":
-            for bound, open_allowed, which in (("lo", k == 0, "first"), ("hi", k == len(entries) - 1, "last")):
-                if bound in entry:
-                    item[bound] = finite(entry[bound], f"{where}.{bound}")
-                elif not open_allowed:
-                    fail(f"{where}.{bound}", f"is required (only the {which} range may be left open)")
-        else:
-            for name in allowed[1:]:
-                if name not in entry:
-                    fail(f"{where}.{name}", "is required")
-                item[name] = vector(entry[name], f"{where}.{name}")
-            if kind == "planes" and not any(item["normal"]):
-                fail(f"{where}.normal", "must not be the zero vector")
-        normalized.append(item)
-    out[kind] = normalized
-    if kind == "ranges":
-        out["axis"] = _axis(spec.get("axis", "x"), "field.axis")
-    return out
+    return FieldSpec.from_dict(spec, lambda value, key: _metric_name(value, key, metrics)).to_dict()
 
 
 def _infill(spec):

@@ -15,9 +15,8 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.orientation import orient_pieces
 from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
-from starvoronoi.specs import (flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take,
-                               vector)
-from starvoronoi.specs.grading import LayoutSpec
+from starvoronoi.specs import MetricSpec, built_metrics, flag, material_from_spec, number, shell_from_spec, take, vector
+from starvoronoi.specs.grading import FieldSpec, LayoutSpec
 
 from .protocol import JobCancelled
 
@@ -234,7 +233,8 @@ def layout_from_spec(spec, domain):
 
 
 def field_from_spec(spec, n_sites):
-    """A metric field (or one metric per site) from a field spec.
+    """A metric field (or one metric per site) from a field spec (:class:`~starvoronoi.specs.grading.FieldSpec`
+    with metric specs).
 
     ``{"kind": "constant", "metric": spec}`` (random parts drawn per site);
     ``{"kind": "ranges", "axis": "x", "ranges": [{"lo": null, "hi": -4, "metric": spec}, ...]}`` (paper Eq. 20,
@@ -243,28 +243,16 @@ def field_from_spec(spec, n_sites):
     """
     from starvoronoi import grading
 
-    kind = spec.get("kind") if isinstance(spec, dict) else None
-    allowed = {"constant": ("kind", "metric"), "ranges": ("kind", "axis", "ranges"),
-               "points": ("kind", "power", "points")}
-    if kind not in allowed:
-        raise ValueError(f"params.field.kind must be one of {sorted(allowed)}, got {kind!r}")
-    spec = take(spec, "params.field", allowed[kind])
-    if kind == "constant":
-        return metrics_from_spec(spec.get("metric"), n_sites, "params.field.metric")
-    entries = spec.get(kind)
-    if not isinstance(entries, list) or not entries:
-        raise ValueError(f"params.field.{kind} must be a non-empty list")
-    keys = ("lo", "hi", "metric") if kind == "ranges" else ("at", "metric")
-    entries = [take(e, f"params.field.{kind}[{k}]", keys) for k, e in enumerate(entries)]
-    metrics = [metric_from_spec(e.get("metric"), f"params.field.{kind}[{k}].metric") for k, e in enumerate(entries)]
-    if kind == "ranges":
-        ranges = [[-np.inf if e.get("lo") is None else number(e, "lo", None, f"params.field.ranges[{k}]"),
-                   np.inf if e.get("hi") is None else number(e, "hi", None, f"params.field.ranges[{k}]")]
-                  for k, e in enumerate(entries)]
-        axis = spec.get("axis", "x")
-        return grading.AxisRanges(metrics, ranges, axis if isinstance(axis, str) else vector(axis, 3, "params.field.axis"))
-    points = [vector(e.get("at"), 3, f"params.field.points[{k}].at") for k, e in enumerate(entries)]
-    return grading.ControlPoints(points, metrics, number(spec, "power", 2.0, "params.field", positive=True))
+    field = FieldSpec.from_dict(spec, MetricSpec.from_dict, "params.field", kinds=("constant", "ranges", "points"),
+                                open_ends_only=False)
+    if field.kind == "constant":
+        return built_metrics(field.metric, n_sites, "params.field.metric")
+    metrics = [built_metrics(e.metric, 1, f"params.field.{field.kind}[{k}].metric")[0]
+               for k, e in enumerate(field.entries)]
+    if field.kind == "ranges":
+        ranges = [[-np.inf if e.lo is None else e.lo, np.inf if e.hi is None else e.hi] for e in field.entries]
+        return grading.AxisRanges(metrics, ranges, field.axis if isinstance(field.axis, str) else np.array(field.axis))
+    return grading.ControlPoints([np.array(e.at) for e in field.entries], metrics, field.power)
 
 
 def infill(params, inputs, context):

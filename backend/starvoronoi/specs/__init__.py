@@ -20,12 +20,12 @@ it) and below design, grading, catalog, jobs, commands and the add-on.
 from .cell import CELL_KEYS, LATTICES, MAX_TRIANGLES, REFINED_TRIANGLES_PER_AREA, CellSpec, MeshSpec, check_refined_size
 from .material import MaterialSpec
 from .metric import METRIC_SHAPES, RENAMED_METRIC_KEYS, MetricSpec
-from .payload import (cell_from_spec, cell_sites, flag, material_from_spec, metric_from_spec, metrics_from_spec, number,
-                      shell_from_spec, take, vector)
+from .payload import (built_metrics, cell_from_spec, cell_sites, flag, material_from_spec, metric_from_spec,
+                      metrics_from_spec, number, shell_from_spec, take, vector)
 from .schema import json_schema
 from .toml import read_toml
 
 __all__ = ["CELL_KEYS", "LATTICES", "MAX_TRIANGLES", "METRIC_SHAPES", "REFINED_TRIANGLES_PER_AREA",
-           "RENAMED_METRIC_KEYS", "CellSpec", "MaterialSpec", "MeshSpec", "MetricSpec", "cell_from_spec", "cell_sites",
+           "RENAMED_METRIC_KEYS", "CellSpec", "built_metrics", "MaterialSpec", "MeshSpec", "MetricSpec", "cell_from_spec", "cell_sites",
            "check_refined_size", "flag", "json_schema", "material_from_spec", "metric_from_spec", "metrics_from_spec", "number",
            "read_toml", "shell_from_spec", "take", "vector"]

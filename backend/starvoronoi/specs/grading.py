@@ -1,4 +1,5 @@
-"""The layout spec of a graded infill: where its sites are in the part (a lattice or random sites).
+"""The layout and field specs of a graded infill: where its sites are in the part (a lattice or random sites),
+and which metric each gets (:class:`FieldSpec`).
 
 Keys (lengths in the part's unit, angles in radians)::
 
@@ -14,6 +15,16 @@ Keys (lengths in the part's unit, angles in radians)::
     seed = 0
 
 (built by :func:`starvoronoi.grading.lattice_layout` / :func:`~starvoronoi.grading.random_layout`).
+
+Field keys (the metrics are names of a configuration's ``[metrics]`` tables, or metric specs in job payloads)::
+
+    kind = "ranges"              # "ranges", "points", "planes" or "constant"
+    axis = "x"                   # ranges: "x", "y", "z" or a 3-vector
+    ranges = [{ metric = "M1", hi = -4.0 }, { metric = "M2", lo = -0.5, hi = 0.5 }, { metric = "M3", lo = 4.0 }]
+    points = [{ at = [0, 0, 0], metric = "M1" }]                          # Shepard blend
+    planes = [{ point = [0, 0, 0], normal = [1, 0, 0], metric = "M1" }]
+    power = 2.0                  # points / planes
+    metric = "M1"                # constant
 """
 
 from dataclasses import dataclass
@@ -77,3 +88,118 @@ class LayoutSpec:
         keys = ("kind", "seed", "clearance") + (LATTICE_KEYS if self.kind == "lattice" else RANDOM_KEYS)
         out = {key: getattr(self, key) for key in keys if getattr(self, key) is not None}
         return {key: list(value) if isinstance(value, tuple) else value for key, value in out.items()}
+
+
+FIELD_KINDS = ("ranges", "points", "planes", "constant")
+FIELD_KEYS = {"ranges": ("axis", "ranges"), "points": ("points", "power"), "planes": ("planes", "power"),
+              "constant": ("metric",)}
+ENTRY_KEYS = {"ranges": ("metric", "lo", "hi"), "points": ("metric", "at"), "planes": ("metric", "point", "normal")}
+AXIS_NAMES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class FieldEntry:
+    """One range, control point or control plane of a field, and its metric."""
+
+    metric: object
+    lo: float | None = None
+    hi: float | None = None
+    at: tuple | None = None
+    point: tuple | None = None
+    normal: tuple | None = None
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """A metric field (module notes): one ``metric`` (constant) or ``entries``, each with its metric (a name or a
+    :class:`~starvoronoi.specs.MetricSpec`, as ``read_metric`` gave it)."""
+
+    kind: str
+    metric: object = None
+    entries: tuple = ()
+    axis: str | tuple = "x"
+    power: float = 2.0
+
+    @classmethod
+    def from_dict(cls, spec, read_metric, path="field", kinds=FIELD_KINDS, open_ends_only=True):
+        """The spec of a field table.
+
+        Parameters
+        ----------
+        read_metric : callable
+            ``read_metric(value, path)``: an entry's metric (a name checked against the defined ones, or a metric
+            spec read).
+        kinds : tuple of str
+            The kinds this reader takes.
+        open_ends_only : bool
+            Only the first range may lack ``lo`` and only the last ``hi`` (else any bound may be missing or
+            null: open).
+        """
+        spec = table(spec, path, ("kind",) + tuple(dict.fromkeys(k for kind in kinds for k in FIELD_KEYS[kind])))
+        if "kind" not in spec:
+            fail(key_path(path, "kind"), f"is required (one of {', '.join(kinds)})")
+        kind = choice(spec["kind"], key_path(path, "kind"), kinds)
+        for key in spec:
+            if key != "kind" and key not in FIELD_KEYS[kind]:
+                fail(key_path(path, key), f"does not apply to a {kind} field")
+        if kind == "constant":
+            return cls(kind, metric=read_metric(spec.get("metric"), key_path(path, "metric")))
+        entries = spec.get(kind)
+        if not isinstance(entries, list) or not entries:
+            fail(key_path(path, kind), "must be a non-empty list of tables")
+        read = [_entry(kind, e, f"{key_path(path, kind)}[{k}]", read_metric,
+                       (k == 0 or not open_ends_only, k == len(entries) - 1 or not open_ends_only))
+                for k, e in enumerate(entries)]
+        if kind == "ranges":
+            return cls(kind, entries=tuple(read), axis=axis(spec.get("axis", "x"), key_path(path, "axis")))
+        return cls(kind, entries=tuple(read), power=finite(spec.get("power", 2.0), key_path(path, "power"),
+                                                           positive=True))
+
+    def to_dict(self, write_metric=lambda metric: metric):
+        """The field table (``write_metric`` turns an entry's metric back into its value)."""
+        if self.kind == "constant":
+            return {"kind": self.kind, "metric": write_metric(self.metric)}
+        entries = []
+        for entry in self.entries:
+            item = {"metric": write_metric(entry.metric)}
+            for key in ENTRY_KEYS[self.kind][1:]:
+                value = getattr(entry, key)
+                if value is not None:
+                    item[key] = list(value) if isinstance(value, tuple) else value
+            entries.append(item)
+        out = {"kind": self.kind, self.kind: entries}
+        if self.kind == "ranges":
+            out["axis"] = self.axis if isinstance(self.axis, str) else list(self.axis)
+        else:
+            out["power"] = self.power
+        return out
+
+
+def _entry(kind, entry, path, read_metric, may_open):
+    """One :class:`FieldEntry`; ``may_open``: whether (lo, hi) of a range may be missing."""
+    entry = table(entry, path, ENTRY_KEYS[kind])
+    values = {"metric": read_metric(entry.get("metric"), key_path(path, "metric"))}
+    if kind == "ranges":
+        for bound, open_allowed, which in (("lo", may_open[0], "first"), ("hi", may_open[1], "last")):
+            if entry.get(bound) is not None:
+                values[bound] = finite(entry[bound], key_path(path, bound))
+            elif not open_allowed:
+                fail(key_path(path, bound), f"is required (only the {which} range may be left open)")
+        return FieldEntry(**values)
+    for key in ENTRY_KEYS[kind][1:]:
+        if key not in entry:
+            fail(key_path(path, key), "is required")
+        values[key] = tuple(vector(entry[key], key_path(path, key)))
+    if kind == "planes" and not any(values["normal"]):
+        fail(key_path(path, "normal"), "must not be the zero vector")
+    return FieldEntry(**values)
+
+
+def axis(value, path):
+    """An axis name (``"x"``, ``"y"``, ``"z"``) or a nonzero 3-vector (a tuple)."""
+    if isinstance(value, str):
+        return choice(value, path, AXIS_NAMES)
+    direction = tuple(vector(value, path))
+    if not any(direction):
+        fail(path, "must not be the zero vector")
+    return direction

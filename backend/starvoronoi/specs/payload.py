@@ -37,7 +37,11 @@ def vector(value, length, name):
 def metrics_from_spec(spec, n_sites, name="metric"):
     """``n_sites`` metrics of one metric spec; random parts drawn per site (the same object repeated when
     nothing is random)."""
-    metric = MetricSpec.from_dict(spec, name)
+    return built_metrics(MetricSpec.from_dict(spec, name), n_sites, name)
+
+
+def built_metrics(metric, n_sites, name="metric"):
+    """``metric.build(n_sites)`` (a :class:`MetricSpec`), a ``ValueError`` prefixed by ``name``."""
     try:
         return metric.build(n_sites)
     except ValueError as error:
