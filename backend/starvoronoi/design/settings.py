@@ -344,6 +344,10 @@ def build(config):
     if starts > 1 and (cell["lattice"] or isinstance(cell["sites"], list)) and cell["euler"]:
         raise ValueError("optimizer.starts > 1 needs a random initial design (random sites or rotations): with "
                          "given sites and cell.euler every seed starts from the same design")
+    material = config["material"]  # (the design files' message form, "material.thickness must be ...")
+    for key, what in (("youngs_modulus", "Pa"), ("thickness", "m")):
+        if not (math.isfinite(material[key]) and material[key] > 0):
+            raise ValueError(f"material.{key} must be a positive number ({what}), got {material[key]}")
     newton = config["newton"]
     if not (0 < newton["tolerance"] < math.inf and newton["max_iterations"] >= 1):
         raise ValueError("newton.tolerance must be a positive finite number and newton.max_iterations at least 1, "
