@@ -21,8 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "backend"))
 
 import starvoronoi as sv  # noqa: E402
-from starvoronoi.diagram.jacobian import (_inverses, design_metrics, diagram_inputs,  # noqa: E402
-                                          plane_coefficients, vertex_plane_inputs)
+from starvoronoi.diagram.jacobian import (_inverses, diagram_inputs, plane_coefficients,  # noqa: E402
+                                          vertex_plane_inputs)
+from starvoronoi.geometry.metric_parameters import design_metrics  # noqa: E402
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 

@@ -26,7 +26,7 @@ TIE_RTOL = 1e-9  # best and second-best distances this close: a tie, skipped
 DIST_FLOOR_RTOL = 1e-12  # plus an absolute floor on distances: this x size / r_min
 # (coordinates carry ~1e-16 x size rounding, so tiny distances cannot be relatively exact)
 VOLUME_RTOL = 1e-9  # sum of cell volumes vs domain volume
-WELD_RTOL = 1e-10  # two vertices closer than this x size: stored twice (config.VERTEX_WELD_TOLERANCE)
+WELD_RTOL = 1e-10  # two vertices closer than this x size: stored twice (config.VERTEX_MERGE_REL_DIAGONAL)
 ONSURFACE_RTOL = 1e-9  # boundary points off the domain surface, x size
 TJUNCTION_RTOL = 1e-10  # vertex this close to an edge interior, x size (the weld resolution)
 NORMAL_STEP = 1e-6  # step along a normal, x size, for the orientation oracle

@@ -8,7 +8,9 @@ import pytest
 import starvoronoi as sv
 from starvoronoi import config
 from starvoronoi.diagram import _bounds, _cells
-from starvoronoi.diagram.bounded import PlaneIds, _certificate_grid, _cone_tables, _site_grid
+from starvoronoi.diagram.cells import certificate_grid, site_grid
+from starvoronoi.diagram.cones import cone_tables
+from starvoronoi.diagram.planes import PlaneIds
 from starvoronoi.geometry.shapes import l_shape_domain
 
 from naive import cone_inverses, metric_arrays, star_distance
@@ -28,9 +30,9 @@ def _random_metrics(rng, n, kind):
 
 
 def _setup(sites, metrics, lo, hi):
-    cones = _cone_tables(metrics)
-    grid = _site_grid(sites, np.asarray(lo, float), np.asarray(hi, float))
-    upper, nearest = _certificate_grid(sites, cones, grid, REFINE)
+    cones = cone_tables(metrics)
+    grid = site_grid(sites, np.asarray(lo, float), np.asarray(hi, float))
+    upper, nearest = certificate_grid(sites, cones, grid, REFINE)
     return cones, grid, upper, nearest
 
 

@@ -15,7 +15,9 @@ from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.diagram import jacobian as jm
+from starvoronoi.diagram.planes import PLANE_BOUNDARY, PLANE_SEPARATOR
 from starvoronoi.geometry.metric import euler_matrix
+from starvoronoi.geometry.metric_parameters import design_metrics
 from starvoronoi.geometry.shapes import l_shape_domain
 
 H = 1e-6
@@ -42,7 +44,7 @@ def _case(name):
     sites = random_sites(domain, n, rng)
     euler = rng.uniform(0.0, 2.0 * np.pi, (n, 3))
     radii = [rng.uniform(0.6, 1.4, len(base.vertices)) for _ in range(n)]
-    metrics = jm.design_metrics(base, euler, radii)
+    metrics = design_metrics(base, euler, radii)
     return sv.voronoi(sites, metrics, domain), base, euler, radii
 
 
@@ -171,10 +173,10 @@ def test_planes_are_the_constructions_planes(name):
     sign = np.sign((mine * ref).sum(1))[:, None]
     same = np.abs(mine * sign - ref).max(axis=1) < 1e-12
     kind = inputs.kind.ravel()
-    assert np.all(same[kind != sv.diagram.bounded.PLANE_SEPARATOR])
+    assert np.all(same[kind != PLANE_SEPARATOR])
     # every separator used is genuine: the vertex lies in the wedge of its metric edge
-    idx = inputs.points.reshape(-1, jm.MAX_POINTS)[kind == sv.diagram.bounded.PLANE_SEPARATOR]
-    w = np.repeat(d.vertices, 3, axis=0)[kind == sv.diagram.bounded.PLANE_SEPARATOR] - points[idx[:, 0]]
+    idx = inputs.points.reshape(-1, jm.MAX_POINTS)[kind == PLANE_SEPARATOR]
+    w = np.repeat(d.vertices, 3, axis=0)[kind == PLANE_SEPARATOR] - points[idx[:, 0]]
     ab = np.stack([points[idx[:, 1]], points[idx[:, 2]]], axis=2)
     sol = np.linalg.solve(np.einsum("mki,mkj->mij", ab, ab), np.einsum("mki,mk->mi", ab, w)[..., None])[..., 0]
     assert sol.min() > -1e-9
@@ -326,7 +328,7 @@ def test_parameter_jacobian_real_diagram(name):
     real = []
     for sign in (1, -1):
         sites, e, r = unpack(u + sign * H * du)
-        perturbed = sv.voronoi(sites, jm.design_metrics(base, e, r), d.domain)
+        perturbed = sv.voronoi(sites, design_metrics(base, e, r), d.domain)
         assert len(perturbed.vertices) == len(d.vertices)
         real.append(_matched(perturbed, vertices(u + sign * H * du)))
     assert global_relative_error((real[0] - real[1]).ravel() / (2 * H), exact) < TOL
@@ -376,7 +378,7 @@ def test_symmetric_separator_is_swapped_for_a_genuine_one():
     changed = []
     for v in np.flatnonzero(d.vertex_types == sv.VERTEX_TYPES.index("2M1V")):
         kind = ids.kind(vertex_planes[v])
-        slots = np.flatnonzero(kind == sv.diagram.bounded.PLANE_SEPARATOR)
+        slots = np.flatnonzero(kind == PLANE_SEPARATOR)
         if len(slots) != 2:
             continue
         sep = ids.separator(vertex_planes[v, slots])
@@ -403,8 +405,8 @@ def test_boundary_planes_use_the_triangle_holding_the_vertex(name):
     inputs = jm.vertex_plane_inputs(d)
     points = jm.diagram_inputs(d)
     kind = inputs.kind.ravel()
-    idx = inputs.points.reshape(-1, jm.MAX_POINTS)[kind == sv.diagram.bounded.PLANE_BOUNDARY]
-    x = np.repeat(d.vertices, 3, axis=0)[kind == sv.diagram.bounded.PLANE_BOUNDARY]
+    idx = inputs.points.reshape(-1, jm.MAX_POINTS)[kind == PLANE_BOUNDARY]
+    x = np.repeat(d.vertices, 3, axis=0)[kind == PLANE_BOUNDARY]
     p0, e1, e2 = points[idx[:, 0]], points[idx[:, 1]] - points[idx[:, 0]], points[idx[:, 2]] - points[idx[:, 0]]
     g12 = (e1 * e2).sum(1)
     gram = np.stack([np.stack([(e1 * e1).sum(1), g12], 1), np.stack([g12, (e2 * e2).sum(1)], 1)], 1)

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import starvoronoi as sv
-from starvoronoi.diagram.jacobian import design_metrics
+from starvoronoi.geometry.metric_parameters import design_metrics
 from starvoronoi.periodic import UnitCell
 
 M = sv.Metric

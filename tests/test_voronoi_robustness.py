@@ -9,6 +9,7 @@ from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.diagram import jacobian as jm
+from starvoronoi.geometry.metric_parameters import design_metrics
 
 sys.path.insert(0, os.path.dirname(__file__))
 import naive  # noqa: E402
@@ -25,7 +26,7 @@ def test_sliver_clip_of_perturbed_subdivided_octahedra():
                       [0.71, 0.33, 0.12], [0.26, 0.86, 0.63], [0.64, 0.52, 0.84], [0.18, 0.19, 0.35]])
     euler = rng.uniform(0.0, 2.0 * np.pi, (8, 3))
     radii = [rng.uniform(0.6, 1.4, len(base.vertices)) for _ in range(8)]
-    metrics = list(jm.design_metrics(base, euler, radii))
+    metrics = list(design_metrics(base, euler, radii))
     for step in (1e-6, -1e-6):
         vertices = metrics[5].vertices.copy()
         vertices[5, 0] -= step

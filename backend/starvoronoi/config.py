@@ -2,15 +2,32 @@
 
 Relative tolerances are multiplied by the scale of the object they apply to
 (e.g. the bounding-box diagonal of a domain, or the largest vertex norm of a
-metric), so results do not depend on the unit of length.
+metric), so results do not depend on the unit of length. The four of the diagram's
+construction and of the input checks, from the coarsest (the names say what they measure and relative to
+what):
+
+============================= ====== ================================ ========================================
+name                          value  relative to                      what it measures
+============================= ====== ================================ ========================================
+``SITE_GAP_REL_DIAGONAL``     1e-8   the domain's bounding-box        closest approach of two sites, or of a
+                                     diagonal                         site and the boundary (``voronoi``)
+``DEGENERATE_REL_SIZE``       1e-10  the input mesh's size (squared   zero area or volume of a metric's or a
+                                     for areas, cubed for volumes)    domain's faces, a metric origin on a face
+``VERTEX_MERGE_REL_DIAGONAL`` 1e-10  the domain's bounding-box        computed vertices closer are one vertex
+                                     diagonal                         (the diagram's resolution)
+``CLIP_BAND_REL_DIAGONAL``    1e-11  the domain's bounding-box        distance from a cutting plane within
+                                     diagonal                         which a point counts as on it
+============================= ====== ================================ ========================================
 """
 
-GEOMETRIC_TOLERANCE = 1e-10
-"""Relative tolerance for geometric predicates (point on plane, coplanarity,
-degenerate triangle), relative to the scene scale."""
+SITE_GAP_REL_DIAGONAL = 1e-8
+"""Smallest distance (x the domain's bounding-box diagonal) between two sites, and between a site and the
+domain's boundary, that ``voronoi`` accepts; ``snap_sites`` keeps its grid points this far apart."""
 
-WELD_TOLERANCE = 1e-9
-"""Relative distance below which two computed points are the same vertex."""
+DEGENERATE_REL_SIZE = 1e-10
+"""Relative size below which a feature of an input mesh (metric or domain) is degenerate: a face of no
+area (x the mesh's size squared), a domain of no volume (cubed), a metric origin on a face (x its largest
+vertex norm), a crossing outside a triangle by a barycentric margin (bare)."""
 
 SOLID_ANGLE_TOLERANCE = 1e-8
 """Absolute tolerance (steradians) on the total solid angle 4*pi of a metric."""
@@ -53,10 +70,11 @@ MAX_PIECES_PER_CELL = 200_000
 MAX_TIE_SPLITS = 4
 """How often a face bordering exactly tied sites may be split along their cone separators while labelling."""
 
-CLIP_TOLERANCE = 1e-11
-"""Relative distance (x scene size) within which the construction counts a vertex as on a cutting plane;
-far above rounding (~1e-15), well below any feature a metamaterial needs."""
+CLIP_BAND_REL_DIAGONAL = 1e-11
+"""Half-width (x the domain's bounding-box diagonal) of the band around a cutting plane within which the
+construction counts a vertex as on the plane; far above rounding (~1e-15), well below any feature a
+metamaterial needs."""
 
-VERTEX_WELD_TOLERANCE = 1e-10
-"""Relative distance below which the construction merges computed vertices into one: features of the
-diagram smaller than this (x scene size) are collapsed."""
+VERTEX_MERGE_REL_DIAGONAL = 1e-10
+"""Distance (x the domain's bounding-box diagonal) below which the construction merges computed vertices
+into one: features of the diagram smaller than this are collapsed."""

@@ -36,8 +36,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from starvoronoi.diagram.jacobian import design_metrics
 from starvoronoi.geometry.metric import Metric, euler_matrix, euler_matrix_derivative
+from starvoronoi.geometry.metric_parameters import design_metrics
 from starvoronoi.periodic import UnitCell, lattices
 
 METRIC_SHAPES = {

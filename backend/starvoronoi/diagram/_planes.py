@@ -1,10 +1,9 @@
-"""The closed-form plane of every plane id (Numba kernels behind ``PlaneTable.coefficients``).
+"""The closed-form plane of every plane id (Numba kernels behind ``planes.PlaneTable.coefficients``; the
+ids are numbered as ``planes`` describes).
 
 ``tables`` is the tuple ``PlaneTable.kernel_tables``: ``(n_boundary, n_separators, n_cones,
 box_normal, box_offset, domain_normal, domain_offset, separator_cone, separator_slot, sep_normal, sep_site,
-grad, cone_site, sites)``. Ids below ``n_boundary`` are the six box planes and then the domain's planes;
-then the cone separators (``separator_cone/slot``: one cone and edge slot holding each); then the bisectors
-of global cone pairs ``(a, b)``, numbered ``a * n_cones + b``: ``d_a - d_b``.
+grad, cone_site, sites)``; ``separator_cone/slot`` name one cone and edge slot holding each separator.
 """
 
 import numpy as np

@@ -52,7 +52,7 @@ def clip_workspace(rows):
 
 
 # How much coarser the on-plane band gets when a clip must be retried (see ``clip``); the band stays
-# below ``config.VERTEX_WELD_TOLERANCE`` for the default ``CLIP_TOLERANCE``.
+# below ``config.VERTEX_MERGE_REL_DIAGONAL`` for the default ``CLIP_BAND_REL_DIAGONAL``.
 RETRY_TOLERANCE_FACTOR = 8.0
 
 

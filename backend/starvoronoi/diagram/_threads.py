@@ -28,3 +28,9 @@ def map_ranges(work, bounds):
         return [work(bounds[0], bounds[-1])]
     with ThreadPoolExecutor(max_workers=len(bounds) - 1) as pool:
         return list(pool.map(lambda r: work(bounds[r], bounds[r + 1]), range(len(bounds) - 1)))
+
+
+def map_items(work, items):
+    """``[work(item) for item in items]``, one thread per core (the items independent)."""
+    with ThreadPoolExecutor(max_workers=max(1, min(len(items), os.cpu_count() or 1))) as pool:
+        return list(pool.map(work, items))

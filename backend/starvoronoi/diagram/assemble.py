@@ -28,7 +28,7 @@ class FaceSoup:
     """Labelled polygons of all cells, as produced by the cell kernels.
 
     ``labels (m, 5)`` rows ``(kind, other_site, cone_i, cone_other, plane_id)``; ``cell (m,)`` the site each
-    polygon's piece belongs to.
+    polygon's piece belongs to; ``vertex_cell (len(pos),)`` the site of each point's polygon.
     """
 
     pos: np.ndarray
@@ -37,6 +37,7 @@ class FaceSoup:
     poly_vertices: np.ndarray
     labels: np.ndarray
     cell: np.ndarray
+    vertex_cell: np.ndarray
 
 
 @dataclass

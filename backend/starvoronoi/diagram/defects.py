@@ -1,11 +1,12 @@
 """Checks of a built diagram's surfaces, and the remedy for inputs near a degenerate configuration.
 
-The construction decides on-plane and same-vertex questions within tolerances (``config.CLIP_TOLERANCE``,
-``config.VERTEX_WELD_TOLERANCE``). Exactly degenerate inputs (lattices, symmetric sites) and generic ones are
-both handled; sites *within about 1e-6 of the domain size* of a degenerate configuration (a lattice with
-jitter, coordinates rounded to a few decimals or to float32, two sites that close to each other) make
-features near those tolerances, where the decisions can contradict one another; so do domain triangles
-that are nearly but not exactly coplanar (``Domain`` makes them flat up to its ``coplanar_tolerance``). Every diagram is therefore checked, cheaply and without sampling, and a
+The construction decides on-plane and same-vertex questions within tolerances
+(``config.CLIP_BAND_REL_DIAGONAL``, ``config.VERTEX_MERGE_REL_DIAGONAL``). Exactly degenerate inputs (lattices,
+symmetric sites) and generic ones are both handled; sites *within about 1e-6 of the domain size* of a
+degenerate configuration (a lattice with jitter, coordinates rounded to a few decimals or to float32, two
+sites that close to each other) make features near those tolerances, where the decisions can contradict
+one another; so do domain triangles that are nearly but not exactly coplanar (``Domain`` makes them flat up
+to its ``coplanar_tolerance``). Every diagram is therefore checked, cheaply and without sampling, and a
 defect is reported with a warning, never returned silently. ``snap_sites`` moves such sites onto a grid on
 which near-ties become exact ones (and leaves, with a warning, those it would put on the boundary or onto
 another site).
@@ -102,7 +103,7 @@ def snap_sites(sites, domain, bits=16, periodic=False):
         raise ValueError(f"site {k} at {sites[k].tolist()} lies outside the domain's bounding box")
     steps = float(2 ** bits)
     snapped = lo + np.round((sites - lo) / (hi - lo) * steps) / steps * (hi - lo)
-    gap = _SITE_GAP * float(np.linalg.norm(hi - lo))
+    gap = config.SITE_GAP_REL_DIAGONAL * float(np.linalg.norm(hi - lo))
     period = (hi - lo) if periodic else None
     left = np.zeros(len(sites), dtype=bool)  # sites left where they were
     while True:  # leaving a site in place may bring it near another's grid point: until nothing changes
@@ -119,10 +120,6 @@ def snap_sites(sites, domain, bits=16, periodic=False):
                       f"{', '.join(map(str, which[:10]))}{', ...' if len(which) > 10 else ''}): on the grid they "
                       "would lie on or outside the domain's boundary or coincide with another site", stacklevel=2)
     return snapped
-
-
-# voronoi's limit: sites closer than this x the domain diagonal to the boundary or to each other are refused
-_SITE_GAP = 10 * config.WELD_TOLERANCE
 
 
 def _clear_of_boundary(points, domain, gap):

@@ -94,12 +94,12 @@ class Domain:
         # the box centre (near the mesh, so little cancellation).
         centre = 0.5 * (self.bounds[0] + self.bounds[1])
         self.volume = float(np.einsum("ij,ij->i", a - centre, np.cross(b - centre, c - centre)).sum() / 6.0)
-        if self.volume <= config.GEOMETRIC_TOLERANCE * self._scale**3:
+        if self.volume <= config.DEGENERATE_REL_SIZE * self._scale**3:
             raise ValueError(
                 f"domain faces are oriented inward (enclosed volume {self.volume:.6g} is not positive)"
             )
         crossings = find_self_intersections(
-            self.vertices, self.faces, config.GEOMETRIC_TOLERANCE * self._scale
+            self.vertices, self.faces, config.DEGENERATE_REL_SIZE * self._scale
         )
         if len(crossings):
             i, j = crossings[0]
@@ -111,9 +111,9 @@ class Domain:
         # Locally convex everywhere and as large as its hull: the same as every
         # vertex lying behind every face plane, in O(F log F) instead of O(F V).
         self.is_convex = _is_locally_convex(
-            self.vertices, self.faces, mesh.face_edges, normals, offsets, config.GEOMETRIC_TOLERANCE * self._scale
+            self.vertices, self.faces, mesh.face_edges, normals, offsets, config.DEGENERATE_REL_SIZE * self._scale
         ) and (
-            abs(ConvexHull(self.vertices).volume - self.volume) <= config.GEOMETRIC_TOLERANCE * self._scale**3
+            abs(ConvexHull(self.vertices).volume - self.volume) <= config.DEGENERATE_REL_SIZE * self._scale**3
         )
         for array in (self.vertices, self.faces, self.plane_normals, self.plane_offsets, self.face_plane,
                       *self.bounds):

@@ -199,7 +199,7 @@ def _check_nondegenerate(vertices, faces, what):
     corners = vertices[faces]
     doubled_area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
     repeats = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 2] == faces[:, 0])
-    degenerate = repeats | (doubled_area <= config.GEOMETRIC_TOLERANCE * scale**2)
+    degenerate = repeats | (doubled_area <= config.DEGENERATE_REL_SIZE * scale**2)
     if np.any(degenerate):
         raise ValueError(f"{what} face {int(np.argmax(degenerate))} is degenerate (zero area)")
 

@@ -146,7 +146,7 @@ class Metric:
         """
         scale = np.linalg.norm(vertices, axis=1).max()
         surface_distance = point_triangle_distances(np.zeros(3), a, b, c)
-        if surface_distance.min() <= config.GEOMETRIC_TOLERANCE * scale:
+        if surface_distance.min() <= config.DEGENERATE_REL_SIZE * scale:
             raise ValueError(
                 f"metric origin is not strictly inside: it lies on face {int(np.argmin(surface_distance))}"
             )
@@ -158,7 +158,7 @@ class Metric:
                 f"metric origin is not inside the mesh (total solid angle {total:.6g} instead of 4 pi)"
             )
         det = np.einsum("ij,ij->i", a, np.cross(b, c))
-        limit = config.GEOMETRIC_TOLERANCE * np.prod(np.linalg.norm([a, b, c], axis=2), axis=0)
+        limit = config.DEGENERATE_REL_SIZE * np.prod(np.linalg.norm([a, b, c], axis=2), axis=0)
         if np.any(det <= limit):
             f = int(np.argmax(det <= limit))
             where = "on its outer side" if det[f] < -limit[f] else "in its plane"

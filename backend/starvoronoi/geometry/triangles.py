@@ -194,7 +194,7 @@ def segments_cross_triangles(p, q, a, b, c, tolerance):
     tolerance : float
         Absolute distance below which an endpoint counts as on the triangle's
         plane. The crossing may lie outside the triangle by a barycentric margin
-        of ``config.GEOMETRIC_TOLERANCE``.
+        of ``config.DEGENERATE_REL_SIZE``.
 
     Returns
     -------
@@ -215,7 +215,7 @@ def segments_cross_triangles(p, q, a, b, c, tolerance):
     ax = crossing - a[s]
     beta = np.einsum("ij,ij->i", np.cross(ax, c[s] - a[s]), normal[s]) / normal_sq
     gamma = np.einsum("ij,ij->i", np.cross(b[s] - a[s], ax), normal[s]) / normal_sq
-    margin = config.GEOMETRIC_TOLERANCE
+    margin = config.DEGENERATE_REL_SIZE
     result[s] = (beta >= -margin) & (gamma >= -margin) & (beta + gamma <= 1.0 + margin)
     return result
 

@@ -6,7 +6,7 @@ site almost on the boundary makes a sliver cell as thin as its gap. The default 
 :data:`DEFAULT_CLEARANCE` times the lattice cell size (random layouts: times the mean site spacing);
 whatever is asked, the gap is never below :data:`MIN_CLEARANCE` times the domain's bounding-box
 diagonal, far above the distance at which :func:`starvoronoi.voronoi` rejects a site as "on the
-boundary" (``10 * config.WELD_TOLERANCE`` of the diagonal).
+boundary" (``config.SITE_GAP_REL_DIAGONAL`` of the diagonal).
 """
 
 from dataclasses import dataclass

@@ -34,8 +34,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from starvoronoi._checks import positive_integer, positive_number, real_number
-from starvoronoi.diagram.jacobian import boundary_gradient, design_arguments, metric_parameter_jacobian
+from starvoronoi.diagram.jacobian import boundary_gradient
 from starvoronoi.geometry.metric import euler_matrix
+from starvoronoi.geometry.metric_parameters import design_arguments, metric_parameter_jacobian
 
 from . import _clip, _quotient
 from ._clip import EDGE, FACE, VERTEX
