@@ -5,7 +5,7 @@ was cut by (``vertex_planes``). One pass over the members of each vertex scores 
 best and accumulates the least-squares system of all qualifying planes (see :func:`vertex_definitions`).
 
 Incidence is given as sorted unique keys ``vertex * n_items + item`` (sites, global cones, boundary planes
-meeting at each vertex), as ``bounded._vertex_incidence`` builds them.
+meeting at each vertex), as ``vertices.vertex_incidence`` builds them.
 """
 
 import numpy as np

@@ -481,7 +481,8 @@ def parameter_jacobian(d, base_metrics, euler, radii=None):
     """``d.parameter_jacobian(base_metrics, euler, radii)``: sparse ``(3 nv, 3 n + 3 n + sum_i V_i)``
     derivative of the vertex coordinates w.r.t. the design parameters: site coordinates (``3 n``), per-site
     Euler angles (``3 n``: alpha, beta, gamma of site 0, then site 1, ...) and per-site vertex radii
-    (``sum_i V_i``, site by site), for a diagram built with ``design_metrics(base_metrics, euler, radii)``.
+    (``sum_i V_i``, site by site), for a diagram built with
+    ``geometry.metric_parameters.design_metrics(base_metrics, euler, radii)``.
 
     Raises
     ------
