@@ -106,3 +106,9 @@ def random_sites(n, size=0.01, seed=None, min_separation=0.05):
             if placed == n:
                 return sites
     raise ValueError(f"could not place {n} sites at least {min_separation} * size apart")
+
+
+NEAR_DEGENERATE = ("the sites lie within about 1e-6 of the cell size of a degenerate configuration (a lattice "
+                   "or a tie with a small jitter); cell.snapped() puts them on a grid where such ties are "
+                   "exact (moving each by at most 8e-6 of the size)")
+"""What to do about a cell whose diagram fails below its resolution (said by the errors that need it)."""

@@ -40,7 +40,7 @@ from starvoronoi.geometry.metric_parameters import design_arguments, metric_para
 
 from . import _clip, _quotient
 from ._clip import EDGE, FACE, VERTEX
-from .unit_cell import NEAR_DEGENERATE
+from .lattices import NEAR_DEGENERATE
 
 MERGE_TOLERANCE = 1e-2
 """Default ``merge_tolerance`` ``δ`` (x cell size ``a``): features of the diagram smaller than ``δ a``

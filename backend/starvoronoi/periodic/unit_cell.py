@@ -37,6 +37,9 @@ from starvoronoi.geometry.mesh_checks import as_point_array
 from starvoronoi.geometry.metric import metrics_per_site
 
 from . import lattices
+from .lattices import NEAR_DEGENERATE
+from .shell import build_shell
+from .struts import build_struts
 
 SUBDIVISIONS = 6
 """Sub-boxes per axis used to bound which periodic copies can matter (see the module notes)."""
@@ -46,11 +49,6 @@ BOUND_MARGIN = 1e-6
 
 DOMAIN_MARGIN = 0.05
 """Gap (x cell size) between the outermost copy and the bounded construction's box."""
-
-NEAR_DEGENERATE = ("the sites lie within about 1e-6 of the cell size of a degenerate configuration (a lattice "
-                   "or a tie with a small jitter); cell.snapped() puts them on a grid where such ties are "
-                   "exact (moving each by at most 8e-6 of the size)")
-"""What to do about a cell whose diagram fails below its resolution (said by the errors that need it)."""
 
 
 def _box_corners(lo, hi):
@@ -330,8 +328,6 @@ class UnitCell:
             If the cut-out diagram is not periodic or not conforming, or the shell would have a free edge
             or stacked triangles (a bug; the message says where).
         """
-        from .shell import build_shell
-
         return build_shell(self, exclude_self=exclude_self, target_edge_length=target_edge_length,
                            merge_tolerance=merge_tolerance)
 
@@ -355,6 +351,4 @@ class UnitCell:
         ValueError
             If no strut is left, or the bad arguments.
         """
-        from .struts import build_struts
-
         return build_struts(self, exclude_self=exclude_self, merge_tolerance=merge_tolerance)
