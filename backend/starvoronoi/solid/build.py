@@ -5,14 +5,15 @@ infill classes call these (``ShellMesh.solid``, ``ShellMesh.cell_solid``, ``Grad
 """
 
 import numpy as np
-from manifold3d import Manifold, Mesh64
+from manifold3d import Manifold, Mesh64, OpType
 
 from starvoronoi._checks import positive_integer, real_number
 
 from . import periodic, pores
 from .mesh import closedness_defects, signed_volume
+from .periodic import compact
 from .solid import Solid
-from .thicken import thicken
+from .thicken import pieces, thicken
 
 
 def check_thickness(thickness, size):
@@ -60,12 +61,6 @@ def checked(vertices, triangles):
     return vertices, triangles
 
 
-def compact(vertices, triangles):
-    """Drop the vertices no triangle uses."""
-    used, inverse = np.unique(triangles, return_inverse=True)
-    return vertices[used], inverse.reshape(-1, 3).astype(np.int64)
-
-
 def near_box(vertices, triangles, low, high, margin):
     """The triangles whose bounding box comes within ``margin`` of the box ``[low, high]``, compacted."""
     t = vertices[triangles]
@@ -79,8 +74,8 @@ def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, pro
     Parameters
     ----------
     vertices, triangles
-        The cell's walls and its neighbours' (a conforming mesh covering at least the cube expanded
-        by the thickness, e.g. the 3x3x3 tiling centred on the cell).
+        The cell's walls and its neighbours' (a conforming mesh in which every plate, edge and vertex
+        of the cell has all its walls: the 3x3x3 tiling centred on the cell).
     size : float
         Cell size ``a`` (m).
     thickness, chamfer : float
@@ -92,11 +87,12 @@ def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, pro
     c = check_chamfer(chamfer, h)
     half = size / 2
     pores.check_pores(vertices, triangles, -half, half, h)
-    v, t = near_box(vertices, triangles, -half, half, h)
     _step(progress, "thickening the walls")
-    walls = thicken(v, t, h, c)
-    _step(progress, "cutting to the cell")
-    v, t = from_manifold(walls ^ Manifold.cube([size, size, size], center=True))
+    parts = periodic.parts_in_cell(pieces(vertices, triangles, h, c, periodic.owned(size))[0], size)
+    _step(progress, "joining the pieces")
+    # as_original + simplify: the union keeps the outlines of every part's cut polygon inside the cut
+    # faces (different on the two sides); one relation lets manifold3d merge the coplanar faces
+    v, t = from_manifold(Manifold.batch_boolean(parts, OpType.Add).as_original().simplify())
     v, t = compact(*periodic.match_cut_faces(v, t, size, periodic.MOVE_LIMIT * h))
     v, t = checked(v, t)
     estimate = None if area is None else area * h / size**3

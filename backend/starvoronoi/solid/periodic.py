@@ -1,19 +1,23 @@
 """A periodic cell's solid cut to its cube, with matching cut faces, and blocks glued from its copies.
 
-The cube ``[-a/2, a/2]^3`` is cut (a manifold3d Boolean) out of the thickened walls of the cell and its
-neighbours (the part of the infinite solid inside it). That solid is periodic, so the cut faces on
-opposite sides of the cube are the same polygons (their areas agree to 1e-8), but its mesh is not: the
-outlines have different vertices on straight stretches. :func:`match_cut_faces` makes them identical:
-a vertex one side lacks is added on its outline edge, then every ``+`` side vertex is set to its ``-``
-side partner plus ``a`` (a vertex without a partner is an error, never a silent gap), and the ``+``
-side is triangulated as the translated ``-`` side. A
-``k x k x k`` block is then ``k^3`` translated copies with the coincident cut faces inside it removed
-(:func:`glue_copies`): linear in the size, no Boolean.
+The solid of the infinite periodic surface inside the cube ``C = [-a/2, a/2]^3`` is built from one
+copy of every piece (:func:`owned`: the piece whose reference point lies in the half-open cube), each
+cut at the lattice planes ``(j + 1/2) a`` it crosses and its parts moved into ``C`` by lattice vectors
+(:func:`parts_in_cell`); the union of the parts is the cell solid. A cut splits one piece into two
+parts with the same cut vertices (one manifold3d split), one of which lands on the ``-`` side of ``C``
+and the other on the ``+`` side: the two cut faces are made of the same polygons by construction.
+The union may still triangulate them differently and round their vertices differently (~1e-16 a):
+:func:`match_cut_faces` welds each ``+`` side vertex to its ``-`` side partner plus ``a`` (a vertex one
+side lacks, on a straight stretch of the outline, is added on the other's outline edge) and gives the
+``+`` side the translated ``-`` side triangulation; a vertex without a partner is an error, never a
+silent gap. A ``k x k x k`` block is then ``k^3`` translated copies with the coincident cut faces inside
+it removed (:func:`glue_copies`): linear in the size, no Boolean.
 """
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from manifold3d import triangulate
 from scipy.spatial import cKDTree
 
 MATCH_TOLERANCE = 1e-7
@@ -21,8 +25,61 @@ MATCH_TOLERANCE = 1e-7
 this close to a ``-`` side vertex plus ``a`` are its image (the Boolean's rounding is ~1e-15 a)."""
 
 
+OWNER_OFFSET = 1e-6
+"""A reference point ``p`` belongs to the cell ``floor(p / a + 1/2 + OWNER_OFFSET)``: translated copies
+differ by whole cells, so exactly one is in the cell ``0`` even for points on its faces (SC walls)."""
+
+WELD_TOLERANCE = 1e-5
+"""Cut-face vertices closer than this (x cell size, 1e-7 m for a 1 cm cell) are one: the union leaves
+such pairs where pieces nearly touch, and a side could not be matched one to one with them."""
+
 MOVE_LIMIT = 0.25
 """Largest in-plane move (x wall thickness) of a cut-face vertex onto the other side's outline."""
+
+
+def owned(a):
+    """``points (n, 3) -> (n,) bool``: the reference point lies in the half-open cube of cell 0."""
+    def test(points):
+        return np.all(np.floor(np.asarray(points) / a + 0.5 + OWNER_OFFSET) == 0, axis=1)
+    return test
+
+
+def parts_in_cell(pieces, a):
+    """The parts of each piece between the lattice planes ``(j + 1/2) a`` (cut in x, then y, then z),
+    each moved by the lattice vector that brings it into ``[-a/2, a/2]^3``."""
+    moved = []
+    for piece in pieces:
+        parts = [piece]
+        for axis in range(3):
+            parts = [p for part in parts for p in _split_at_planes(part, axis, a)]
+        for part in parts:
+            low, high = _bounds(part)
+            cell = np.floor(0.5 * (low + high) / a + 0.5)
+            moved.append(part.translate(tuple(-a * cell)) if np.any(cell) else part)
+    return moved
+
+
+def _bounds(manifold):
+    box = np.asarray(manifold.bounding_box(), dtype=float)
+    return box[:3], box[3:]
+
+
+def _split_at_planes(piece, axis, a):
+    """``piece`` cut at the planes ``x_axis = (j + 1/2) a`` strictly inside its extent; empty parts dropped."""
+    low, high = _bounds(piece)
+    planes = a * (np.arange(np.floor(low[axis] / a - 0.5) + 1, np.ceil(high[axis] / a - 0.5)) + 0.5)
+    normal = tuple(np.eye(3)[axis])
+    parts, rest = [], piece
+    for c in planes:
+        if not low[axis] < c < high[axis]:
+            continue
+        above, below = rest.split_by_plane(normal, float(c))
+        if not below.is_empty():
+            parts.append(below)
+        rest = above
+    if not rest.is_empty():
+        parts.append(rest)
+    return parts
 
 
 def match_cut_faces(vertices, triangles, a, limit):
@@ -55,13 +112,18 @@ def match_cut_faces(vertices, triangles, a, limit):
     for axis in range(3):
         for value in (-a / 2, a / 2):
             vertices[np.abs(vertices[:, axis] - value) <= tol, axis] = value
-    vertices, triangles = _weld_on_planes(vertices, triangles, a, tol)
+    weld = WELD_TOLERANCE * a
+    vertices, triangles = _weld_on_planes(vertices, triangles, a, weld)
+    for axis in range(3):
+        for value in (-a / 2, a / 2):
+            triangles = _retriangulate_face(vertices, triangles, axis, value)
+    vertices, triangles = compact(vertices, triangles)
     vertices = list(vertices)
     for _ in range(8):  # insertions on cube edges show up on the neighbouring faces: repeat until none
         changed = False
         for axis in range(3):
             for sign in (1, -1):
-                vertices, triangles, added = _insert_missing(vertices, triangles, axis, sign, a, tol, limit)
+                vertices, triangles, added = _insert_missing(vertices, triangles, axis, sign, a, weld, limit)
                 changed |= added
         if not changed:
             break
@@ -82,6 +144,57 @@ def _weld_on_planes(vertices, triangles, a, tol):
     keep = (triangles[:, 0] != triangles[:, 1]) & (triangles[:, 1] != triangles[:, 2]) & (triangles[:, 0] != triangles[:, 2])
     used, inverse = np.unique(triangles[keep], return_inverse=True)
     return vertices[used], inverse.reshape(-1, 3)
+
+
+def _retriangulate_face(vertices, triangles, axis, value):
+    """The cut face on ``x_axis = value`` triangulated anew from its outline alone (manifold3d's
+    ``triangulate``): the union leaves vertices inside the cut faces (corners of the parts' cut polygons
+    it did not merge) that differ between the sides and that no outline edge could take."""
+    face = _face_triangles(vertices, triangles, axis, value)
+    if len(face) == 0:
+        return triangles
+    half = np.stack([triangles[face], np.roll(triangles[face], -1, axis=1)], axis=2).reshape(-1, 2)
+    inner = set(map(tuple, half))
+    rim = [(u, w) for u, w in half.tolist() if (w, u) not in inner]
+    loops = _loops(rim)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    if value < 0:  # the face looks along -x_axis: swap the plane axes so its loops run counterclockwise
+        i, j = j, i
+    ids = np.concatenate(loops)
+    new = ids[np.asarray(triangulate([vertices[loop][:, [i, j]] for loop in loops]), dtype=np.int64)]
+    keep = np.ones(len(triangles), dtype=bool)
+    keep[face] = False
+    return np.vstack([triangles[keep], new.reshape(-1, 3)])
+
+
+def _loops(edges):
+    """Closed loops of directed edges (each vertex's outgoing edges used once; at a vertex where loops
+    touch, any order keeps the edges' directions, which is all the triangulation needs)."""
+    following = {}
+    for u, w in edges:
+        following.setdefault(u, []).append(w)
+    loops = []
+    while following:
+        start = next(iter(following))
+        loop, v = [], start
+        while True:
+            loop.append(v)
+            w = following[v].pop()
+            if not following[v]:
+                del following[v]
+            v = w
+            if v == start and start not in following:
+                break
+            if v not in following:
+                raise RuntimeError("a cut face's outline is not closed")
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+def compact(vertices, triangles):
+    """Drop the vertices no triangle uses."""
+    used, inverse = np.unique(triangles, return_inverse=True)
+    return vertices[used], inverse.reshape(-1, 3).astype(np.int64)
 
 
 def _side(vertices, axis, value):
@@ -189,10 +302,11 @@ def _face_triangles(vertices, triangles, axis, value):
     on another cube plane too (a flat triangle on a cube edge belongs to the other face)."""
     on = vertices[:, axis] == value
     result = np.all(on[triangles], axis=1)
-    half = np.abs(vertices[triangles[result]])
+    corners = vertices[triangles[result]]
     edge_line = np.zeros(np.count_nonzero(result), dtype=bool)
     for other in {0, 1, 2} - {axis}:
-        edge_line |= np.all(half[:, :, other] == np.abs(value), axis=1)
+        for side in (-abs(value), abs(value)):
+            edge_line |= np.all(corners[:, :, other] == side, axis=1)
     result[np.flatnonzero(result)[edge_line]] = False
     return np.flatnonzero(result)
 

@@ -22,20 +22,18 @@ PADDING = 0.5
 
 
 def surface_points(vertices, triangles, spacing):
-    """Points on the triangles no farther than ``spacing`` apart (midpoint subdivision: vertices and
-    centroids of triangles whose edges are all shorter than ``spacing``)."""
+    """Points on the triangles such that every point of a triangle is within ``spacing`` of one: per
+    triangle, the barycentric lattice of ``n = ceil(longest edge / spacing)`` steps (its small triangles
+    have edges at most ``spacing``, so every point is within ``spacing`` of a corner of one)."""
     t = vertices[triangles]
-    done = []
-    while len(t):
-        edge = np.linalg.norm(t - np.roll(t, -1, axis=1), axis=2).max(axis=1)
-        small = edge <= spacing
-        done.append(t[small])
-        t = t[~small]
-        m = 0.5 * (t + np.roll(t, -1, axis=1))  # midpoints of edges 01, 12, 20
-        t = np.concatenate([np.stack([t[:, 0], m[:, 0], m[:, 2]], 1), np.stack([m[:, 0], t[:, 1], m[:, 1]], 1),
-                            np.stack([m[:, 2], m[:, 1], t[:, 2]], 1), m])
-    t = np.concatenate(done)
-    return np.vstack([t.reshape(-1, 3), t.mean(axis=1)])
+    edge = np.linalg.norm(t - np.roll(t, -1, axis=1), axis=2).max(axis=1)
+    steps = np.maximum(np.ceil(edge / spacing), 1).astype(np.int64)
+    points = []
+    for n in np.unique(steps):
+        i, j = np.nonzero(np.add.outer(np.arange(n + 1), np.arange(n + 1)) <= n)
+        bary = np.column_stack([i, j, n - i - j]) / n
+        points.append(np.einsum("pk,tkd->tpd", bary, t[steps == n]).reshape(-1, 3))
+    return np.vstack(points)
 
 
 def check_pores(vertices, triangles, low, high, thickness):
@@ -50,7 +48,9 @@ def check_pores(vertices, triangles, low, high, thickness):
     t = vertices[triangles]
     keep = np.all((t.min(axis=1) <= hi + spacing) & (t.max(axis=1) >= lo - spacing), axis=1)
     samples = surface_points(vertices, triangles[keep], spacing / 2)
-    distance = cKDTree(samples).query(grid.reshape(-1, 3))[0].reshape(grid.shape[:3])
+    cap = 2 * max(thickness, spacing)  # only distances up to h/2 decide; the cap makes the query fast
+    distance = cKDTree(samples).query(grid.reshape(-1, 3), distance_upper_bound=cap)[0]
+    distance = np.minimum(distance, cap).reshape(grid.shape[:3])
     inside = np.all((grid >= low) & (grid <= high), axis=-1)
     open_labels, n_open = ndimage.label(distance > spacing)
     relevant = np.unique(open_labels[inside & (open_labels > 0)])

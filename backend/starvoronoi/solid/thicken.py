@@ -116,11 +116,11 @@ def _flat_edges(directions, starts):
     return flat
 
 
-def _plates(vertices, triangles, normals, edge_of, flat, h):
+def _plates(vertices, triangles, normals, edge_of, flat, h, owned):
     """One slab per plate (triangles joined across flat edges: one plane), ``h`` thick, built as a
     mesh: so the Boolean never meets the coincident side faces of neighbouring prisms (which it may
     leave as a crack). A plate the mesh constructor rejects (two fans at a vertex) is made of one
-    convex prism per triangle instead."""
+    convex prism per triangle instead. Only the plates whose centroid is ``owned``; with the centroids."""
     good = np.flatnonzero(np.any(normals != 0, axis=1))
     edge_tri = np.repeat(np.arange(len(triangles)), 3)
     flat_corner = flat[edge_of] & np.isin(edge_tri, good)
@@ -128,11 +128,20 @@ def _plates(vertices, triangles, normals, edge_of, flat, h):
     pairs = edge_tri[flat_corner][order].reshape(-1, 2)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(triangles),) * 2)
     _, labels = connected_components(graph, directed=False)
-    pieces = []
-    for tris in np.split(good[np.argsort(labels[good], kind="stable")],
-                         np.flatnonzero(np.diff(np.sort(labels[good]))) + 1):
-        pieces += _plate(vertices, triangles[tris], normals[tris], h)
-    return pieces
+    labels = np.unique(labels[good], return_inverse=True)[1]
+    sums = np.zeros((labels.max() + 1, 3))
+    np.add.at(sums, labels, vertices[triangles[good]].sum(axis=1))
+    centroids = sums / (3 * np.bincount(labels))[:, None]
+    keep = owned(centroids)
+    order = np.argsort(labels, kind="stable")
+    groups = np.split(good[order], np.flatnonzero(np.diff(labels[order])) + 1)
+    pieces, refs = [], []
+    for label in np.flatnonzero(keep):
+        tris = groups[label]
+        plate = _plate(vertices, triangles[tris], normals[tris], h)
+        pieces += plate
+        refs += [centroids[label]] * len(plate)
+    return pieces, refs
 
 
 def _plate(vertices, triangles, normals, h):
@@ -217,13 +226,19 @@ def _chamfer_pieces(p0, p1, directions, angles, heights, h, c):
     return pieces
 
 
-def _junction_pieces(vertices, triangles, normals, h, chamfer, edges, walls, flat):
+def _junction_pieces(vertices, triangles, normals, h, chamfer, edges, walls, flat, owned):
     """Junction pieces of every edge that is not flat, rounding pieces at the vertices of edges with an
-    opening, chamfer sweeps (module notes)."""
+    opening, chamfer sweeps (module notes): those whose reference point (edge midpoint, vertex) is
+    ``owned``, with the reference points. An edge at an owned vertex is looked at for its opening."""
     owner, directions, heights, tri = walls
     starts = np.searchsorted(owner, np.arange(len(edges) + 1))
-    pieces, rounded = [], np.zeros(len(vertices), dtype=bool)
-    for e in np.flatnonzero(~flat):
+    pieces, refs, rounded = [], [], np.zeros(len(vertices), dtype=bool)
+    corners = np.unique(edges[~flat])
+    corners = corners[owned(vertices[corners])]
+    own_edge = owned(0.5 * (vertices[edges[:, 0]] + vertices[edges[:, 1]]))
+    near = np.zeros(len(vertices), dtype=bool)
+    near[corners] = True
+    for e in np.flatnonzero(~flat & (own_edge | near[edges[:, 0]] | near[edges[:, 1]])):
         s, f = starts[e], starts[e + 1]
         if f == s:
             continue
@@ -234,15 +249,18 @@ def _junction_pieces(vertices, triangles, normals, h, chamfer, edges, walls, fla
         piece = Manifold.hull_points(np.vstack([p0 + section, p1 + section]))
         if piece.is_empty():  # an edge too short for a hull: a rounding piece at its ends instead
             opening = True
-        pieces.append(piece)
         rounded[edges[e]] |= opening
+        if not own_edge[e]:
+            continue
+        pieces.append(piece)
         if chamfer > 0:
             pieces += _chamfer_pieces(p0, p1, directions[s:f], angles, heights[s:f], h, chamfer)
-    pieces += _vertex_pieces(vertices, triangles, normals, edges, flat, rounded, h)
-    return pieces
+        refs += [0.5 * (p0 + p1)] * (len(pieces) - len(refs))
+    pieces += _vertex_pieces(vertices, triangles, normals, edges, corners, rounded, h)
+    return pieces, refs + list(vertices[corners])
 
 
-def _vertex_pieces(vertices, triangles, normals, edges, flat, rounded, h):
+def _vertex_pieces(vertices, triangles, normals, edges, corners, rounded, h):
     """At each vertex of a non-flat edge: the hull of the vertex offset by ``±h/2`` times its triangles'
     normals and by ``h/2`` along its edges (which fills the pocket that plates bent around a vertex
     leave, down to the vertex), and, at the vertices in ``rounded``, by ``h/2`` times
@@ -256,7 +274,7 @@ def _vertex_pieces(vertices, triangles, normals, edges, flat, rounded, h):
     edge_starts = np.searchsorted(ends[:, 0], np.arange(len(vertices) + 1))
     ball = 0.5 * h * BALL_DIRECTIONS
     pieces = []
-    for v in np.unique(edges[~flat]):
+    for v in corners:
         n = normals[corner_tri[order[starts[v]:starts[v + 1]]]]
         along = vertices[ends[edge_starts[v]:edge_starts[v + 1], 1]] - vertices[v]
         along = 0.5 * h * along / np.linalg.norm(along, axis=1, keepdims=True)
@@ -265,8 +283,14 @@ def _vertex_pieces(vertices, triangles, normals, edges, flat, rounded, h):
     return pieces
 
 
-def thicken(vertices, triangles, thickness, chamfer=0.0):
-    """The solid of a mid-surface: the union of the pieces of the module notes, as a ``Manifold``.
+def _everything(points):
+    return np.ones(len(points), dtype=bool)
+
+
+def pieces(vertices, triangles, thickness, chamfer=0.0, owned=_everything):
+    """The convex (and plate) pieces of the module notes whose union is the solid of a mid-surface, and
+    a reference point of each (its plate's centroid, edge midpoint or vertex: translated copies of a
+    periodic surface give translated references, so each piece can be owned by one cell).
 
     Parameters
     ----------
@@ -275,6 +299,12 @@ def thicken(vertices, triangles, thickness, chamfer=0.0):
         A conforming triangulation (neighbouring triangles share vertex indices), any orientation.
     thickness, chamfer : float
         Wall thickness ``h`` and chamfer leg ``c`` (same unit as ``vertices``), already checked.
+    owned : callable
+        ``(n, 3)`` reference points -> ``(n,)`` bool: which pieces to build (all by default).
+
+    Returns
+    -------
+    list of Manifold, (n, 3) float64
     """
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     triangles = np.ascontiguousarray(triangles, dtype=np.int64)
@@ -282,6 +312,12 @@ def thicken(vertices, triangles, thickness, chamfer=0.0):
     edges, edge_of = edge_incidence(triangles)
     walls = _edge_walls(vertices, triangles, normals, edge_of)
     flat = _flat_edges(walls[1], np.searchsorted(walls[0], np.arange(len(edges) + 1)))
-    pieces = _plates(vertices, triangles, normals, edge_of, flat, thickness)
-    pieces += _junction_pieces(vertices, triangles, normals, thickness, chamfer, edges, walls, flat)
-    return Manifold.batch_boolean(pieces, OpType.Add)
+    plates, plate_refs = _plates(vertices, triangles, normals, edge_of, flat, thickness, owned)
+    junctions, junction_refs = _junction_pieces(vertices, triangles, normals, thickness, chamfer, edges, walls,
+                                                flat, owned)
+    return plates + junctions, np.array(plate_refs + junction_refs).reshape(-1, 3)
+
+
+def thicken(vertices, triangles, thickness, chamfer=0.0):
+    """The solid of a mid-surface: the union of its :func:`pieces`, as a ``Manifold``."""
+    return Manifold.batch_boolean(pieces(vertices, triangles, thickness, chamfer)[0], OpType.Add)
