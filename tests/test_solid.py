@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import starvoronoi as sv
-from starvoronoi.solid.mesh import closedness_defects
+from starvoronoi.solid.mesh import closedness_defects, signed_volume
+from starvoronoi.solid.periodic import glue_copies
 from starvoronoi.solid.pores import surface_points
 
 A = 0.01
@@ -29,6 +30,90 @@ def winding_numbers(vertices, triangles, points):
 def sc_shell(site):
     cell = sv.UnitCell(np.array([site]), [sv.Metric.octahedron()], A)
     return cell.shell_mesh(exclude_self=False)
+
+
+def random_shell(kind, seed, n):
+    """A random cell: rotated icosahedra (the paper's), tetrahedra, or octahedra with non-convex radii."""
+    rng = np.random.default_rng(seed)
+    if kind == "nonconvex":
+        metrics = [sv.Metric.octahedron().with_radii(rng.uniform(0.5, 1.5, 6)).rotated(rng.uniform(0, 2 * np.pi, 3))
+                   for _ in range(n)]
+    else:
+        metrics = [getattr(sv.Metric, kind)().rotated(rng.uniform(0, 2 * np.pi, 3)) for _ in range(n)]
+    return sv.UnitCell(sv.periodic.random_sites(n, A, seed=rng), metrics, A).shell_mesh()
+
+
+def tiles(solid):
+    """The cut faces on opposite sides of the cube have the same vertices after translation by a."""
+    for axis in range(3):
+        low = solid.vertices[solid.vertices[:, axis] == -A / 2].copy()
+        high = solid.vertices[solid.vertices[:, axis] == A / 2]
+        low[:, axis] += A
+        if sorted(map(tuple, low)) != sorted(map(tuple, high)):
+            return False
+    return True
+
+
+def check_cell_solid(shell, solid, h, seed=0):
+    """The oracles of issue 21 on a cell solid: closed and oriented, winding numbers 0 or 1, points
+    within 0.4 h of a wall inside and farther than 2 h from every wall outside, Monte Carlo volume,
+    tiling, and the 2x2x2 block of glued copies closed with 8 times the volume."""
+    from scipy.spatial import cKDTree
+
+    from starvoronoi.solid.build import near_box
+
+    assert not any(closedness_defects(solid.triangles).values())
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-A / 2, A / 2, (1500, 3))
+    w = winding_numbers(solid.vertices, solid.triangles, q)
+    assert np.all(np.minimum(np.abs(w), np.abs(w - 1)) < 1e-6)
+    fraction = np.mean(w > 0.5)
+    assert abs(fraction - solid.volume / A**3) < 4 * np.sqrt(fraction * (1 - fraction) / len(q))
+    v, t = shell.tiled(3)
+    v, t = near_box(v - A, t, -A / 2, A / 2, 3 * h)
+    tri = rng.integers(0, len(t), 300)
+    p = np.einsum("ij,ijk->ik", rng.dirichlet(np.ones(3), 300), v[t[tri]])
+    n = np.cross(v[t[tri, 1]] - v[t[tri, 0]], v[t[tri, 2]] - v[t[tri, 0]])
+    near = p + rng.uniform(-0.4 * h, 0.4 * h, (300, 1)) * n / np.linalg.norm(n, axis=1, keepdims=True)
+    near = near[np.all(np.abs(near) < A / 2 - 1e-9, axis=1)]
+    assert len(near) > 50
+    assert np.all(winding_numbers(solid.vertices, solid.triangles, near) > 0.5)
+    samples = surface_points(v, t, 0.1 * h)
+    far = cKDTree(samples).query(q)[0] > 2 * h + 0.1 * h  # samples are 0.1 h apart
+    assert np.count_nonzero(far) > 20
+    assert np.all(w[far] < 0.5)
+    assert tiles(solid)
+    v2, t2 = glue_copies(solid.vertices, solid.triangles, A, 2)
+    assert not any(closedness_defects(t2).values())
+    assert signed_volume(v2, t2) == pytest.approx(8 * solid.volume, rel=1e-9)
+
+
+RANDOM_CELLS = [("icosahedron", 0, 3, 3e-4, 0.0), ("nonconvex", 1, 2, 4e-4, 1e-4)]
+RANDOM_STUDY = [("icosahedron", 1, 3, 2e-4, 0.0), ("icosahedron", 2, 3, 6e-4, 2e-4), ("tetrahedron", 0, 4, 3e-4, 0.0),
+                ("tetrahedron", 1, 4, 3e-4, 1e-4), ("tetrahedron", 3, 4, 5e-4, 0.0), ("nonconvex", 2, 3, 3e-4, 0.0),
+                ("nonconvex", 4, 2, 8e-4, 3e-4)]
+
+
+@pytest.mark.parametrize("kind, seed, n, h, chamfer", RANDOM_CELLS + [
+    pytest.param(*case, marks=pytest.mark.slow) for case in RANDOM_STUDY])
+def test_random_cell_solids_pass_every_oracle(kind, seed, n, h, chamfer):
+    shell = random_shell(kind, seed, n)
+    solid = shell.cell_solid(h, chamfer=chamfer)
+    check_cell_solid(shell, solid, h, seed)
+    if chamfer > 0:  # the chamfer adds material at the junctions, never removes any
+        assert solid.volume > shell.cell_solid(h).volume
+
+
+def test_fcc_cell_solid_passes_every_oracle():
+    shell = sv.UnitCell.fcc(sv.Metric.icosahedron(), size=A).shell_mesh()
+    check_cell_solid(shell, shell.cell_solid(H), H)
+
+
+def test_sc_block_is_the_glued_cells():
+    shell = sc_shell([0.0013, -0.0021, 0.0007])
+    block = shell.solid(H, k=2)
+    assert not any(closedness_defects(block.triangles).values())
+    assert block.volume == pytest.approx(8 * (3 * A**2 * H - 3 * A * H**2 + H**3), rel=1e-9)
 
 
 @pytest.fixture(scope="module")
