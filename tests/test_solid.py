@@ -17,14 +17,29 @@ def winding_numbers(vertices, triangles, points):
     """Generalized winding numbers (sum of signed solid angles / 4 pi, van Oosterom-Strackee)."""
     t = vertices[triangles]
     out = np.empty(len(points))
-    for i, p in enumerate(points):
-        r = t - p
-        n = np.linalg.norm(r, axis=2)
-        det = np.einsum("ij,ij->i", r[:, 0], np.cross(r[:, 1], r[:, 2]))
-        den = (n[:, 0] * n[:, 1] * n[:, 2] + np.einsum("ij,ij->i", r[:, 0], r[:, 1]) * n[:, 2]
-               + np.einsum("ij,ij->i", r[:, 1], r[:, 2]) * n[:, 0] + np.einsum("ij,ij->i", r[:, 2], r[:, 0]) * n[:, 1])
-        out[i] = 2 * np.arctan2(det, den).sum() / (4 * np.pi)
+    chunk = max(1, 2_000_000 // len(triangles))
+    for start in range(0, len(points), chunk):
+        r = t[None] - points[start:start + chunk, None, None]
+        n = np.linalg.norm(r, axis=3)
+        det = np.einsum("pij,pij->pi", r[:, :, 0], np.cross(r[:, :, 1], r[:, :, 2]))
+        den = (n[..., 0] * n[..., 1] * n[..., 2] + np.einsum("pij,pij->pi", r[:, :, 0], r[:, :, 1]) * n[..., 2]
+               + np.einsum("pij,pij->pi", r[:, :, 1], r[:, :, 2]) * n[..., 0]
+               + np.einsum("pij,pij->pi", r[:, :, 2], r[:, :, 0]) * n[..., 1])
+        out[start:start + chunk] = 2 * np.arctan2(det, den).sum(axis=1) / (4 * np.pi)
     return out
+
+
+def empty_space_pieces(solid, spacing):
+    """Connected pieces (6-neighbours) of the grid points outside the solid (winding number below 1/2),
+    on a grid a little larger than the solid: a flood fill. The outside is one piece; every trapped
+    void adds one."""
+    from scipy import ndimage
+
+    low, high = solid.vertices.min(axis=0) - 2 * spacing, solid.vertices.max(axis=0) + 2 * spacing
+    axes = [np.arange(low[i] + spacing / 2, high[i], spacing) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    empty = winding_numbers(solid.vertices, solid.triangles, grid.reshape(-1, 3)) < 0.5
+    return ndimage.label(empty.reshape(grid.shape[:3]))[1]
 
 
 def sc_shell(site):
@@ -114,6 +129,21 @@ def test_sc_block_is_the_glued_cells():
     block = shell.solid(H, k=2)
     assert not any(closedness_defects(block.triangles).values())
     assert block.volume == pytest.approx(8 * (3 * A**2 * H - 3 * A * H**2 + H**3), rel=1e-9)
+
+
+def test_drain_holes_connect_every_void_to_the_outside():
+    # closed-cell SC foam: every cell is a trapped void; walls 1 mm (0.5 mm on the block's faces),
+    # so a flood fill on a 0.4 mm grid cannot leak through them
+    shell, h = sc_shell([0.0, 0.0, 0.0]), 1e-3
+    block = shell.solid(h, k=2)
+    assert block.report()["trapped_voids"] == 8
+    assert empty_space_pieces(block, 4e-4) == 1 + 8
+    drained = shell.solid(h, k=2, drain_holes=3e-3)
+    report = drained.report()
+    assert report["trapped_voids"] == 0 and report["bodies"] == 1
+    assert not any(closedness_defects(drained.triangles).values())
+    assert empty_space_pieces(drained, 4e-4) == 1
+    assert drained.volume < block.volume
 
 
 @pytest.fixture(scope="module")
