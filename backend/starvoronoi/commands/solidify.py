@@ -1,8 +1,10 @@
 """``starvoronoi solidify INPUT --thickness H [--tiles K] [--chamfer C] --out DIR``: a printable solid.
 
-INPUT is a grading configuration (so far; a design's ``result.json`` and cell configurations are not read
-yet: use ``shell.solid`` from Python). Writes ``solid.stl``, ``solid.3mf``
-(millimetres) and ``report.json`` into DIR. Sizes on the command line are in millimetres.
+INPUT is a design's ``result.json`` (its final design), a cell spec JSON (as ``starvoronoi validate``
+reads it), a design configuration TOML (its initial design) or a grading configuration TOML (a table
+``[domain]``: the graded infill with its skin). Cells give ``shell.solid(H, k=K, chamfer=C)``; an infill
+takes neither ``--tiles`` nor ``--chamfer``. Writes ``solid.stl``, ``solid.3mf`` (millimetres) and
+``report.json`` into DIR. Sizes on the command line are in millimetres.
 """
 
 import json
@@ -19,7 +21,8 @@ def add_parser(subparsers):
                     "or of a graded infill (grading configuration) into one closed solid; write STL, 3MF "
                     "(millimetres) and the printer report.",
     )
-    parser.add_argument("input", help="result.json of a design run, a design/cell or a grading configuration")
+    parser.add_argument("input", help="result.json of a design run, a cell spec (.json), a design or grading "
+                                      "configuration (.toml)")
     parser.add_argument("--thickness", type=float, required=True, metavar="H", help="wall thickness, mm")
     parser.add_argument("--tiles", type=int, default=1, metavar="K", help="K x K x K cells (cells only)")
     parser.add_argument("--chamfer", type=float, default=0.0, metavar="C", help="chamfer at junctions, mm")
@@ -42,15 +45,35 @@ def _infill(path):
     return graded_infill(domain, layout, as_site_metrics(field, layout.sites), cfg["infill"]["exclusion"])
 
 
+def _design_shell(path):
+    """The initial design's shell of a design configuration TOML."""
+    from starvoronoi import design
+    from starvoronoi.design.config import read_toml
+
+    parts = design.build(design.validate_config(read_toml(path)))
+    return parts["mesh"].build(parts["space"].cell(parts["space"].initial))
+
+
 def _solid(path, thickness, tiles, chamfer):
     """The solid of the input file (module notes)."""
     if path.suffix == ".toml":
-        import tomllib
+        from starvoronoi.design.config import read_toml
 
-        if "domain" in tomllib.loads(path.read_text()):
+        if "domain" in read_toml(path):
+            if tiles != 1 or chamfer != 0:
+                raise ValueError("--tiles and --chamfer are for cells; a graded infill is one part")
             return _infill(path).solid(thickness)
-    raise ValueError(f"{str(path)!r}: only grading configurations (TOML with a [domain] table) are read so far; "
-                     "for a cell, call shell.solid(...) from Python")
+        shell = _design_shell(path)
+    elif path.suffix == ".json":
+        from starvoronoi.commands.validate import load_cell
+
+        shell = load_cell(path)[1]
+    else:
+        raise ValueError(f"{str(path)!r}: INPUT is a result.json or cell spec (.json), or a design or grading "
+                         "configuration (.toml)")
+    if not hasattr(shell, "solid"):
+        raise ValueError(f"{str(path)!r} describes a strut network: strut solids are not available yet")
+    return shell.solid(thickness, k=tiles, chamfer=chamfer)
 
 
 def run(args):
