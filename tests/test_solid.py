@@ -248,3 +248,44 @@ def test_bad_input_is_named(thickness, chamfer, k, message):
 def test_thickness_that_closes_the_cell_names_it():
     with pytest.raises(ValueError, match="closes the cell or channel"):
         sc_shell([0.0, 0.0, 0.0]).cell_solid(0.0099)
+
+
+def test_graded_infill_with_skin_passes_every_oracle():
+    from pathlib import Path
+
+    from scipy.spatial import cKDTree
+
+    from starvoronoi.commands.solidify import _infill
+
+    infill = _infill(Path(__file__).parents[1] / "sample_files" / "grading" / "l_shape_small.toml")
+    h = 0.01  # the part is 1 m across, cells 0.25 m
+    solid = infill.solid(h)  # skin as thick as the walls
+    assert not any(closedness_defects(solid.triangles).values())
+    d = infill.diagram
+    walls, skin = d.interfaces[~infill.excluded], d.boundary
+    rng = np.random.default_rng(5)
+    lo, hi = d.vertices.min(axis=0), d.vertices.max(axis=0)
+    q = rng.uniform(lo, hi, (1500, 3))
+    w = winding_numbers(solid.vertices, solid.triangles, q)
+    assert np.all(np.minimum(np.abs(w), np.abs(w - 1)) < 1e-6)
+    fraction = np.mean(w > 0.5)
+    volume = fraction * np.prod(hi - lo)
+    assert abs(volume - solid.volume) < 4 * np.sqrt(fraction * (1 - fraction) / len(q)) * np.prod(hi - lo)
+    in_part = winding_numbers(d.vertices, skin, q) > 0.5
+    assert np.all(w[~in_part] < 0.5)  # nothing outside the part
+
+    def offset_points(triangles, low, high, n=300):
+        t = d.vertices[triangles[rng.integers(0, len(triangles), n)]]
+        p = np.einsum("ij,ijk->ik", rng.dirichlet(np.ones(3), n), t)
+        normal = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        return p + rng.uniform(low, high, (n, 1)) * normal / np.linalg.norm(normal, axis=1, keepdims=True)
+
+    skin_samples = cKDTree(surface_points(d.vertices, skin, 0.1 * h))
+    wall_samples = cKDTree(surface_points(d.vertices, walls, 0.1 * h))
+    near = offset_points(walls, -0.4 * h, 0.4 * h)
+    near = near[skin_samples.query(near)[0] > 1.2 * h]  # clear of the skin (and inside: walls are)
+    assert len(near) > 50 and np.all(winding_numbers(solid.vertices, solid.triangles, near) > 0.5)
+    in_skin = offset_points(skin, -0.9 * h, -0.1 * h)  # the boundary faces outward: inwards is -normal
+    assert np.all(winding_numbers(solid.vertices, solid.triangles, in_skin) > 0.5)
+    far = (wall_samples.query(q)[0] > 2.1 * h) & (skin_samples.query(q)[0] > 2.1 * h)
+    assert np.count_nonzero(far) > 100 and np.all(w[far] < 0.5)
