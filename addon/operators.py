@@ -19,7 +19,7 @@ from pathlib import Path
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, EnumProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, StringProperty
 
 from . import client, meshdata, preferences, properties, scene_objects
 
@@ -349,6 +349,37 @@ class STARVORONOI_OT_stiffness_profile(CellOperator, bpy.types.Operator):
                 f"the target rms {s['rms_deviation']:.3g}, max {s['max_deviation']:.3g}{warn}")
 
 
+class STARVORONOI_OT_make_printable(CellOperator, bpy.types.Operator):
+    """Thicken the active unit cell or tiling into one watertight printable solid, a new object beside it"""
+
+    bl_idname = "starvoronoi.make_printable"
+    bl_label = "Make printable"
+
+    thickness: FloatProperty(name="Wall thickness", default=0.0, min=0.0, subtype="DISTANCE", unit="LENGTH",
+                             description="Wall thickness (m); 0: the Mechanics material's thickness")
+    chamfer: FloatProperty(name="Chamfer", default=0.0, min=0.0, subtype="DISTANCE", unit="LENGTH",
+                           description="Chamfer leg at the junctions (m); 0: sharp")
+
+    def prepare(self, context):
+        obj, spec = _active_cell(context)
+        self._object_name = obj.name
+        self._tiles = int(obj.get(scene_objects.TILES_PROPERTY, 1))
+        thickness = self.thickness or context.scene.starvoronoi.mechanics.material.thickness
+        return "printable", {"cell": spec, "tiles": self._tiles, "thickness": thickness,
+                             "chamfer": self.chamfer}, {}
+
+    def apply(self, context, result):
+        source = bpy.data.objects.get(self._object_name)
+        if source is None:
+            raise ValueError(f"the object {self._object_name!r} is gone")
+        arrays = scene_objects.load_arrays(result["files"]["solid"])
+        obj = scene_objects.printable_object(context, f"{source.name} printable", arrays, source,
+                                             result["summary"])
+        s = result["summary"]
+        return (f"{obj.name}: {s['triangles']} triangles, relative density {s['relative_density']:.4f}, "
+                f"{s['bodies']} bod{'y' if s['bodies'] == 1 else 'ies'}, {s['trapped_voids']} trapped voids")
+
+
 class STARVORONOI_OT_optimize(JobOperator, bpy.types.Operator):
     """Run an inverse-design job; the best design becomes a cell object"""
 
@@ -448,7 +479,8 @@ class STARVORONOI_OT_range_edit(bpy.types.Operator):
 
 
 classes = (STARVORONOI_OT_unit_cell, STARVORONOI_OT_infill, STARVORONOI_OT_stretch_test,
-           STARVORONOI_OT_stiffness_profile, STARVORONOI_OT_optimize, STARVORONOI_OT_cancel_job,
+           STARVORONOI_OT_stiffness_profile, STARVORONOI_OT_make_printable, STARVORONOI_OT_optimize,
+           STARVORONOI_OT_cancel_job,
            STARVORONOI_OT_add_control_point, STARVORONOI_OT_range_edit)
 
 

@@ -4,6 +4,7 @@ import json
 
 import bpy
 import numpy as np
+from mathutils import Matrix
 
 from . import meshdata
 
@@ -117,6 +118,27 @@ def cell_object(context, name, arrays, cell_spec, tiles, target=None):
     obj[CELL_PROPERTY] = json.dumps(cell_spec)
     obj[TILES_PROPERTY] = int(tiles)
     return obj
+
+
+PRINTABLE_PROPERTY = "starvoronoi_printable"
+"""Custom property of a printable solid's object: its report (JSON), shown in the Mechanics panel."""
+
+
+def printable_object(context, name, arrays, source, report):
+    """A new object of a ``printable`` result beside ``source`` (same transform, moved along its x axis
+    by 1.2 times its width), keeping the report."""
+    mesh = fill_mesh(bpy.data.meshes.new(name), arrays["vertices"], arrays["triangles"])
+    obj = new_object(context, name, mesh)
+    width = float(np.ptp(arrays["vertices"][:, 0]))
+    obj.matrix_world = source.matrix_world @ Matrix.Translation((1.2 * width, 0.0, 0.0))
+    obj[PRINTABLE_PROPERTY] = json.dumps(report)
+    return obj
+
+
+def printable_report_of(obj):
+    """The report stored on a printable solid's object, or None."""
+    text = obj.get(PRINTABLE_PROPERTY) if obj is not None else None
+    return json.loads(text) if text else None
 
 
 def cell_spec_of(obj):

@@ -34,6 +34,10 @@ def shells():
     yield "paper: 3 icosahedra", sv.UnitCell(sites, metrics, A).shell_mesh()
 
 
+TARGETS = {"cell_solid": 1.0, "solid k=2": 2.0, "infill": 60.0}
+"""Issue 21's targets (s): the ratios printed are CPU seconds over these."""
+
+
 def run_cell(name, shell, repeats):
     for label, build in (("cell_solid", lambda: shell.cell_solid(H)), ("solid k=2", lambda: shell.solid(H, k=2))):
         cpu = []
@@ -42,7 +46,8 @@ def run_cell(name, shell, repeats):
         except RuntimeError as error:
             print(f"{name:32s} {label:10s} FAILED: {error}")
             continue
-        print(f"{name:32s} {label:10s} {wall:7.2f} s wall {cpu[0]:7.2f} s CPU  {len(solid.triangles):7d} triangles  "
+        print(f"{name:32s} {label:10s} {wall:7.2f} s wall {cpu[0]:7.2f} s CPU (x{cpu[0] / TARGETS[label]:.1f} the "
+              f"target)  {len(solid.triangles):7d} triangles  "
               f"density {solid.relative_density:.4f} (estimate {shell.relative_density(H) :.4f})")
 
 
@@ -59,7 +64,9 @@ def main():
         infill = _infill(Path(args.infill))
         start, cpu = time.perf_counter(), time.process_time()
         solid = infill.solid(H)
-        print(f"infill {args.infill}: {time.perf_counter() - start:.1f} s wall {time.process_time() - cpu:.1f} s CPU, "
+        cpu = time.process_time() - cpu
+        print(f"infill {args.infill}: {time.perf_counter() - start:.1f} s wall {cpu:.1f} s CPU "
+              f"(x{cpu / TARGETS['infill']:.2f} the target), "
               f"{len(solid.triangles)} triangles")
 
 

@@ -404,8 +404,38 @@ def optimize(params, inputs, context):
         raise JobCancelled({"files": files, "summary": summary})
     return {"files": files, "summary": summary}
 
+def printable(params, inputs, context):
+    """A cell's ``k x k x k`` block thickened into a printable solid (``shell.solid``), placed as the
+    ``unit_cell`` job's tiling is.
+
+    Params: ``cell``, ``tiles`` (k, default 1), ``thickness`` (m), ``chamfer`` (m, default 0). Cancelling
+    stops it between its steps.
+
+    Files: ``solid``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (one closed, outward-oriented
+    2-manifold). Summary: the solid's report (:meth:`starvoronoi.solid.Solid.report`, with ``message``).
+    """
+    params = take(params, "params", ("cell", "tiles", "thickness", "chamfer"))
+    k = _tiles(params)
+    thickness = number(params, "thickness", None, "params", positive=True)
+    chamfer = number(params, "chamfer", 0.0, "params")
+    context.progress(0.0, "building the cell")
+    _, shell = shell_from_spec(params.get("cell"), tiles=k)
+    steps = iter(np.linspace(0.1, 0.9, 3))
+
+    def progress(message):
+        context.check()
+        context.progress(float(next(steps, 0.9)), message)
+
+    solid = shell.solid(thickness, k=k, chamfer=chamfer, progress=progress)
+    context.progress(0.95, "measuring the report")
+    report = solid.report()
+    path = context.save("solid", vertices=solid.vertices, triangles=solid.triangles)
+    return {"files": {"solid": path}, "summary": report}
+
+
 JOB_KINDS = {
     "unit_cell": unit_cell,
+    "printable": printable,
     "stretch": stretch,
     "profile": profile,
     "infill": infill,

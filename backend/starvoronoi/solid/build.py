@@ -5,7 +5,7 @@ infill classes call these (``ShellMesh.solid``, ``ShellMesh.cell_solid``, ``Grad
 """
 
 import numpy as np
-from manifold3d import Manifold, Mesh64, OpType
+from manifold3d import Manifold, Mesh64
 
 from starvoronoi._checks import positive_integer, real_number
 
@@ -13,7 +13,7 @@ from . import periodic, pores
 from .mesh import closedness_defects, signed_volume
 from .periodic import compact
 from .solid import Solid
-from .thicken import pieces, thicken
+from .thicken import pieces, thicken, union
 
 
 def check_thickness(thickness, size):
@@ -92,7 +92,7 @@ def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, pro
     _step(progress, "joining the pieces")
     # as_original + simplify: the union keeps the outlines of every part's cut polygon inside the cut
     # faces (different on the two sides); one relation lets manifold3d merge the coplanar faces
-    v, t = from_manifold(Manifold.batch_boolean(parts, OpType.Add).as_original().simplify())
+    v, t = from_manifold(union(parts).as_original().simplify())
     v, t = compact(*periodic.match_cut_faces(v, t, size, periodic.MOVE_LIMIT * h))
     v, t = checked(v, t)
     estimate = None if area is None else area * h / size**3

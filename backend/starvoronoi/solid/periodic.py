@@ -21,8 +21,14 @@ from manifold3d import triangulate
 from scipy.spatial import cKDTree
 
 MATCH_TOLERANCE = 1e-7
-"""Cut-face vertices closer than this (x cell size) to a cube plane are on it, and ``+`` side vertices
-this close to a ``-`` side vertex plus ``a`` are its image (the Boolean's rounding is ~1e-15 a)."""
+"""Cut-face vertices closer than this (x cell size) to a cube plane are on it, and copies' vertices this
+close are one when blocks are glued (the split and the union round the cut vertices by ~1e-15 a)."""
+
+CONTACT_LIFT = 1e-6
+"""A vertex on a cube plane that no triangle in the plane uses (the solid touches the plane at a point
+or along a line: a piece's corner lies on it) is moved this far (x cell size) into the cell. Its image
+on the other side lies outside the cell, so nothing could match it; the move changes the volume by far
+less than rounding elsewhere."""
 
 
 OWNER_OFFSET = 1e-6
@@ -112,6 +118,7 @@ def match_cut_faces(vertices, triangles, a, limit):
     for axis in range(3):
         for value in (-a / 2, a / 2):
             vertices[np.abs(vertices[:, axis] - value) <= tol, axis] = value
+    _lift_contacts(vertices, triangles, a)
     weld = WELD_TOLERANCE * a
     vertices, triangles = _weld_on_planes(vertices, triangles, a, weld)
     for axis in range(3):
@@ -131,6 +138,17 @@ def match_cut_faces(vertices, triangles, a, limit):
     for axis in range(3):
         vertices, triangles = _copy_side(vertices, triangles, axis, a, limit)
     return vertices, triangles
+
+
+def _lift_contacts(vertices, triangles, a):
+    """Move the vertices on a cube plane that no triangle lying in it uses into the cell (in place,
+    :data:`CONTACT_LIFT`)."""
+    for axis in range(3):
+        for sign in (-1, 1):
+            on = vertices[:, axis] == sign * a / 2
+            in_plane = np.zeros(len(vertices), dtype=bool)
+            in_plane[triangles[np.all(on[triangles], axis=1)]] = True
+            vertices[on & ~in_plane, axis] -= sign * CONTACT_LIFT * a
 
 
 def _weld_on_planes(vertices, triangles, a, tol):

@@ -320,4 +320,38 @@ def pieces(vertices, triangles, thickness, chamfer=0.0, owned=_everything):
 
 def thicken(vertices, triangles, thickness, chamfer=0.0):
     """The solid of a mid-surface: the union of its :func:`pieces`, as a ``Manifold``."""
-    return Manifold.batch_boolean(pieces(vertices, triangles, thickness, chamfer)[0], OpType.Add)
+    return union(pieces(vertices, triangles, thickness, chamfer)[0])
+
+
+UNION_GROUP = 8
+"""Pieces joined per Boolean in :func:`union`."""
+
+
+def union(solids):
+    """The union of many small solids, joined level by level in groups of :data:`UNION_GROUP` neighbours
+    (Morton order of their centres): neighbours are joined while they are small. Measured on the
+    paper's cell (2168 parts): 2.3 s CPU against 3.3 s for one ``batch_boolean`` of all (groups of 4
+    and 16: 2.4 s)."""
+    level = list(solids)
+    if not level:
+        return Manifold()
+    centres = np.array([np.reshape(s.bounding_box(), (2, 3)).mean(axis=0) for s in level])
+    while len(level) > 1:
+        order = _morton_order(centres)
+        groups = [order[i:i + UNION_GROUP] for i in range(0, len(order), UNION_GROUP)]
+        level = [Manifold.batch_boolean([level[i] for i in g], OpType.Add) for g in groups]
+        for solid in level:
+            solid.num_tri()  # evaluate now: left lazy, manifold3d flattens the nested unions into one
+        centres = np.array([centres[g].mean(axis=0) for g in groups])
+    return level[0]
+
+
+def _morton_order(points, bits=10):
+    """Indices of ``points`` along the Z-order curve of their bounding box."""
+    low, span = points.min(axis=0), np.ptp(points, axis=0)
+    cells = np.floor((points - low) / np.where(span > 0, span, 1) * (2**bits - 1)).astype(np.int64)
+    code = np.zeros(len(points), dtype=np.int64)
+    for b in range(bits):
+        for axis in range(3):
+            code |= ((cells[:, axis] >> b) & 1) << (3 * b + axis)
+    return np.argsort(code, kind="stable")
