@@ -166,17 +166,17 @@ class STARVORONOI_PT_mechanics(SubPanel, bpy.types.Panel):
             box.prop(mechanics, "target_energy")
         box.prop(mechanics, "profile_radius")
         box.operator("starvoronoi.stiffness_profile", icon="SPHERE")
-        self.draw_printable(context, layout.box())
+        draw_printable(context, layout.box())
 
-    @staticmethod
-    def draw_printable(context, box):
-        """The Make printable button (walls of the material's thickness) and the active solid's report."""
-        box.label(text="Printable solid (walls of the material thickness)")
-        box.operator("starvoronoi.make_printable", icon="MOD_SOLIDIFY")
-        report = scene_objects.printable_report_of(context.active_object)
-        if report is not None:
-            for line in report["message"].splitlines():
-                box.label(text=line)
+
+def draw_printable(context, box):
+    """The Make printable button (walls of the material's thickness) and the active solid's report."""
+    box.label(text="Printable solid (walls of the material thickness)")
+    box.operator("starvoronoi.make_printable", icon="MOD_SOLIDIFY")
+    report = scene_objects.printable_report_of(context.active_object)
+    if report is not None:
+        for line in report["message"].splitlines():
+            box.label(text=line)
 
 
 class STARVORONOI_PT_optimize(SubPanel, bpy.types.Panel):

@@ -1,7 +1,7 @@
 """Benchmark of printable solids (issue 21); speed is measured, not asserted.
 
     .venv/bin/python benchmarks/solid.py            # cells: SC, BCC, the paper's 3 icosahedra
-    .venv/bin/python benchmarks/solid.py --infill sample_files/grading/beam.toml
+    .venv/bin/python benchmarks/solid.py --no-cells --infill sample_files/grading/fig1_beam.toml
 
 For each cell: wall-clock and CPU seconds of ``shell.cell_solid(h)`` and ``shell.solid(h, k=2)`` (best of
 ``--repeats``), the triangle counts and the exact relative density against the thin-shell estimate. The
@@ -55,15 +55,18 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--infill", help="a grading configuration: time infill.solid(h) with skin")
+    parser.add_argument("--infill-thickness", type=float, default=0.015,
+                        help="wall thickness of the infill (m; default 3 %% of the Fig. 1 beam's 0.5 m cells)")
+    parser.add_argument("--no-cells", action="store_true", help="time the infill only")
     args = parser.parse_args()
-    for name, shell in shells():
+    for name, shell in () if args.no_cells else shells():
         run_cell(name, shell, args.repeats)
     if args.infill:
         from starvoronoi.commands.solidify import _infill
 
         infill = _infill(Path(args.infill))
         start, cpu = time.perf_counter(), time.process_time()
-        solid = infill.solid(H)
+        solid = infill.solid(args.infill_thickness)
         cpu = time.process_time() - cpu
         print(f"infill {args.infill}: {time.perf_counter() - start:.1f} s wall {cpu:.1f} s CPU "
               f"(x{cpu / TARGETS['infill']:.2f} the target), "

@@ -108,7 +108,8 @@ def test_every_panel_draws_in_every_mode(addon):
         operators.ACTIVE_JOBS.remove(running)
     assert ("progress", "stretch: 25% strain 0.01 (1/4)") in seen
     assert ("operator", "starvoronoi.cancel_job") in seen and ("list", "ranges") in seen
-    for idname in ("unit_cell", "infill", "stretch_test", "stiffness_profile", "optimize", "add_control_point"):
+    for idname in ("unit_cell", "infill", "stretch_test", "stiffness_profile", "make_printable", "optimize",
+                   "add_control_point"):
         assert ("operator", f"starvoronoi.{idname}") in seen
     for obj in [o for o in context.scene.objects if o.name.startswith("SV control")]:
         bpy.data.objects.remove(obj)
@@ -291,6 +292,7 @@ def test_mechanics_operators_need_a_cell(addon):
         obj.select_set(False)
     bpy.context.view_layer.objects.active = None
     assert not bpy.ops.starvoronoi.stretch_test.poll() and not bpy.ops.starvoronoi.stiffness_profile.poll()
+    assert not bpy.ops.starvoronoi.make_printable.poll()
     assert not bpy.ops.starvoronoi.infill.poll()
     assert bpy.ops.starvoronoi.unit_cell.poll() and bpy.ops.starvoronoi.optimize.poll()
     bpy.ops.mesh.primitive_cube_add()
@@ -299,6 +301,7 @@ def test_mechanics_operators_need_a_cell(addon):
         assert bpy.ops.starvoronoi.infill.poll() and not bpy.ops.starvoronoi.stretch_test.poll()
         cube["starvoronoi_cell"] = '{"lattice": "bcc"}'
         assert bpy.ops.starvoronoi.stretch_test.poll() and bpy.ops.starvoronoi.stiffness_profile.poll()
+        assert bpy.ops.starvoronoi.make_printable.poll()
     finally:
         bpy.data.objects.remove(cube)
 
@@ -309,7 +312,7 @@ def test_job_operators_are_not_redone_through_execute(addon):
     from addon import operators
 
     jobs = [cls for cls in operators.classes if issubclass(cls, operators.JobOperator)]
-    assert len(jobs) == 5
+    assert len(jobs) == 6
     for cls in jobs:
         options = getattr(bpy.types, cls.__name__).bl_options
         assert "REGISTER" not in options and "UNDO" in options, cls.__name__
