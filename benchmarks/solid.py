@@ -1,7 +1,7 @@
 """Benchmark of printable solids (issue 21); speed is measured, not asserted.
 
     .venv/bin/python benchmarks/solid.py            # cells: SC, BCC, the paper's 3 icosahedra
-    .venv/bin/python benchmarks/solid.py --infill sample_files/grading/beam.toml
+    .venv/bin/python benchmarks/solid.py --no-cells --infill sample_files/grading/fig1_beam.toml
 
 For each cell: wall-clock and CPU seconds of ``shell.cell_solid(h)`` and ``shell.solid(h, k=2)`` (best of
 ``--repeats``), the triangle counts and the exact relative density against the thin-shell estimate. The
@@ -34,6 +34,10 @@ def shells():
     yield "paper: 3 icosahedra", sv.UnitCell(sites, metrics, A).shell_mesh()
 
 
+TARGETS = {"cell_solid": 1.0, "solid k=2": 2.0, "infill": 60.0}
+"""Issue 21's targets (s): the ratios printed are CPU seconds over these."""
+
+
 def run_cell(name, shell, repeats):
     for label, build in (("cell_solid", lambda: shell.cell_solid(H)), ("solid k=2", lambda: shell.solid(H, k=2))):
         cpu = []
@@ -42,7 +46,8 @@ def run_cell(name, shell, repeats):
         except RuntimeError as error:
             print(f"{name:32s} {label:10s} FAILED: {error}")
             continue
-        print(f"{name:32s} {label:10s} {wall:7.2f} s wall {cpu[0]:7.2f} s CPU  {len(solid.triangles):7d} triangles  "
+        print(f"{name:32s} {label:10s} {wall:7.2f} s wall {cpu[0]:7.2f} s CPU (x{cpu[0] / TARGETS[label]:.1f} the "
+              f"target)  {len(solid.triangles):7d} triangles  "
               f"density {solid.relative_density:.4f} (estimate {shell.relative_density(H) :.4f})")
 
 
@@ -50,16 +55,21 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--infill", help="a grading configuration: time infill.solid(h) with skin")
+    parser.add_argument("--infill-thickness", type=float, default=0.015,
+                        help="wall thickness of the infill (m; default 3 %% of the Fig. 1 beam's 0.5 m cells)")
+    parser.add_argument("--no-cells", action="store_true", help="time the infill only")
     args = parser.parse_args()
-    for name, shell in shells():
+    for name, shell in () if args.no_cells else shells():
         run_cell(name, shell, args.repeats)
     if args.infill:
         from starvoronoi.commands.solidify import _infill
 
         infill = _infill(Path(args.infill))
         start, cpu = time.perf_counter(), time.process_time()
-        solid = infill.solid(H)
-        print(f"infill {args.infill}: {time.perf_counter() - start:.1f} s wall {time.process_time() - cpu:.1f} s CPU, "
+        solid = infill.solid(args.infill_thickness)
+        cpu = time.process_time() - cpu
+        print(f"infill {args.infill}: {time.perf_counter() - start:.1f} s wall {cpu:.1f} s CPU "
+              f"(x{cpu / TARGETS['infill']:.2f} the target), "
               f"{len(solid.triangles)} triangles")
 
 

@@ -6,7 +6,8 @@ import pytest
 import trimesh
 
 import starvoronoi as sv
-from starvoronoi.solid.mesh import closedness_defects
+from starvoronoi.solid.mesh import closedness_defects, signed_volume
+from starvoronoi.solid.periodic import glue_copies
 from starvoronoi.solid.pores import surface_points
 
 A = 0.01
@@ -17,19 +18,135 @@ def winding_numbers(vertices, triangles, points):
     """Generalized winding numbers (sum of signed solid angles / 4 pi, van Oosterom-Strackee)."""
     t = vertices[triangles]
     out = np.empty(len(points))
-    for i, p in enumerate(points):
-        r = t - p
-        n = np.linalg.norm(r, axis=2)
-        det = np.einsum("ij,ij->i", r[:, 0], np.cross(r[:, 1], r[:, 2]))
-        den = (n[:, 0] * n[:, 1] * n[:, 2] + np.einsum("ij,ij->i", r[:, 0], r[:, 1]) * n[:, 2]
-               + np.einsum("ij,ij->i", r[:, 1], r[:, 2]) * n[:, 0] + np.einsum("ij,ij->i", r[:, 2], r[:, 0]) * n[:, 1])
-        out[i] = 2 * np.arctan2(det, den).sum() / (4 * np.pi)
+    chunk = max(1, 2_000_000 // len(triangles))
+    for start in range(0, len(points), chunk):
+        r = t[None] - points[start:start + chunk, None, None]
+        n = np.linalg.norm(r, axis=3)
+        det = np.einsum("pij,pij->pi", r[:, :, 0], np.cross(r[:, :, 1], r[:, :, 2]))
+        den = (n[..., 0] * n[..., 1] * n[..., 2] + np.einsum("pij,pij->pi", r[:, :, 0], r[:, :, 1]) * n[..., 2]
+               + np.einsum("pij,pij->pi", r[:, :, 1], r[:, :, 2]) * n[..., 0]
+               + np.einsum("pij,pij->pi", r[:, :, 2], r[:, :, 0]) * n[..., 1])
+        out[start:start + chunk] = 2 * np.arctan2(det, den).sum(axis=1) / (4 * np.pi)
     return out
+
+
+def empty_space_pieces(solid, spacing):
+    """Connected pieces (6-neighbours) of the grid points outside the solid (winding number below 1/2),
+    on a grid a little larger than the solid: a flood fill. The outside is one piece; every trapped
+    void adds one."""
+    from scipy import ndimage
+
+    low, high = solid.vertices.min(axis=0) - 2 * spacing, solid.vertices.max(axis=0) + 2 * spacing
+    axes = [np.arange(low[i] + spacing / 2, high[i], spacing) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    empty = winding_numbers(solid.vertices, solid.triangles, grid.reshape(-1, 3)) < 0.5
+    return ndimage.label(empty.reshape(grid.shape[:3]))[1]
 
 
 def sc_shell(site):
     cell = sv.UnitCell(np.array([site]), [sv.Metric.octahedron()], A)
     return cell.shell_mesh(exclude_self=False)
+
+
+def random_shell(kind, seed, n):
+    """A random cell: rotated icosahedra (the paper's), tetrahedra, or octahedra with non-convex radii."""
+    rng = np.random.default_rng(seed)
+    if kind == "nonconvex":
+        metrics = [sv.Metric.octahedron().with_radii(rng.uniform(0.5, 1.5, 6)).rotated(rng.uniform(0, 2 * np.pi, 3))
+                   for _ in range(n)]
+    else:
+        metrics = [getattr(sv.Metric, kind)().rotated(rng.uniform(0, 2 * np.pi, 3)) for _ in range(n)]
+    return sv.UnitCell(sv.periodic.random_sites(n, A, seed=rng), metrics, A).shell_mesh()
+
+
+def tiles(solid):
+    """The cut faces on opposite sides of the cube have the same vertices after translation by a."""
+    for axis in range(3):
+        low = solid.vertices[solid.vertices[:, axis] == -A / 2].copy()
+        high = solid.vertices[solid.vertices[:, axis] == A / 2]
+        low[:, axis] += A
+        if sorted(map(tuple, low)) != sorted(map(tuple, high)):
+            return False
+    return True
+
+
+def check_cell_solid(shell, solid, h, seed=0):
+    """The oracles of issue 21 on a cell solid: closed and oriented, winding numbers 0 or 1, points
+    within 0.4 h of a wall inside and farther than 2 h from every wall outside, Monte Carlo volume,
+    tiling, and the 2x2x2 block of glued copies closed with 8 times the volume."""
+    from scipy.spatial import cKDTree
+
+    from starvoronoi.solid.build import near_box
+
+    assert not any(closedness_defects(solid.triangles).values())
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-A / 2, A / 2, (1500, 3))
+    w = winding_numbers(solid.vertices, solid.triangles, q)
+    assert np.all(np.minimum(np.abs(w), np.abs(w - 1)) < 1e-6)
+    fraction = np.mean(w > 0.5)
+    assert abs(fraction - solid.volume / A**3) < 4 * np.sqrt(fraction * (1 - fraction) / len(q))
+    v, t = shell.tiled(3)
+    v, t = near_box(v - A, t, -A / 2, A / 2, 3 * h)
+    tri = rng.integers(0, len(t), 300)
+    p = np.einsum("ij,ijk->ik", rng.dirichlet(np.ones(3), 300), v[t[tri]])
+    n = np.cross(v[t[tri, 1]] - v[t[tri, 0]], v[t[tri, 2]] - v[t[tri, 0]])
+    near = p + rng.uniform(-0.4 * h, 0.4 * h, (300, 1)) * n / np.linalg.norm(n, axis=1, keepdims=True)
+    near = near[np.all(np.abs(near) < A / 2 - 1e-9, axis=1)]
+    assert len(near) > 50
+    assert np.all(winding_numbers(solid.vertices, solid.triangles, near) > 0.5)
+    samples = surface_points(v, t, 0.1 * h)
+    far = cKDTree(samples).query(q)[0] > 2 * h + 0.1 * h  # samples are 0.1 h apart
+    assert np.count_nonzero(far) > 20
+    assert np.all(w[far] < 0.5)
+    assert tiles(solid)
+    v2, t2 = glue_copies(solid.vertices, solid.triangles, A, 2)
+    assert not any(closedness_defects(t2).values())
+    assert signed_volume(v2, t2) == pytest.approx(8 * solid.volume, rel=1e-9)
+
+
+RANDOM_CELLS = [("icosahedron", 0, 3, 3e-4, 0.0), ("nonconvex", 1, 2, 4e-4, 1e-4)]
+RANDOM_STUDY = [("icosahedron", 1, 3, 2e-4, 0.0), ("icosahedron", 2, 3, 6e-4, 2e-4), ("tetrahedron", 0, 4, 3e-4, 0.0),
+                ("tetrahedron", 1, 4, 3e-4, 1e-4), ("tetrahedron", 3, 4, 5e-4, 0.0), ("nonconvex", 4, 2, 8e-4, 3e-4)]
+KNOWN_DEFECT = ("nonconvex", 2, 3, 3e-4, 0.0)
+"""The cut-face matching leaves one non-manifold edge here (a named RuntimeError, no file): not solved yet."""
+
+
+@pytest.mark.parametrize("kind, seed, n, h, chamfer", RANDOM_CELLS + [
+    pytest.param(*case, marks=pytest.mark.slow) for case in RANDOM_STUDY] + [
+    pytest.param(*KNOWN_DEFECT, marks=[pytest.mark.slow, pytest.mark.xfail(raises=RuntimeError, strict=True)])])
+def test_random_cell_solids_pass_every_oracle(kind, seed, n, h, chamfer):
+    shell = random_shell(kind, seed, n)
+    solid = shell.cell_solid(h, chamfer=chamfer)
+    check_cell_solid(shell, solid, h, seed)
+    if chamfer > 0:  # the chamfer adds material at the junctions, never removes any
+        assert solid.volume > shell.cell_solid(h).volume
+
+
+def test_fcc_cell_solid_passes_every_oracle():
+    shell = sv.UnitCell.fcc(sv.Metric.icosahedron(), size=A).shell_mesh()
+    check_cell_solid(shell, shell.cell_solid(H), H)
+
+
+def test_sc_block_is_the_glued_cells():
+    shell = sc_shell([0.0013, -0.0021, 0.0007])
+    block = shell.solid(H, k=2)
+    assert not any(closedness_defects(block.triangles).values())
+    assert block.volume == pytest.approx(8 * (3 * A**2 * H - 3 * A * H**2 + H**3), rel=1e-9)
+
+
+def test_drain_holes_connect_every_void_to_the_outside():
+    # closed-cell SC foam: every cell is a trapped void; walls 1 mm (0.5 mm on the block's faces),
+    # so a flood fill on a 0.4 mm grid cannot leak through them
+    shell, h = sc_shell([0.0, 0.0, 0.0]), 1e-3
+    block = shell.solid(h, k=2)
+    assert block.report()["trapped_voids"] == 8
+    assert empty_space_pieces(block, 4e-4) == 1 + 8
+    drained = shell.solid(h, k=2, drain_holes=3e-3)
+    report = drained.report()
+    assert report["trapped_voids"] == 0 and report["bodies"] == 1
+    assert not any(closedness_defects(drained.triangles).values())
+    assert empty_space_pieces(drained, 4e-4) == 1
+    assert drained.volume < block.volume
 
 
 @pytest.fixture(scope="module")
@@ -133,3 +250,44 @@ def test_bad_input_is_named(thickness, chamfer, k, message):
 def test_thickness_that_closes_the_cell_names_it():
     with pytest.raises(ValueError, match="closes the cell or channel"):
         sc_shell([0.0, 0.0, 0.0]).cell_solid(0.0099)
+
+
+def test_graded_infill_with_skin_passes_every_oracle():
+    from pathlib import Path
+
+    from scipy.spatial import cKDTree
+
+    from starvoronoi.commands.solidify import _infill
+
+    infill = _infill(Path(__file__).parents[1] / "sample_files" / "grading" / "l_shape_small.toml")
+    h = 0.01  # the part is 1 m across, cells 0.25 m
+    solid = infill.solid(h)  # skin as thick as the walls
+    assert not any(closedness_defects(solid.triangles).values())
+    d = infill.diagram
+    walls, skin = d.interfaces[~infill.excluded], d.boundary
+    rng = np.random.default_rng(5)
+    lo, hi = d.vertices.min(axis=0), d.vertices.max(axis=0)
+    q = rng.uniform(lo, hi, (1500, 3))
+    w = winding_numbers(solid.vertices, solid.triangles, q)
+    assert np.all(np.minimum(np.abs(w), np.abs(w - 1)) < 1e-6)
+    fraction = np.mean(w > 0.5)
+    volume = fraction * np.prod(hi - lo)
+    assert abs(volume - solid.volume) < 4 * np.sqrt(fraction * (1 - fraction) / len(q)) * np.prod(hi - lo)
+    in_part = winding_numbers(d.vertices, skin, q) > 0.5
+    assert np.all(w[~in_part] < 0.5)  # nothing outside the part
+
+    def offset_points(triangles, low, high, n=300):
+        t = d.vertices[triangles[rng.integers(0, len(triangles), n)]]
+        p = np.einsum("ij,ijk->ik", rng.dirichlet(np.ones(3), n), t)
+        normal = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        return p + rng.uniform(low, high, (n, 1)) * normal / np.linalg.norm(normal, axis=1, keepdims=True)
+
+    skin_samples = cKDTree(surface_points(d.vertices, skin, 0.1 * h))
+    wall_samples = cKDTree(surface_points(d.vertices, walls, 0.1 * h))
+    near = offset_points(walls, -0.4 * h, 0.4 * h)
+    near = near[skin_samples.query(near)[0] > 1.2 * h]  # clear of the skin (and inside: walls are)
+    assert len(near) > 50 and np.all(winding_numbers(solid.vertices, solid.triangles, near) > 0.5)
+    in_skin = offset_points(skin, -0.9 * h, -0.1 * h)  # the boundary faces outward: inwards is -normal
+    assert np.all(winding_numbers(solid.vertices, solid.triangles, in_skin) > 0.5)
+    far = (wall_samples.query(q)[0] > 2.1 * h) & (skin_samples.query(q)[0] > 2.1 * h)
+    assert np.count_nonzero(far) > 100 and np.all(w[far] < 0.5)
