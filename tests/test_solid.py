@@ -1,33 +1,35 @@
 """Printable solids (issue 21): closed forms, independent winding numbers, Monte Carlo volumes, tiling,
 file round trips read back with trimesh, named input errors."""
 
+import os
+import sys
+
 import numpy as np
 import pytest
 import trimesh
 
 import starvoronoi as sv
 from starvoronoi.solid.mesh import closedness_defects, signed_volume
-from starvoronoi.solid.periodic import glue_copies
+from starvoronoi.solid.periodic import compact, glue_copies
 from starvoronoi.solid.pores import surface_points
+
+sys.path.insert(0, os.path.dirname(__file__))
+import naive  # noqa: E402
 
 A = 0.01
 H = 3e-4
 
 
-def winding_numbers(vertices, triangles, points):
-    """Generalized winding numbers (sum of signed solid angles / 4 pi, van Oosterom-Strackee)."""
+def near_box(vertices, triangles, low, high, margin):
+    """The triangles whose bounding box comes within ``margin`` of the box ``[low, high]``, compacted."""
     t = vertices[triangles]
-    out = np.empty(len(points))
-    chunk = max(1, 2_000_000 // len(triangles))
-    for start in range(0, len(points), chunk):
-        r = t[None] - points[start:start + chunk, None, None]
-        n = np.linalg.norm(r, axis=3)
-        det = np.einsum("pij,pij->pi", r[:, :, 0], np.cross(r[:, :, 1], r[:, :, 2]))
-        den = (n[..., 0] * n[..., 1] * n[..., 2] + np.einsum("pij,pij->pi", r[:, :, 0], r[:, :, 1]) * n[..., 2]
-               + np.einsum("pij,pij->pi", r[:, :, 1], r[:, :, 2]) * n[..., 0]
-               + np.einsum("pij,pij->pi", r[:, :, 2], r[:, :, 0]) * n[..., 1])
-        out[start:start + chunk] = 2 * np.arctan2(det, den).sum(axis=1) / (4 * np.pi)
-    return out
+    keep = np.all((t.min(axis=1) <= high + margin) & (t.max(axis=1) >= low - margin), axis=1)
+    return compact(vertices, triangles[keep])
+
+
+def winding_numbers(vertices, triangles, points):
+    """Generalized winding numbers by the oracle's solid angles (L'Huilier, independent of the package)."""
+    return naive.winding_number(points, vertices, triangles)
 
 
 def empty_space_pieces(solid, spacing):
@@ -75,8 +77,6 @@ def check_cell_solid(shell, solid, h, seed=0):
     within 0.4 h of a wall inside and farther than 2 h from every wall outside, Monte Carlo volume,
     tiling, and the 2x2x2 block of glued copies closed with 8 times the volume."""
     from scipy.spatial import cKDTree
-
-    from starvoronoi.solid.build import near_box
 
     assert not any(closedness_defects(solid.triangles).values())
     rng = np.random.default_rng(seed)
@@ -185,8 +185,6 @@ def test_points_near_walls_inside_and_far_points_outside(bcc):
     near = near[np.all(np.abs(near) < A / 2 - 1e-9, axis=1)]
     assert np.all(winding_numbers(solid.vertices, solid.triangles, near) > 0.5)
     from scipy.spatial import cKDTree
-
-    from starvoronoi.solid.build import near_box
 
     samples = surface_points(*near_box(v, t, -A / 2, A / 2, 3 * H), 0.1 * H)
     q = rng.uniform(-A / 2, A / 2, (3000, 3))

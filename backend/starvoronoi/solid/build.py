@@ -5,12 +5,11 @@ infill classes call these (``ShellMesh.solid``, ``ShellMesh.cell_solid``, ``Grad
 """
 
 import numpy as np
-from manifold3d import Manifold, Mesh64
 
 from starvoronoi._checks import positive_integer, real_number
 
 from . import periodic, pores
-from .mesh import closedness_defects, signed_volume
+from .mesh import checked, from_manifold, to_manifold
 from .periodic import compact
 from .solid import Solid
 from .thicken import pieces, thicken, union
@@ -35,37 +34,6 @@ def check_chamfer(chamfer, thickness):
     if c > thickness:
         raise ValueError(f"chamfer {c * 1e3:.4g} mm is larger than the wall thickness {thickness * 1e3:.4g} mm")
     return c
-
-
-def to_manifold(vertices, triangles):
-    """A ``Manifold`` of a closed oriented mesh."""
-    return Manifold(Mesh64(np.ascontiguousarray(vertices, dtype=np.float64),
-                           np.ascontiguousarray(triangles, dtype=np.uint64)))
-
-
-def from_manifold(solid):
-    """``(vertices float64, triangles int64)`` of a ``Manifold``."""
-    mesh = solid.to_mesh64()
-    return (np.array(mesh.vert_properties[:, :3], dtype=np.float64),
-            np.array(mesh.tri_verts, dtype=np.int64))
-
-
-def checked(vertices, triangles):
-    """The mesh if it is closed, oriented outwards and has positive volume; ``RuntimeError`` naming the
-    defect otherwise (a defective solid never reaches a file)."""
-    defects = closedness_defects(triangles)
-    if any(defects.values()):
-        raise RuntimeError(f"the solid is not a closed 2-manifold: {defects}")
-    if signed_volume(vertices, triangles) <= 0:
-        raise RuntimeError("the solid has no volume (the walls vanished)")
-    return vertices, triangles
-
-
-def near_box(vertices, triangles, low, high, margin):
-    """The triangles whose bounding box comes within ``margin`` of the box ``[low, high]``, compacted."""
-    t = vertices[triangles]
-    keep = np.all((t.min(axis=1) <= high + margin) & (t.max(axis=1) >= low - margin), axis=1)
-    return compact(vertices, triangles[keep])
 
 
 def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, progress=None):

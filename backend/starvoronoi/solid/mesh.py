@@ -1,6 +1,7 @@
-"""Plain-array facts of closed triangle meshes: closedness, signed volume, shells."""
+"""Plain-array facts of closed triangle meshes: closedness, signed volume, shells; their manifold3d form."""
 
 import numpy as np
+from manifold3d import Manifold, Mesh64
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -38,3 +39,27 @@ def shells(vertices, triangles):
     used, labels = np.unique(labels, return_inverse=True)
     volumes = np.array([signed_volume(vertices, triangles[labels == i]) for i in range(len(used))])
     return labels, volumes
+
+
+def to_manifold(vertices, triangles):
+    """A ``Manifold`` of a closed oriented mesh."""
+    return Manifold(Mesh64(np.ascontiguousarray(vertices, dtype=np.float64),
+                           np.ascontiguousarray(triangles, dtype=np.uint64)))
+
+
+def from_manifold(solid):
+    """``(vertices float64, triangles int64)`` of a ``Manifold``."""
+    mesh = solid.to_mesh64()
+    return (np.array(mesh.vert_properties[:, :3], dtype=np.float64),
+            np.array(mesh.tri_verts, dtype=np.int64))
+
+
+def checked(vertices, triangles):
+    """The mesh if it is closed, oriented outwards and has positive volume; ``RuntimeError`` naming the
+    defect otherwise (a defective solid never reaches a file)."""
+    defects = closedness_defects(triangles)
+    if any(defects.values()):
+        raise RuntimeError(f"the solid is not a closed 2-manifold: {defects}")
+    if signed_volume(vertices, triangles) <= 0:
+        raise RuntimeError("the solid has no volume (the walls vanished)")
+    return vertices, triangles

@@ -4,9 +4,12 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from manifold3d import Manifold
+
+from starvoronoi._checks import positive_number
 
 from . import export
-from .mesh import shells, signed_volume
+from .mesh import checked, from_manifold, shells, signed_volume, to_manifold
 
 FACING = np.cos(np.radians(30))
 """A ray from the surface counts for the smallest channel only if it meets a face turned towards it
@@ -112,8 +115,6 @@ class Solid:
         """``(thinnest wall, smallest channel)``: the shortest inward ray from a triangle's centroid to
         the surface, and the shortest outward one that meets a face turned towards it (module notes);
         triangles on the sides of :attr:`bounds` (cut faces) are left out."""
-        from .build import to_manifold
-
         body = to_manifold(self.vertices, self.triangles)
         t = self.vertices[self.triangles]
         normal = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
@@ -144,9 +145,6 @@ class Solid:
         """A copy with a straight hole of ``diameter`` (m) drilled from every trapped void out of the part
         along ``direction`` (down by default: the resin or powder runs out). The hole also opens every
         void it passes; voids it misses get their own. ``ValueError`` for a bad diameter or direction."""
-        from .build import checked, from_manifold, to_manifold
-        from starvoronoi._checks import positive_number
-
         d = positive_number(diameter, "drain hole diameter (m)")
         direction = np.asarray(direction, dtype=float)
         if direction.shape != (3,) or not np.all(np.isfinite(direction)) or not np.any(direction):
@@ -169,8 +167,6 @@ class Solid:
 
 def _drill(start, direction, diameter, length):
     """A 16-sided cylinder from ``start`` along ``direction`` over ``length``."""
-    from manifold3d import Manifold
-
     rod = Manifold.cylinder(length, diameter / 2, diameter / 2, 16)  # along +z from the origin
     z = np.array([0.0, 0.0, 1.0])
     axis = np.cross(z, direction)
