@@ -14,6 +14,7 @@ import pytest
 
 from starvoronoi._folder_lock import FolderInUse, locked_folder
 from starvoronoi.design import build, load_config, run_optimization, validate_config
+from starvoronoi.progress import Callbacks
 
 SMALL = {
     "name": "small",
@@ -38,7 +39,8 @@ def finished(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     calls = []
     result = run_optimization(with_changes(SMALL, output={"plots": True}), out,
-                              progress=lambda i, f, m: calls.append((i, f, m)))
+                              progress=Callbacks(lambda x, m, iteration, objective: calls.append(
+                                  (iteration, objective, m))))
     return out, result, calls
 
 
@@ -95,8 +97,8 @@ def test_stop_and_resume_continue_like_one_run(tmp_path, algorithm):
     config = with_changes(SMALL, optimizer={"max_iterations": 4, "algorithm": algorithm})
     straight = run_optimization(config, tmp_path / "straight")
     seen = []
-    stopped = run_optimization(config, tmp_path / "split", progress=lambda i, f, m: seen.append(i),
-                               should_stop=lambda: len(seen) > 2)
+    stopped = run_optimization(config, tmp_path / "split", progress=Callbacks(
+        lambda x, m, iteration, objective: seen.append(iteration), lambda: len(seen) > 2))
     assert stopped["status"] == "stopped" and stopped["iterations"] == 2
     assert "properties" not in stopped and (tmp_path / "split" / "final.obj").exists()
     resumed = run_optimization(config, tmp_path / "split", resume=True)
@@ -129,7 +131,7 @@ MULTI = with_changes(SMALL, optimizer={"max_iterations": 2, "starts": 3})
 def multi(tmp_path_factory):
     out = tmp_path_factory.mktemp("multi")
     messages = []
-    return out, run_optimization(MULTI, out, progress=lambda i, f, m: messages.append(m)), messages
+    return out, run_optimization(MULTI, out, progress=Callbacks(lambda x, m, **details: messages.append(m))), messages
 
 
 def test_multi_start_runs_each_seed_and_keeps_the_best(multi):
@@ -159,8 +161,8 @@ def test_multi_start_stop_and_resume_continue_like_one_run(multi, tmp_path):
     checkpoint and runs the third; everything as in the uninterrupted run."""
     _, straight, _ = multi
     seen = []
-    stopped = run_optimization(MULTI, tmp_path, progress=lambda i, f, m: seen.append(m),
-                               should_stop=lambda: len(seen) > 4)
+    stopped = run_optimization(MULTI, tmp_path, progress=Callbacks(lambda x, m, **details: seen.append(m),
+                                                                   lambda: len(seen) > 4))
     assert stopped["status"] == "stopped" and [s["status"] for s in stopped["starts"]] == ["finished", "stopped"]
     first = (tmp_path / "start_0" / "result.json").read_text()
     resumed = run_optimization(MULTI, tmp_path, resume=True)

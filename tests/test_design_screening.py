@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from starvoronoi.design import run_optimization, validate_config
+from starvoronoi.progress import Callbacks
 
 SCREENED = {
     "name": "screened",
@@ -29,8 +30,11 @@ def with_optimizer(base, **values):
 def screened(tmp_path_factory):
     out = tmp_path_factory.mktemp("screened")
     calls = []
-    result = run_optimization(SCREENED, out, progress=lambda i, f, m: calls.append(("progress", i, m)),
-                              fraction_progress=lambda x, i, f, m: calls.append(("fraction", x, i)))
+
+    def record(x, m, iteration, objective):  # the fraction and the message of each report
+        calls.extend([("fraction", x, iteration), ("progress", iteration, m)])
+
+    result = run_optimization(SCREENED, out, progress=Callbacks(record))
     return out, result, calls
 
 
@@ -66,8 +70,8 @@ def test_progress_fraction_covers_both_phases(screened):
 def test_a_stopped_screened_run_resumes_to_the_same_result(screened, tmp_path, stop_after):
     _, straight, _ = screened
     seen = []
-    stopped = run_optimization(SCREENED, tmp_path, progress=lambda i, f, m: seen.append(i),
-                               should_stop=lambda: len(seen) > stop_after)
+    stopped = run_optimization(SCREENED, tmp_path, progress=Callbacks(
+        lambda x, m, iteration, objective: seen.append(iteration), lambda: len(seen) > stop_after))
     assert stopped["status"] == "stopped"
     resumed = run_optimization(SCREENED, tmp_path, resume=True)
     assert resumed["status"] == "finished" and resumed["best_start"] == straight["best_start"]

@@ -9,7 +9,7 @@ from scipy.spatial import ConvexHull
 import starvoronoi as sv
 from starvoronoi.geometry.orientation import flipped_edges, orient_pieces
 from starvoronoi.io import read_mesh, write_mesh
-from starvoronoi.jobs import run
+from starvoronoi.jobs import JOB_KINDS, run
 
 
 def outward_sphere(n=40, seed=0, centre=(0.0, 0.0, 0.0)):
@@ -83,7 +83,7 @@ def test_the_default_cell_job_sends_a_consistently_wound_block(tmp_path):
     assert flipped_edges(triangles) == 108  # the backend's site-to-site winding (issue 19)
     events = []
     run({"job": "j", "kind": "unit_cell", "params": {"cell": {"lattice": "bcc"}, "tiles": 2},
-         "out_dir": str(tmp_path)}, events.append, threading.Event())
+         "out_dir": str(tmp_path)}, events.append, threading.Event(), JOB_KINDS)
     assert events[-1]["event"] == "result", events[-1]
     with np.load(events[-1]["files"]["mesh"]) as mesh:
         np.testing.assert_allclose(mesh["vertices"], vertices)
@@ -111,7 +111,7 @@ def graded_beam(tmp_path_factory):
               "field": field, "exclusion": "same_metric", "skin": False}
     events = []
     run({"job": "b", "kind": "infill", "params": params, "inputs": {"domain": str(folder / "domain.npz")},
-         "out_dir": str(folder / "out")}, events.append, threading.Event())
+         "out_dir": str(folder / "out")}, events.append, threading.Event(), JOB_KINDS)
     assert events[-1]["event"] == "result", events[-1]
     with np.load(events[-1]["files"]["infill"]) as infill:
         return {key: infill[key] for key in infill.files}

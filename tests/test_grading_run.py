@@ -9,6 +9,7 @@ import pytest
 from starvoronoi import cli, grading
 from starvoronoi.grading import stiffness as stiffness_module
 from starvoronoi.io import read_mesh
+from starvoronoi.progress import Callbacks
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_files" / "grading"
 
@@ -147,8 +148,8 @@ def test_progress_and_stop(tmp_path):
     def stop_after_diagram():
         return len(steps) >= 2
 
-    summary = grading.run_grading(config, tmp_path / "out", progress=lambda *a: steps.append(a),
-                                  should_stop=stop_after_diagram)
+    summary = grading.run_grading(config, tmp_path / "out", progress=Callbacks(
+        lambda fraction, message, step, total: steps.append((step, total, message)), stop_after_diagram))
     assert summary["status"] == "stopped"
     assert [s[0] for s in steps] == [0, 1] and steps[0][1] == 2 + 5 + 1
     assert "19 sites, 5 distinct metrics" in steps[0][2]
@@ -158,7 +159,8 @@ def test_progress_and_stop(tmp_path):
 
     steps.clear()
     text = edit(SMALL, "refinement = false", "enabled = false")
-    summary = grading.run_grading(small_config(tmp_path, text), tmp_path / "out2", progress=lambda *a: steps.append(a))
+    summary = grading.run_grading(small_config(tmp_path, text), tmp_path / "out2", progress=Callbacks(
+        lambda fraction, message, step, total: steps.append((step, total, message))))
     assert summary["status"] == "done" and summary["stiffness"] == []
     assert [s[0] for s in steps] == [0, 1, 2] and all(s[1] == 2 for s in steps)
 

@@ -8,7 +8,7 @@ import pytest
 import starvoronoi as sv
 from starvoronoi import grading
 from starvoronoi.geometry.orientation import orient_pieces
-from starvoronoi.jobs import run, specs
+from starvoronoi.jobs import JOB_KINDS, run, specs
 from starvoronoi.mechanics import sphere_directions
 
 
@@ -22,7 +22,7 @@ def run_job(kind, params, inputs=None, out_dir=None, stop=None, on_event=None):
             on_event(event)
 
     run({"job": "t", "kind": kind, "params": params, "inputs": inputs or {},
-         "out_dir": None if out_dir is None else str(out_dir)}, emit, stop or threading.Event())
+         "out_dir": None if out_dir is None else str(out_dir)}, emit, stop or threading.Event(), JOB_KINDS)
     return events
 
 

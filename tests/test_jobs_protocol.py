@@ -162,18 +162,18 @@ def test_end_of_input_stops_the_job(server):
 # ------------------------------------------------------------------ warnings travel with the last event
 
 
-def run_in_process(kind):
+def run_in_process(kind, kinds):
     from starvoronoi.jobs.protocol import run
 
     events = []
-    run(run_request("w1", kind, {}), events.append, threading.Event())
+    run(run_request("w1", kind, {}), events.append, threading.Event(), kinds)
     return events
 
 
-def test_user_warnings_of_a_job_reach_the_client(monkeypatch, capsys):
+def test_user_warnings_of_a_job_reach_the_client(capsys):
     import warnings
 
-    from starvoronoi.jobs import kinds
+    from starvoronoi.jobs import JOB_KINDS
 
     def warns(params, inputs, context):
         for _ in range(3):  # repeated: reported once
@@ -188,15 +188,13 @@ def test_user_warnings_of_a_job_reach_the_client(monkeypatch, capsys):
         warnings.warn("sites snapped")
         raise ValueError("no diagram")
 
-    monkeypatch.setitem(kinds.JOB_KINDS, "warns", warns)
-    monkeypatch.setitem(kinds.JOB_KINDS, "quiet", quiet)
-    monkeypatch.setitem(kinds.JOB_KINDS, "fails", fails)
-    result = run_in_process("warns")[-1]
+    kinds = {**JOB_KINDS, "warns": warns, "quiet": quiet, "fails": fails}  # the registry passed in
+    result = run_in_process("warns", kinds)[-1]
     assert result["event"] == "result" and result["summary"] == {"ok": True}
     assert result["warnings"] == ["DiagramDefectWarning: the diagram has 6 open cell edge(s)"]
     assert "DeprecationWarning" in capsys.readouterr().err  # not a user's concern, but not swallowed
-    assert "warnings" not in run_in_process("quiet")[-1]
-    error = run_in_process("fails")[-1]
+    assert "warnings" not in run_in_process("quiet", kinds)[-1]
+    error = run_in_process("fails", kinds)[-1]
     assert error["event"] == "error" and error["warnings"] == ["UserWarning: sites snapped"]
 
 

@@ -34,14 +34,15 @@ Output ``DIR``::
     entries/ID.json         one per finished task: "done" (its catalog record, and a design run's result.json)
                             or "failed" (the error); written atomically as each task finishes
     catalog.sqlite          the catalog (store.py), one row per done entry (unless another one is given)
-    summary.json            counts and the failures of the last run
+    summary.json            counts and the failures of the last run (status "stopped" if it was stopped)
 
 Each entry is one task (``run_entry``), run by a ``distributed`` cluster: an embedded ``LocalCluster`` (worker
 processes, one thread each, bound to 127.0.0.1) unless a scheduler address is given. A task needs nothing of the
 client's file system (a design runs in a temporary directory of its worker; its result comes back with the task),
 so any cluster with this package installed on its workers will do. The client writes each result as its task
 finishes: a killed sweep loses only the running tasks; ``resume`` runs the entries without a "done" file (the
-missing and the failed ones) and skips the rest. A task that raises is reported (entry id and the error's last
+missing and the failed ones) and skips the rest; so does a sweep stopped by its progress's ``should_stop()``
+(polled as each task finishes; the tasks not yet finished are cancelled). A task that raises is reported (entry id and the error's last
 line) and recorded as failed, and the sweep goes on.
 """
 
@@ -50,7 +51,6 @@ import hashlib
 import itertools
 import json
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -63,6 +63,7 @@ from starvoronoi.catalog.store import Catalog
 from starvoronoi.design.config import build, load_config, read_toml, validate_config
 from starvoronoi.design.parameters import Design
 from starvoronoi.design.run import code_version, read_json, run_optimization, write_json
+from starvoronoi.progress import as_progress
 
 KINDS = ("evaluate", "design")
 EVALUATE_TABLES = ("cell", "mesh", "material", "newton")
@@ -266,7 +267,7 @@ def _has_bokeh():
 
 
 def run_sweep(config, out_dir, scheduler=None, workers=None, resume=False, client=None, catalog=None,
-              progress=False, log=print):
+              progress=None, log=print):
     """Run (or resume) a sweep (module notes).
 
     Parameters
@@ -284,21 +285,24 @@ def run_sweep(config, out_dir, scheduler=None, workers=None, resume=False, clien
         Use this client (and its cluster) instead.
     catalog : str or Path, optional
         The catalog file (default ``out_dir/catalog.sqlite``); several sweeps may share one.
-    progress : bool
-        Show a progress bar (tqdm, on stderr).
+    progress : starvoronoi.progress.Progress, optional
+        Reported at the start and as each task finishes (details ``step``: tasks finished, ``total``: tasks
+        of this run; the command line shows a bar, :class:`~starvoronoi.progress.Bar`); its ``should_stop()``
+        is polled as each task finishes: True cancels the others and returns (status ``"stopped"``).
     log : callable
         Gets one line per failure and the dashboard address.
 
     Returns
     -------
     dict
-        The summary: ``entries``, ``ran`` and ``skipped`` (ids), ``failed`` (``[{"id", "error"}]``), ``catalog``.
+        The summary: ``status`` (``"done"`` or ``"stopped"``), ``entries``, ``ran`` and ``skipped`` (ids),
+        ``failed`` (``[{"id", "error"}]``), ``catalog``.
     """
     sweep = load_sweep(config) if isinstance(config, (str, Path)) else resolve_sweep(config)
     out = Path(out_dir)
     with locked_folder(out):
         return _run(sweep, out, scheduler, workers, resume, client, Path(catalog or out / "catalog.sqlite"),
-                    progress, log)
+                    as_progress(progress), log)
 
 
 def _run(sweep, out, scheduler, workers, resume, client, catalog_path, progress, log):
@@ -313,6 +317,7 @@ def _run(sweep, out, scheduler, workers, resume, client, catalog_path, progress,
     done = {e["id"] for e in sweep["entries"] if _is_done(entries_dir / f"{e['id']}.json")}
     todo = [e for e in sweep["entries"] if e["id"] not in done]
     failed = []
+    finished = set()  # ids of the entries whose task finished (done or failed)
     own = client is None
     cluster = None
     if todo and own:
@@ -327,7 +332,8 @@ def _run(sweep, out, scheduler, workers, resume, client, catalog_path, progress,
             future = client.submit(run_entry, entry, key=f"sweep-entry-{entry['id']}", pure=False)
             by_key[future.key] = entry
             futures.append(future)
-        bar = _bar(len(todo), progress)
+        progress.report(0.0 if todo else 1.0, f"{len(todo)} entries to run, {len(done)} done before", step=0,
+                        total=len(todo))
         for future in as_completed(futures):
             entry = by_key[future.key]
             error = future.exception()
@@ -339,27 +345,23 @@ def _run(sweep, out, scheduler, workers, resume, client, catalog_path, progress,
                 write_json(entries_dir / f"{entry['id']}.json", {"status": "failed", **failure, "entry": entry})
                 log(f"entry {entry['id']} ({entry['name']}) failed: {failure['error']}")
             future.release()
-            if bar is not None:
-                bar.update()
-        if bar is not None:
-            bar.close()
+            finished.add(entry["id"])
+            progress.report(len(finished) / len(todo), f"entry {entry['id']} ({entry['name']}) "
+                            f"{'done' if error is None else 'failed'}", step=len(finished), total=len(todo))
+            if len(finished) < len(todo) and progress.should_stop():
+                client.cancel([f for f in futures if by_key[f.key]["id"] not in finished])
+                break
     finally:
         if own and client is not None and todo:
             client.close()
             if cluster is not None:
                 cluster.close()
-    summary = {"name": sweep["name"], "entries": len(sweep["entries"]), "ran": [e["id"] for e in todo],
-               "skipped": sorted(done), "failed": failed, "catalog": str(catalog_path)}
+    stopped = len(finished) < len(todo)
+    summary = {"status": "stopped" if stopped else "done", "name": sweep["name"], "entries": len(sweep["entries"]),
+               "ran": [e["id"] for e in todo if e["id"] in finished], "skipped": sorted(done), "failed": failed,
+               "catalog": str(catalog_path)}
     write_json(out / "summary.json", summary)
     return summary
-
-
-def _bar(total, progress):
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="entry", file=sys.stderr)
 
 
 def _is_done(path):

@@ -27,15 +27,12 @@ def add_parser(subparsers):
 def run(args):
     """Run the grading; exit code 0 when done."""
     from starvoronoi.grading import load_config, run_grading
+    from starvoronoi.progress import SILENT, PrintedLines
 
     config = load_config(args.config)
     if args.no_stiffness:
         config["stiffness"]["enabled"] = False
 
-    def progress(step, total, message):
-        if not args.quiet:
-            print(f"[{step}/{total}] {message}", file=sys.stderr, flush=True)
-
-    summary = run_grading(config, args.out, progress=progress)
+    summary = run_grading(config, args.out, progress=SILENT if args.quiet else PrintedLines(sys.stderr))
     print(json.dumps({key: summary[key] for key in ("status", "counts", "files")}, indent=1))
     return 0

@@ -1,6 +1,9 @@
 """``starvoronoi optimize CONFIG.toml --out DIR [--resume]``: run an inverse-design job (starvoronoi.design)."""
 
+import sys
+
 from starvoronoi.design import EvaluationError, load_config, run_optimization
+from starvoronoi.progress import PrintedLines
 
 
 def add_parser(subparsers):
@@ -21,11 +24,8 @@ def run(args):
     """Run the job, printing one progress line per iteration; exit code 0."""
     config = load_config(args.config)
 
-    def progress(iteration, objective, message):
-        print(message, flush=True)
-
     try:
-        result = run_optimization(config, args.out, resume=args.resume, progress=progress)
+        result = run_optimization(config, args.out, resume=args.resume, progress=PrintedLines(sys.stdout))
     except EvaluationError as error:  # the configuration's starting design: the user's to change
         raise ValueError(f"{error} (change cell.seed or the [cell] table)") from None
     summary = f"{result['status']} ({result['stop_reason']})"

@@ -9,6 +9,8 @@ import json
 import sys
 from pathlib import Path
 
+from starvoronoi.progress import PrintedLines
+
 
 def add_parser(subparsers):
     """Register ``solidify``."""
@@ -48,7 +50,7 @@ def _solid(path, thickness, tiles, chamfer):
         import tomllib
 
         if "domain" in tomllib.loads(path.read_text()):
-            return _infill(path).solid(thickness)
+            return _infill(path).solid(thickness, progress=PrintedLines())
     raise ValueError(f"{str(path)!r}: only grading configurations (TOML with a [domain] table) are read so far; "
                      "for a cell, call shell.solid(...) from Python")
 

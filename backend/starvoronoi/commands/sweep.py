@@ -2,6 +2,7 @@
 Dask tasks into a catalog (starvoronoi.catalog.sweep)."""
 
 from starvoronoi.catalog import run_sweep
+from starvoronoi.progress import Bar
 
 
 def add_parser(subparsers):
@@ -25,7 +26,7 @@ def add_parser(subparsers):
 def run(args):
     """Run the sweep with a progress bar; exit code 0, or 1 if an entry failed."""
     summary = run_sweep(args.config, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                        catalog=args.catalog, progress=True)
+                        catalog=args.catalog, progress=Bar("entry"))
     failed = len(summary["failed"])
     print(f"{len(summary['ran']) - failed} entries done, {failed} failed, {len(summary['skipped'])} skipped (done "
           f"before); catalog {summary['catalog']}")

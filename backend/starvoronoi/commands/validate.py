@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 from starvoronoi.design.plots import sphere_directions_grid  # noqa: E402
 from starvoronoi.mechanics import Homogenization, Material, SolidHomogenization  # noqa: E402
 from starvoronoi.mechanics.tensors import directional_youngs_modulus, poisson_ratio  # noqa: E402
+from starvoronoi.progress import PrintedLines, as_progress  # noqa: E402
 
 AXES = np.eye(3)
 POISSON_PAIRS = {"xy": (0, 1), "xz": (0, 2), "yx": (1, 0), "yz": (1, 2), "zx": (2, 0), "zy": (2, 1)}
@@ -95,14 +96,28 @@ def plot_youngs_moduli(path, tensors, n_theta=24):
     plt.close(fig)
 
 
-def validate(cell, shell, material, thickness, refined=8, element_size=None, shell_options=None):
-    """The report dict: shell tensors (mesh, refined) and the solid's, with their engineering constants."""
+def validate(cell, shell, material, thickness, refined=8, element_size=None, shell_options=None, progress=None):
+    """The report dict: shell tensors (mesh, refined) and the solid's, with their engineering constants.
+
+    ``progress`` (:class:`~starvoronoi.progress.Progress`) is told of each of the three tensors; a stop request
+    raises :class:`~starvoronoi.progress.Stopped` before the next one (nothing is written: a rerun starts over).
+    """
+    progress = as_progress(progress)
+
+    def step(k, what):
+        progress.check()
+        progress.report(k / 3, what, step=k, total=3)
+
     shell_material = Material(material.youngs_modulus, material.poisson_ratio, thickness)
+    step(0, "the shell tensor")
+    tensors = {"shell": Homogenization(shell, shell_material).elasticity_tensor()}
+    step(1, f"the shell tensor refined to a/{refined}")
     fine = cell.shell_mesh(target_edge_length=cell.size / refined, **(shell_options or {}))
+    tensors[f"shell a/{refined}"] = Homogenization(fine, shell_material).elasticity_tensor()
+    step(2, "the solid's tensor (volumetric FE)")
     solid = SolidHomogenization(shell.cell_solid(thickness), shell_material, element_size)
-    tensors = {"shell": Homogenization(shell, shell_material).elasticity_tensor(),
-               f"shell a/{refined}": Homogenization(fine, shell_material).elasticity_tensor(),
-               "solid": solid.elasticity_tensor()}
+    tensors["solid"] = solid.elasticity_tensor()
+    progress.report(1.0, "tensors done", step=3, total=3)
     return {
         "thickness": thickness, "cell_size": cell.size,
         "material": {"youngs_modulus": material.youngs_modulus, "poisson_ratio": material.poisson_ratio},
@@ -120,7 +135,8 @@ def run(args):
     if args.refined < 1:
         raise ValueError(f"--refined must be a positive integer, got {args.refined}")
     cell, shell, material, options = load_cell(args.input)
-    report, tensors = validate(cell, shell, material, args.thickness, args.refined, args.element_size, options)
+    report, tensors = validate(cell, shell, material, args.thickness, args.refined, args.element_size, options,
+                               PrintedLines())
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "validation.json").write_text(json.dumps(report, indent=1))

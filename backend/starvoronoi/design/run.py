@@ -44,6 +44,7 @@ import os
 import shutil
 import subprocess
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +57,7 @@ from starvoronoi.design.measure import Curve, EvaluationError, build_shell, meas
 from starvoronoi.design.objectives import PROFILE_TARGETS, STRESS_TARGETS, profile_target
 from starvoronoi.design.optimize import Evaluator, OptimizerState, Stop, optimize
 from starvoronoi.design.problem import DesignProblem
+from starvoronoi.progress import Progress, as_progress
 
 CHECKPOINT_FORMAT = 1
 PROPERTY_STRAIN = 0.01
@@ -197,7 +199,7 @@ def progress_message(state):
             f"{moves}; {last['evaluations']} evaluations, {last['seconds']:.1f} s)")
 
 
-def run_optimization(config, out_dir, resume=False, progress=None, should_stop=None, fraction_progress=None):
+def run_optimization(config, out_dir, resume=False, progress=None):
     """Run (or resume) a design optimization job (several, for ``optimizer.starts > 1``: module notes).
 
     Parameters
@@ -209,16 +211,13 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
     resume : bool
         Continue from ``out_dir/checkpoint.json`` (a fresh start if there is none). Without it, an existing
         checkpoint is an error, so a finished run is never overwritten by accident.
-    progress : callable, optional
-        ``progress(iteration, objective, message)``, once per iteration (iteration 0 is the start; with
-        several starts, the iterations of each, the message naming the start).
-    should_stop : callable, optional
-        ``should_stop() -> bool``, polled every iteration and before every evaluation; True stops cleanly
-        (the checkpoint keeps the last completed iteration, ``result.json`` is written).
-    fraction_progress : callable, optional
-        ``fraction_progress(fraction, iteration, objective, message)``: as ``progress``, with the share in
-        [0, 1] of the whole run's iteration budget done (every start and phase: start ``k`` of ``N``
-        without screening covers ``[k / N, (k + 1) / N)``).
+    progress : starvoronoi.progress.Progress, optional
+        Reported once per iteration (iteration 0 is the start; with several starts, the iterations of each,
+        the message naming the start): the fraction is the share in [0, 1] of the whole run's iteration
+        budget done (every start and phase: start ``k`` of ``N`` without screening covers
+        ``[k / N, (k + 1) / N)``), the message the line of ``progress.log``, the details ``iteration`` and
+        ``objective``. Its ``should_stop()`` is polled every iteration and before every evaluation; True
+        stops cleanly (the checkpoint keeps the last completed iteration, ``result.json`` is written).
 
     Returns
     -------
@@ -234,35 +233,32 @@ def run_optimization(config, out_dir, resume=False, progress=None, should_stop=N
         If the initial design cannot be evaluated.
     """
     config = validate_config(config) if isinstance(config, dict) else load_config(config)
-    report = _reporter(progress, fraction_progress)
+    progress = as_progress(progress)
     with locked_folder(out_dir):
         if config["optimizer"]["starts"] > 1:
-            return _run_starts(config, Path(out_dir), resume, report, should_stop)
+            return _run_starts(config, Path(out_dir), resume, progress)
         iterations = config["optimizer"]["max_iterations"]
-        return _run_one(config, out_dir, resume, _share(report, "", 0, 0, iterations, iterations), should_stop)
+        return _run_one(config, out_dir, resume, _Phase(progress, "", 0, 0, iterations, iterations))
 
 
-def _reporter(progress, fraction_progress):
-    """One ``report(fraction, iteration, objective, message)`` calling both callbacks (None if neither)."""
-    if progress is None and fraction_progress is None:
-        return None
+@dataclass(frozen=True)
+class _Phase:
+    """One run (or screening / continuation phase) of a whole design run: its iterations ``first`` to
+    ``first + span`` are the units ``done`` to ``done + span`` of the ``total`` of all; its messages start
+    with ``tag`` (which start it is)."""
 
-    def report(fraction, iteration, objective, message):
-        if fraction_progress is not None:
-            fraction_progress(fraction, iteration, objective, message)
-        if progress is not None:
-            progress(iteration, objective, message)
+    progress: Progress
+    tag: str
+    done: int
+    first: int
+    span: int
+    total: int
 
-    return report
-
-
-def _share(report, tag, done, first, span, total):
-    """The ``progress(iteration, objective, message)`` of one run (or phase) whose iterations ``first`` to
-    ``first + span`` are the units ``done`` to ``done + span`` of the ``total`` of all; None without ``report``."""
-    if report is None:
-        return None
-    total = max(total, 1)
-    return lambda i, f, m: report((done + min(max(i - first, 0), span)) / total, i, f, tag + m)
+    def report(self, iteration, objective, message):
+        """Report iteration ``iteration`` (its objective value and ``progress.log`` line) to ``progress``."""
+        units = self.done + min(max(iteration - self.first, 0), self.span)
+        self.progress.report(units / max(self.total, 1), self.tag + message, iteration=iteration,
+                             objective=objective)
 
 
 def start_config(config, k, max_iterations=None):
@@ -295,7 +291,7 @@ def screen_objective(result, iterations):
     return min(h["objective"] for h in result["history"] if h["iteration"] <= iterations)
 
 
-def _run_starts(config, out, resume, report, should_stop):
+def _run_starts(config, out, resume, progress):
     if (out / "checkpoint.json").exists():
         raise ValueError(f"{out} holds a single-start run (checkpoint.json): choose another directory")
     out.mkdir(parents=True, exist_ok=True)
@@ -315,7 +311,7 @@ def _run_starts(config, out, resume, report, should_stop):
             tag = f"start {k + 1}/{n} (seed {single['cell']['seed']}): "
             try:
                 result = _run_one(single, directory, resume or phase_first > 0,
-                                  _share(report, tag, phase_done, phase_first, phase_span, total), should_stop)
+                                  _Phase(progress, tag, phase_done, phase_first, phase_span, total))
             except EvaluationError as error:
                 raise EvaluationError(f"{tag}{error}") from None
         results[k] = result
@@ -356,13 +352,13 @@ def _run_starts(config, out, resume, report, should_stop):
     return combined
 
 
-def _run_one(config, out_dir, resume, progress, should_stop):
+def _run_one(config, out_dir, resume, phase):
     parts = build(config)
     problem = DesignProblem(parts["space"], parts["objective"], parts["material"], parts["mesh"], parts["newton"])
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     checkpoint = out / "checkpoint.json"
-    evaluator = Evaluator(problem.evaluate, should_stop)
+    evaluator = Evaluator(problem.evaluate, phase.progress.should_stop)
     state = None
     if checkpoint.exists():
         if not resume:
@@ -377,8 +373,7 @@ def _run_one(config, out_dir, resume, progress, should_stop):
         message = progress_message(current)
         with (out / "progress.log").open("a") as log:
             log.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {message}\n")
-        if progress is not None:
-            progress(current.iteration, current.objective, message)
+        phase.report(current.iteration, current.objective, message)
 
     z0 = problem.space.to_unit(problem.space.initial)
     try:

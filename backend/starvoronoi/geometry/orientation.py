@@ -7,7 +7,8 @@ Solidify, exporters, slicers) want every piece wound one way. :func:`orient_piec
 triangles (reverses their corner order) so that, within each piece — triangles connected through
 manifold edges — both triangles at every manifold edge traverse it in opposite directions; a closed
 piece is made outward (positive signed volume), an open one keeps the winding most of its triangles
-had. Triangle order and vertex indices are kept, so per-triangle labels stay valid.
+had. Triangle order and vertex indices are kept, so per-triangle labels stay valid. :func:`outward_hull`
+winds a convex hull around the origin outward.
 
 Pure NumPy/SciPy: the parity propagation runs along one breadth-first order of the pieces' graph
 (SciPy), then one pass in that order: about 3 s for 400k triangles.
@@ -16,6 +17,7 @@ Pure NumPy/SciPy: the parity propagation runs along one breadth-first order of t
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.spatial import ConvexHull
 
 
 def _directed_edges(triangles):
@@ -126,3 +128,12 @@ def orient_pieces(vertices, triangles):
     # closed: outward; open: the winding most of its triangles came with
     reverse = np.where(is_open, kept < 0.5 * size, piece_volume < 0)
     return np.ascontiguousarray(np.where(reverse[piece_index][:, None], wound[:, ::-1], wound))
+
+
+def outward_hull(points):
+    """Triangles ``(nt, 3)`` of the convex hull of ``points`` around the origin, oriented outward."""
+    faces = ConvexHull(points).simplices.copy()
+    corners = points[faces]
+    inward = np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])) < 0
+    faces[inward] = faces[inward][:, ::-1]
+    return faces

@@ -21,6 +21,7 @@ import numpy as np
 from starvoronoi.geometry.domain import Box, Domain
 from starvoronoi.io import read_mesh
 from starvoronoi.mechanics import Material
+from starvoronoi.progress import as_progress
 
 from .config import build_metric, load_config
 from .fields import AXES, AxisRanges, ControlPlanes, ControlPoints, as_site_metrics
@@ -137,7 +138,7 @@ def _plot(path, cfg, field, axis, coordinate, energies, moduli, settings):
     return str(path.resolve())
 
 
-def run_grading(config, out_dir, progress=None, should_stop=None):
+def run_grading(config, out_dir, progress=None):
     """Run a grading configuration and write its results (module notes).
 
     Parameters
@@ -146,11 +147,10 @@ def run_grading(config, out_dir, progress=None, should_stop=None):
         A configuration (:func:`~.config.load_config`) or a TOML file.
     out_dir : str or Path
         Output directory (created if needed).
-    progress : callable, optional
-        ``progress(step, total, message)``, called after each step (``step`` from 0 to ``total``).
-    should_stop : callable, optional
-        ``should_stop() -> bool``, polled between steps; when it returns True the run stops, writes what it
-        has (``result.json`` with status ``"stopped"``) and returns.
+    progress : starvoronoi.progress.Progress, optional
+        Reported after each step (fraction ``step / total``, details ``step`` from 0 to ``total``); its
+        ``should_stop()`` is polled between steps: True stops the run, which writes what it has
+        (``result.json`` with status ``"stopped"``; a rerun reuses the stiffness computed so far) and returns.
 
     Returns
     -------
@@ -169,8 +169,12 @@ def run_grading(config, out_dir, progress=None, should_stop=None):
     cfg = load_config(config)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    report = progress or (lambda step, total, message: None)
-    stop = should_stop or (lambda: False)
+    progress = as_progress(progress)
+
+    def report(step, total, message):
+        progress.report(step / total, message, step=step, total=total)
+
+    stop = progress.should_stop
     timings, files = {}, {}
     summary = {"status": "stopped", "name": cfg["name"], "out_dir": str(out.resolve()), "counts": {},
                "files": files, "timings": timings, "stiffness": [], "config": cfg}

@@ -23,14 +23,15 @@ parameters listed on each job function in :mod:`.kinds` (unknown keys are errors
 time; a cancel request, EOF on stdin or SIGTERM makes the running job stop at its next check and report
 ``cancelled``. Lengths are in metres, energies in J, stresses in Pa.
 
-Job kinds (:data:`JOB_KINDS`, parameters on each function of :mod:`.kinds`): ``unit_cell`` (periodic cell
-shell, tiled), ``stretch`` (deformed positions per strain step), ``profile`` (stiffness profile over
-directions), ``infill`` (bounded or graded diagram of a mesh domain), ``grade`` (a grading configuration
+Job kinds (:data:`JOB_KINDS` of :mod:`.registry`, parameters on each function of :mod:`.kinds`):
+``unit_cell`` (periodic cell shell, tiled), ``stretch`` (deformed positions per strain step), ``profile``
+(stiffness profile over directions), ``infill`` (bounded or graded diagram of a mesh domain), ``grade`` (a grading configuration
 file, :mod:`starvoronoi.grading`), ``optimize`` (a design run, :mod:`starvoronoi.design`; its ``cancelled``
 event carries the best design so far and the run resumes with ``resume``).
 """
 
-from .kinds import JOB_KINDS
-from .protocol import PROTOCOL_VERSION, JobCancelled, JobContext, run, serve
+from .context import JobCancelled, JobContext
+from .protocol import PROTOCOL_VERSION, run, serve
+from .registry import JOB_KINDS
 
 __all__ = ["JOB_KINDS", "PROTOCOL_VERSION", "JobCancelled", "JobContext", "run", "serve"]

@@ -1,7 +1,7 @@
 """The job kinds: ``function(params, inputs, context) -> {"files": {...}, "summary": {...}}``.
 
 ``params`` are JSON values (specs in :mod:`.specs`), ``inputs`` map names to ``.npz`` files the client
-wrote, ``context`` is a :class:`~.protocol.JobContext`. Files in the result are ``.npz`` archives whose
+wrote, ``context`` is a :class:`~.context.JobContext`. Files in the result are ``.npz`` archives whose
 arrays are listed in each function's docstring; the summary holds JSON scalars for the user.
 
 ``starvoronoi.design`` and ``starvoronoi.grading`` are imported by the jobs that use them: they pull in
@@ -9,48 +9,15 @@ matplotlib, which would add a second to every job's start.
 """
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from starvoronoi.geometry.domain import Domain
-from starvoronoi.geometry.orientation import orient_pieces
+from starvoronoi.geometry.orientation import orient_pieces, outward_hull
 from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
+from starvoronoi.periodic.tiling import tiling
 
-from .protocol import JobCancelled
+from .context import JobCancelled
 from .specs import flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take, vector
-
-
-def tiling(shell, k):
-    """The ``k x k x k`` block of a shell with, per block vertex, its free vertex and lattice shift.
-
-    Returns
-    -------
-    vertices : (nv, 3) float array
-    triangles : (nt, 3) int array
-        Wound consistently per edge-manifold piece (:func:`~starvoronoi.geometry.orientation.orient_pieces`).
-    sources : (nv,) int array
-        Free vertex (index into ``shell.vertices``) each block vertex repeats.
-    shifts : (nv, 3) int array
-        ``vertices = shell.vertices[sources] + shell.size * shifts``; a deformation with gradient ``F``
-        and free positions ``x`` puts block vertex ``v`` at ``x[sources[v]] + F size shifts[v]``.
-    labels : (nt,) int array
-        The lower of the two sites each triangle separates.
-    cells : (nt,) int array
-        The Voronoi cell of the block each triangle bounds (:func:`block_cells`).
-    """
-    vertices, triangles, sources = shell.tiled(k, return_sources=True)
-    shifts = np.rint((vertices - shell.vertices[sources]) / shell.size).astype(np.int64)
-    face_sites = np.tile(shell.face_sites, (k**3, 1))
-    cells = block_cells(vertices[triangles].mean(axis=1), face_sites[:, 0], shell.cell.sites, shell.size)
-    return vertices, orient_pieces(vertices, triangles), sources, shifts, face_sites.min(axis=1), cells
-
-
-def block_cells(centroids, sites_of, sites, size):
-    """An id per triangle of the Voronoi cell (a site and its lattice copy) it bounds on the side of its
-    site ``sites_of``: the copy of that site nearest the triangle's centroid. Colouring by it tells the cells
-    of a lattice apart (a BCC shell's walls all separate site 0 from site 1)."""
-    copies = np.rint((centroids - sites[sites_of]) / size).astype(np.int64)
-    return np.unique(np.column_stack([sites_of, copies]), axis=0, return_inverse=True)[1].ravel()
 
 
 def _tiles(params):
@@ -79,15 +46,15 @@ def unit_cell(params, inputs, context):
 
     Files: ``mesh``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (wound consistently per piece),
     ``labels (nt,)`` (lower site of each triangle), ``cells (nt,)`` (the block's cell each triangle bounds),
-    ``sources (nv,)``, ``shifts (nv, 3)`` (see :func:`tiling`), ``sites (n, 3)`` m. A refinement past
-    :data:`~.specs.MAX_TRIANGLES` in the block is refused.
+    ``sources (nv,)``, ``shifts (nv, 3)`` (see :func:`~starvoronoi.periodic.tiling.tiling`), ``sites (n, 3)`` m.
+    A refinement past :data:`~.specs.MAX_TRIANGLES` in the block is refused.
     """
     params = take(params, "params", ("cell", "tiles"))
     k = _tiles(params)
-    context.progress(0.0, "building the periodic diagram and its shell")
+    context.report(0.0, "building the periodic diagram and its shell")
     cell, shell = shell_from_spec(params.get("cell"), tiles=k)
     context.check()
-    context.progress(0.9, f"tiling {k}x{k}x{k}")
+    context.report(0.9, f"tiling {k}x{k}x{k}")
     files, summary = _cell_mesh(context, cell, shell, k)
     return {"files": files, "summary": summary}
 
@@ -121,7 +88,7 @@ def stretch(params, inputs, context):
     strains = _strains(params)
     k = _tiles(params)
     material = material_from_spec(params.get("material"))
-    context.progress(0.0, "building the cell")
+    context.report(0.0, "building the cell")
     cell, shell = shell_from_spec(params.get("cell"), tiles=k)
     simulation = Homogenization(shell, material)
     rest, _, sources, shifts, _, _ = tiling(shell, k)
@@ -129,7 +96,7 @@ def stretch(params, inputs, context):
     message = "all steps converged"
     for step, strain in enumerate(strains):
         context.check()
-        context.progress(step / len(strains), f"strain {strain:.4g} ({step + 1}/{len(strains)})",
+        context.report(step / len(strains), f"strain {strain:.4g} ({step + 1}/{len(strains)})",
                          step=step, total=len(strains))
         result = simulation.stretch(direction, strain, initial=None if previous is None else previous.dofs)
         if not result.converged:
@@ -147,15 +114,6 @@ def stretch(params, inputs, context):
     return {"files": {"deformation": path}, "summary": {
         "steps": len(results), "requested_steps": len(strains), "vertices": len(rest),
         "max_energy": float(results[-1].energy), "message": message}}
-
-
-def outward_hull(points):
-    """Triangles ``(nt, 3)`` of the convex hull of ``points`` around the origin, oriented outward."""
-    faces = ConvexHull(points).simplices.copy()
-    corners = points[faces]
-    inward = np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])) < 0
-    faces[inward] = faces[inward][:, ::-1]
-    return faces
 
 
 PROFILE_CHUNK = 8
@@ -181,14 +139,14 @@ def profile(params, inputs, context):
     if target != "mean":
         target = number(params, "target", None, "params", positive=True)
     material = material_from_spec(params.get("material"))
-    context.progress(0.0, "building the cell")
+    context.report(0.0, "building the cell")
     _, shell = shell_from_spec(params.get("cell"))
     simulation = Homogenization(shell, material)
     directions = sphere_directions(count)
     energy = np.empty(count)
     for start in range(0, count, PROFILE_CHUNK):
         context.check()
-        context.progress(start / count, f"directions {start + 1}-{min(start + PROFILE_CHUNK, count)} of {count}",
+        context.report(start / count, f"directions {start + 1}-{min(start + PROFILE_CHUNK, count)} of {count}",
                          step=start, total=count)
         chunk = simulation.stiffness_profile(directions[start:start + PROFILE_CHUNK], strain, linear=linear)
         energy[start:start + PROFILE_CHUNK] = chunk.energy
@@ -300,11 +258,11 @@ def infill(params, inputs, context):
     params = take(params, "params", ("layout", "field", "exclusion", "skin"))
     vertices, faces = _load(inputs, "domain", ("vertices", "faces"))
     domain = Domain(vertices, faces)
-    context.progress(0.0, "placing the sites")
+    context.report(0.0, "placing the sites")
     layout = layout_from_spec(params.get("layout"), domain)
     field = field_from_spec(params.get("field") or {"kind": "constant"}, len(layout))
     context.check()
-    context.progress(0.1, f"building the diagram of {len(layout)} cells")
+    context.report(0.1, f"building the diagram of {len(layout)} cells")
     result = grading.graded_infill(domain, layout, field, params.get("exclusion", "none"))
     context.check()
     shell = result.shell(skin=flag(params, "skin", True, "params"))
@@ -335,9 +293,7 @@ def grade(params, inputs, context):
         config["domain"] = {"mesh": str(path), "scale": 1.0, "translate": [0.0, 0.0, 0.0]}
     if "obj" not in config["infill"]["formats"]:
         config["infill"]["formats"].append("obj")
-    summary = grading.run_grading(config, context.out_dir, should_stop=context.should_stop,
-                                  progress=lambda step, total, message: context.progress(
-                                      step / total, message, step=step, total=total))
+    summary = grading.run_grading(config, context.out_dir, progress=context)
     if summary["status"] == "stopped":
         raise JobCancelled()
     vertices, triangles, cells = read_mesh(summary["files"]["shell_obj"], return_labels=True)
@@ -383,10 +339,8 @@ def optimize(params, inputs, context):
     config = design.validate_config(params["config"]) if "config" in params else design.load_config(
         params["config_file"])
     k = _tiles(params)
-    result = design.run_optimization(
-        config, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
-        fraction_progress=lambda fraction, iteration, objective, message: context.progress(
-            fraction, message, iteration=iteration, objective=objective))
+    result = design.run_optimization(config, context.out_dir, resume=flag(params, "resume", False, "params"),
+                                     progress=context)
     if "parameters" not in result:  # stopped before the first evaluation
         raise JobCancelled()
     final = result["parameters"]["final"]
@@ -403,13 +357,3 @@ def optimize(params, inputs, context):
     if result["status"] == "stopped":
         raise JobCancelled({"files": files, "summary": summary})
     return {"files": files, "summary": summary}
-
-JOB_KINDS = {
-    "unit_cell": unit_cell,
-    "stretch": stretch,
-    "profile": profile,
-    "infill": infill,
-    "grade": grade,
-    "optimize": optimize,
-}
-"""Job kind -> function."""

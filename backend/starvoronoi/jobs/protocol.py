@@ -3,7 +3,8 @@
 :func:`run` executes one request and reports it through an ``emit`` callable; :func:`serve` is the
 process around it (``python -m starvoronoi.jobs``): requests from stdin, events on stdout, cancel
 requests and SIGTERM handled while a job runs. Clients that import the backend directly (e.g. Blender
-with ``starvoronoi`` importable) can call :func:`run` in a thread with their own ``emit``.
+with ``starvoronoi`` importable) can call :func:`run` in a thread with their own ``emit``. Both take the
+job kinds they dispatch on (:data:`~.registry.JOB_KINDS`): the transport owns no registry.
 """
 
 import json
@@ -19,68 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
+from starvoronoi.progress import Stopped
+
+from .context import JobContext
+
 PROTOCOL_VERSION = 1
 
 USER_ERRORS = (ValueError, FileNotFoundError, np.linalg.LinAlgError)
 """Exceptions reported by their message alone: bad input or a structure that cannot be solved."""
-
-
-class JobCancelled(Exception):
-    """Raised inside a job once a stop was requested (:meth:`JobContext.check`).
-
-    Parameters
-    ----------
-    partial : dict, optional
-        ``{"files": ..., "summary": ...}`` of what the job kept (e.g. the best design so far), sent along
-        with the ``cancelled`` event.
-    """
-
-    def __init__(self, partial=None):
-        super().__init__("cancelled")
-        self.partial = partial or {}
-
-
-class JobContext:
-    """What a job function gets besides its parameters: progress, cancellation, output files.
-
-    Parameters
-    ----------
-    job : str
-        The request's id, repeated in every event.
-    out_dir : Path
-        Directory for the result files (created if needed).
-    emit : callable
-        ``emit(event_dict)``.
-    stop : threading.Event
-        Set when the job should stop.
-    """
-
-    def __init__(self, job, out_dir, emit, stop):
-        self.job = job
-        self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        self._emit = emit
-        self.stop = stop
-
-    def progress(self, fraction, message, **extra):
-        """Report progress: ``fraction`` in [0, 1] (or None when unknown) and a short message."""
-        event = {"event": "progress", "job": self.job, "fraction": fraction, "message": message}
-        self._emit({**event, **extra})
-
-    def should_stop(self):
-        """Whether a cancel request or SIGTERM arrived."""
-        return self.stop.is_set()
-
-    def check(self):
-        """Raise :class:`JobCancelled` if the job should stop."""
-        if self.stop.is_set():
-            raise JobCancelled()
-
-    def save(self, name, **arrays):
-        """Write ``arrays`` to ``out_dir/name.npz`` and return the path as a string."""
-        path = self.out_dir / f"{name}.npz"
-        np.savez(path, **arrays)
-        return str(path)
 
 
 def _json_default(value):
@@ -98,7 +45,7 @@ def dumps(event):
     return json.dumps(event, default=_json_default, allow_nan=True)
 
 
-def run(request, emit, stop):
+def run(request, emit, stop, kinds):
     """Execute one ``run`` request, reporting ``started``, ``progress``, then ``result``, ``error`` or
     ``cancelled`` through ``emit``. Never raises for a failing job. If the job warned (``UserWarning``s, such
     as a diagram's ``DiagramDefectWarning``), the last event lists the distinct messages under ``warnings``.
@@ -111,24 +58,24 @@ def run(request, emit, stop):
         ``emit(event_dict)``, called from this thread.
     stop : threading.Event
         Set it to cancel the job.
+    kinds : mapping
+        Job kind -> job function (:data:`~.registry.JOB_KINDS`).
     """
-    from .kinds import JOB_KINDS
-
     job = request.get("job")
     # what the job warned about (e.g. a diagram with defects) goes to the client with its last event
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)
         try:
             kind = request.get("kind")
-            if kind not in JOB_KINDS:
-                raise ValueError(f"unknown job kind {kind!r}; known: {sorted(JOB_KINDS)}")
+            if kind not in kinds:
+                raise ValueError(f"unknown job kind {kind!r}; known: {sorted(kinds)}")
             out_dir = request.get("out_dir") or tempfile.mkdtemp(prefix=f"starvoronoi-{kind}-")
             context = JobContext(job, out_dir, emit, stop)
             emit({"event": "started", "job": job, "kind": kind, "out_dir": str(context.out_dir)})
-            result = JOB_KINDS[kind](request.get("params") or {}, request.get("inputs") or {}, context)
+            result = kinds[kind](request.get("params") or {}, request.get("inputs") or {}, context)
             last = {"event": "result", "job": job, **result}
-        except JobCancelled as cancelled:
-            last = {"event": "cancelled", "job": job, **cancelled.partial}
+        except Stopped as stopped:  # a JobCancelled carries what the job kept
+            last = {"event": "cancelled", "job": job, **getattr(stopped, "partial", {})}
         except USER_ERRORS as error:
             last = {"event": "error", "job": job, "type": type(error).__name__, "message": str(error)}
         except Exception as error:  # a bug: the client shows the message, the traceback goes along
@@ -156,10 +103,11 @@ def _warning_messages(caught, limit=10):
 
 
 class _Server:
-    """State of :func:`serve`: the request queue, the running job's stop flag, the event stream."""
+    """State of :func:`serve`: the job kinds, the request queue, the running job's stop flag, the event stream."""
 
-    def __init__(self, out):
+    def __init__(self, out, kinds):
         self.out = out
+        self.kinds = kinds
         self.lock = threading.Lock()
         self.requests = queue.Queue()
         self.cancelled = set()  # ids cancelled before they started
@@ -225,13 +173,14 @@ class _Server:
             if stop.is_set():
                 self.emit({"event": "cancelled", "job": request.get("job")})
             else:
-                run(request, self.emit, stop)
+                run(request, self.emit, stop, self.kinds)
             with self.lock:
                 self.current = None
 
 
-def serve(stdin=None):
-    """Run the protocol on this process's stdin and stdout until shutdown, EOF or SIGTERM.
+def serve(kinds, stdin=None):
+    """Run the protocol for the job ``kinds`` (kind -> function, :data:`~.registry.JOB_KINDS`) on this
+    process's stdin and stdout until shutdown, EOF or SIGTERM.
 
     Anything else that writes to stdout (prints, C libraries) is sent to stderr instead, so the event
     stream stays clean. SIGTERM stops the running job at its next check (``cancelled`` event) and
@@ -245,7 +194,7 @@ def serve(stdin=None):
     out = os.fdopen(os.dup(1), "w", encoding="utf-8")
     os.dup2(2, 1)
     sys.stdout = sys.stderr
-    server = _Server(out)
+    server = _Server(out, kinds)
 
     def on_sigterm(signum, frame):
         server.terminate.set()

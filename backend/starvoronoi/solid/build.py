@@ -8,6 +8,7 @@ import numpy as np
 from manifold3d import Manifold, Mesh64
 
 from starvoronoi._checks import positive_integer, real_number
+from starvoronoi.progress import as_progress
 
 from . import periodic, pores
 from .mesh import closedness_defects, signed_volume
@@ -87,15 +88,17 @@ def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, pro
         ``h`` and the chamfer leg (m).
     area : float, optional
         The cell's mid-surface area (m^2), for the thin-shell estimate ``area h / a^3`` of the report.
+    progress : starvoronoi.progress.Progress, optional
+        Told of each step; a stop request raises :class:`~starvoronoi.progress.Stopped` before the next one.
     """
     h = check_thickness(thickness, size)
     c = check_chamfer(chamfer, h)
     half = size / 2
     pores.check_pores(vertices, triangles, -half, half, h)
     v, t = near_box(vertices, triangles, -half, half, h)
-    _step(progress, "thickening the walls")
+    _step(progress, 0, 2, "thickening the walls")
     walls = thicken(v, t, h, c)
-    _step(progress, "cutting to the cell")
+    _step(progress, 1, 2, "cutting to the cell")
     v, t = from_manifold(walls ^ Manifold.cube([size, size, size], center=True))
     v, t = compact(*periodic.match_cut_faces(v, t, size, periodic.MOVE_LIMIT * h))
     v, t = checked(v, t)
@@ -126,19 +129,23 @@ def part_solid(vertices, triangles, part_vertices, part_faces, thickness, skin_t
     skin_triangles : (ns, 3) int, optional
         Triangles of ``vertices`` on the part's boundary; thickened by ``2 skin_thickness`` and cut to
         the part, they give a skin ``skin_thickness`` thick inside it, joined to every wall reaching it.
+    progress : starvoronoi.progress.Progress, optional
+        As for :func:`cell_solid`.
     """
     lo, hi = part_vertices.min(axis=0), part_vertices.max(axis=0)
     h = check_thickness(thickness, float(np.min(hi - lo)))
     pores.check_pores(vertices, triangles, lo, hi, h)
-    _step(progress, "thickening the walls")
+    skin = skin_triangles is not None and len(skin_triangles) > 0
+    steps = 3 if skin else 2
+    _step(progress, 0, steps, "thickening the walls")
     walls = thicken(vertices, triangles, h)
     shell_volume = _area(vertices, triangles) * h
-    if skin_triangles is not None and len(skin_triangles):
+    if skin:
         s = check_thickness(skin_thickness if skin_thickness is not None else h, float(np.min(hi - lo)) / 2)
-        _step(progress, "thickening the skin")
+        _step(progress, 1, steps, "thickening the skin")
         walls = walls + thicken(vertices, skin_triangles, 2 * s)
         shell_volume += _area(vertices, skin_triangles) * s
-    _step(progress, "cutting to the part")
+    _step(progress, steps - 1, steps, "cutting to the part")
     part = to_manifold(part_vertices, part_faces)
     v, t = checked(*from_manifold(walls ^ part))
     volume = float(part.volume())
@@ -150,6 +157,8 @@ def _area(vertices, triangles):
     return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
 
 
-def _step(progress, message):
-    if progress is not None:
-        progress(message)
+def _step(progress, step, total, message):
+    """Stop here if asked to (:class:`~starvoronoi.progress.Stopped`), else report step ``step`` of ``total``."""
+    progress = as_progress(progress)
+    progress.check()
+    progress.report(step / total, message, step=step, total=total)

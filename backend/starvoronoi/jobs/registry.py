@@ -1,0 +1,20 @@
+"""The job registry: kind name -> job function (:mod:`.kinds`), what ``python -m starvoronoi.jobs`` serves.
+
+The transport (:mod:`.protocol`) owns no registry: :func:`~.protocol.run` and :func:`~.protocol.serve` take
+the mapping they dispatch on. :data:`JOB_KINDS` is read-only; a client with kinds of its own passes
+``{**JOB_KINDS, "mine": function}`` (a function ``(params, inputs, context) -> {"files", "summary"}``).
+"""
+
+from types import MappingProxyType
+
+from .kinds import grade, infill, optimize, profile, stretch, unit_cell
+
+JOB_KINDS = MappingProxyType({
+    "unit_cell": unit_cell,
+    "stretch": stretch,
+    "profile": profile,
+    "infill": infill,
+    "grade": grade,
+    "optimize": optimize,
+})
+"""Job kind -> function (read-only)."""
