@@ -1,9 +1,10 @@
 """Inverse design of periodic metamaterial cells (paper §3.5, §4).
 
     from starvoronoi.design import load_config, run_optimization
+    from starvoronoi.progress import PrintedLines
 
     config = load_config("sample_files/design/table2_isotropic.toml")     # validated, defaults filled in
-    result = run_optimization(config, "out/iso", progress=print)           # dict, also out/iso/result.json
+    result = run_optimization(config, "out/iso", progress=PrintedLines())  # dict, also out/iso/result.json
 
 Modules: :mod:`.parameters` (the design vector ``u``), :mod:`.measure` (design -> stretch tests with exact
 design derivatives), :mod:`.objectives` (paper Eqs. 14-19, registry), :mod:`.density` (relative density
