@@ -184,7 +184,8 @@ def test_callbacks_and_the_bar(capsys):
     bar = Bar("entry")
     for step in range(4):
         bar.report(step / 3, "x", step=step, total=3)
-    assert "3/3" in capsys.readouterr().err and bar._bar is None  # closed at the last step
+    err = capsys.readouterr().err
+    assert "3/3" in err and err.endswith("\n")  # closed at the last step (an open bar ends in a carriage return)
 
 
 # ------------------------------------------------------------------ no import circle in jobs/

@@ -41,9 +41,9 @@ processes, one thread each, bound to 127.0.0.1) unless a scheduler address is gi
 client's file system (a design runs in a temporary directory of its worker; its result comes back with the task),
 so any cluster with this package installed on its workers will do. The client writes each result as its task
 finishes: a killed sweep loses only the running tasks; ``resume`` runs the entries without a "done" file (the
-missing and the failed ones) and skips the rest; so does a sweep stopped by its progress's ``should_stop()``
-(polled as each task finishes; the tasks not yet finished are cancelled). A task that raises is reported (entry id and the error's last
-line) and recorded as failed, and the sweep goes on.
+missing and the failed ones) and skips the rest. A sweep whose progress's ``should_stop()`` (polled as each task
+finishes) returns True cancels the unfinished tasks and returns, resumable the same way. A task that raises is
+reported (entry id and the error's last line) and recorded as failed, and the sweep goes on.
 """
 
 import copy

@@ -22,7 +22,7 @@ one the uninterrupted run would have taken, to the per-iteration ``evaluations``
 the points the evaluator had cached, :meth:`Evaluator.restore`); only the ``seconds`` differ. A damaged
 checkpoint is a ``ValueError`` naming the file and what is wrong. One run at a time owns the directory: another
 one started on it meanwhile is refused (``FolderInUse``, naming the owner's pid); the lock of a killed run is
-stale and taken over. A stopped run (``should_stop``) writes ``result.json`` with status
+stale and taken over. A stopped run (``progress.should_stop()``) writes ``result.json`` with status
 ``"stopped"``, the best design and its meshes, without the extra measurements.
 
 Multi-start (``optimizer.starts = N > 1``): ``N`` complete runs from the initial designs of seeds
