@@ -72,7 +72,7 @@ def test_grading_stops_after_the_step_it_was_asked_in_and_a_rerun_resumes(tmp_pa
     assert summary["status"] == "done"
     assert len(computed) == summary["counts"]["distinct_metrics"] == 5  # the first one came from the cache
     assert_monotone_in_unit_interval(rerun.fractions)
-    assert rerun.fractions[-1] == 1.0 and [d["step"] for _, _, d in rerun.reports] == list(range(8))
+    assert rerun.fractions[-1] == 1.0 and [d["step"] for _, _, d in rerun.reports] == list(range(9))
 
 
 def test_design_stops_within_one_iteration_and_resumes_to_the_end(tmp_path):
@@ -128,12 +128,13 @@ def test_validate_reports_its_three_tensors_and_stops_between_them(sc_solid):  #
     from starvoronoi.jobs import specs
 
     cell, shell = specs.shell_from_spec(SC_CELL)
+    options = {"exclude_self": SC_CELL["exclude_self"]}
     stopped = Recorder(stop_after=2)
     with pytest.raises(Stopped):
-        validate(cell, shell, sv.Material(), H, refined=2, progress=stopped)
+        validate(cell, shell, sv.Material(), H, refined=2, shell_options=options, progress=stopped)
     assert len(stopped.reports) == 2
     done = Recorder()
-    report, _ = validate(cell, shell, sv.Material(), H, refined=2, progress=done)
+    report, _ = validate(cell, shell, sv.Material(), H, refined=2, shell_options=options, progress=done)
     assert done.fractions == pytest.approx([0, 1 / 3, 2 / 3, 1]) and set(report["tensors"]) == {
         "shell", "shell a/2", "solid"}
 
