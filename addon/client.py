@@ -399,8 +399,8 @@ class ThreadJob(Job):
     def __init__(self, kind, params, inputs=None, out_dir=None, jobs_module=None):
         super().__init__(kind, params, inputs, out_dir)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=jobs_module.run, args=(self.request, self._events.put, self._stop),
-                                        daemon=True)
+        self._thread = threading.Thread(target=jobs_module.run, daemon=True,
+                                        args=(self.request, self._events.put, self._stop, jobs_module.JOB_KINDS))
         self._thread.start()
 
     def _check_alive(self):
