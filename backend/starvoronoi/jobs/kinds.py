@@ -97,7 +97,7 @@ def stretch(params, inputs, context):
     for step, strain in enumerate(strains):
         context.check()
         context.report(step / len(strains), f"strain {strain:.4g} ({step + 1}/{len(strains)})",
-                         step=step, total=len(strains))
+                       step=step, total=len(strains))
         result = simulation.stretch(direction, strain, initial=None if previous is None else previous.dofs)
         if not result.converged:
             message = f"stopped at strain {strain:.4g}: {result.message}"
@@ -147,7 +147,7 @@ def profile(params, inputs, context):
     for start in range(0, count, PROFILE_CHUNK):
         context.check()
         context.report(start / count, f"directions {start + 1}-{min(start + PROFILE_CHUNK, count)} of {count}",
-                         step=start, total=count)
+                       step=start, total=count)
         chunk = simulation.stiffness_profile(directions[start:start + PROFILE_CHUNK], strain, linear=linear)
         energy[start:start + PROFILE_CHUNK] = chunk.energy
     ok = np.isfinite(energy)
