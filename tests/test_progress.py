@@ -22,6 +22,7 @@ from starvoronoi.catalog import run_sweep
 from starvoronoi.design import run_optimization
 from starvoronoi.grading import stiffness as stiffness_module
 from starvoronoi.progress import Bar, Callbacks, PrintedLines, Progress, Stopped
+from starvoronoi.solid import pores
 
 
 class Recorder(Progress):
@@ -106,15 +107,26 @@ def test_a_sweep_stops_after_the_first_finished_entry_and_resumes(client, tmp_pa
     assert resumed.fractions[-1] == 1.0 and resumed.reports[-1][2] == {"step": 2, "total": 2}
 
 
-def test_a_cell_solid_stops_between_its_steps():
+@pytest.fixture
+def no_pore_check(monkeypatch):
+    """The solids' pore check (``solid/pores.py``, before the first step) is not under test here and takes
+    minutes for these cells on 2 busy cores."""
+    monkeypatch.setattr(pores, "check_pores", lambda *args: None)
+
+
+def test_a_cell_solid_reports_its_steps_and_stops_between_them(no_pore_check):
     shell = sv.UnitCell(np.zeros((1, 3)), [sv.Metric.octahedron()], 0.01).shell_mesh(exclude_self=False)
+    done = Recorder()
+    shell.cell_solid(5e-4, progress=done)
+    assert done.reports == [(0.0, "thickening the walls", {"step": 0, "total": 2}),
+                            (0.5, "cutting to the cell", {"step": 1, "total": 2})]
     stopped = Recorder(stop_after=1)
     with pytest.raises(Stopped):
         shell.cell_solid(5e-4, progress=stopped)
-    assert stopped.reports == [(0.0, "thickening the walls", {"step": 0, "total": 2})]  # not cut to the cell
+    assert stopped.reports == done.reports[:1]  # not cut to the cell
 
 
-def test_a_part_solid_with_its_skin_reports_three_steps():
+def test_a_part_solid_with_its_skin_reports_three_steps(no_pore_check):
     box = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
     infill = grading.graded_infill(box, grading.random_layout(box, 4, 0), sv.Metric.icosahedron(), "none")
     done = Recorder()
