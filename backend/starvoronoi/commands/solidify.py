@@ -11,6 +11,9 @@ import json
 import sys
 from pathlib import Path
 
+from starvoronoi.progress import PrintedLines
+from starvoronoi.specs import read_toml
+
 
 def add_parser(subparsers):
     """Register ``solidify``."""
@@ -48,7 +51,6 @@ def _infill(path):
 def _design_shell(path):
     """The initial design's shell of a design configuration TOML."""
     from starvoronoi import design
-    from starvoronoi.design.config import read_toml
 
     parts = design.build(design.validate_config(read_toml(path)))
     return parts["mesh"].build(parts["space"].cell(parts["space"].initial))
@@ -57,12 +59,10 @@ def _design_shell(path):
 def _solid(path, thickness, tiles, chamfer):
     """The solid of the input file (module notes)."""
     if path.suffix == ".toml":
-        from starvoronoi.design.config import read_toml
-
         if "domain" in read_toml(path):
             if tiles != 1 or chamfer != 0:
                 raise ValueError("--tiles and --chamfer are for cells; a graded infill is one part")
-            return _infill(path).solid(thickness)
+            return _infill(path).solid(thickness, progress=PrintedLines())
         shell = _design_shell(path)
     elif path.suffix == ".json":
         from starvoronoi.commands.validate import load_cell
