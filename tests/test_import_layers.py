@@ -16,7 +16,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "backend" / "starvoronoi"
 
 LAYERS = {
-    "config": 0, "_checks": 0, "_jit_cache": 0, "_folder_lock": 0, "io": 0, "geometry": 0,
+    "config": 0, "_checks": 0, "_jit_cache": 0, "_folder_lock": 0, "io": 0, "progress": 0, "geometry": 0,
     "diagram": 1,
     "periodic": 2, "solid": 2,
     "mechanics": 3,

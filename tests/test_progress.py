@@ -22,7 +22,6 @@ from starvoronoi.catalog import run_sweep
 from starvoronoi.design import run_optimization
 from starvoronoi.grading import stiffness as stiffness_module
 from starvoronoi.progress import Bar, Callbacks, PrintedLines, Progress, Stopped
-from starvoronoi.solid import pores
 
 
 class Recorder(Progress):
