@@ -365,7 +365,26 @@ def _moved_back(d, centre, sites, domain):
 
 
 def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol):
-    """Pieces of every cell, their faces matched into labelled interface and boundary polygons."""
+    """Pieces of every cell, their faces matched into labelled interface and boundary polygons.
+
+    Each stage's input is freed before the next stage's output is copied together: at thousands of sites
+    these intermediates are hundreds of bytes per site each, and they set the peak memory.
+    """
+    faces = _cell_face_records(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, tol)
+    parts = _matched_polygons(faces, planes, tol)
+    del faces
+    poly_start, poly_pts, poly_vpl, labels = _concatenate_records(parts, 2)
+    del parts
+    # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
+    soup = FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
+                    labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
+    soup.vertex_cell = np.repeat(labels[:, 1], np.diff(poly_start))
+    return soup
+
+
+def _cell_face_records(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, tol):
+    """The faces of every cell's pieces that its own pieces do not cover, with the domain's triangles, as
+    one face record ``(start, pts, vpl, epl, face_plane, face_cone, normal, face_cell)`` (cell -1: domain)."""
     rmax_all = float(cones.site_rmax.max())
     max_cones = int(np.diff(cones.cone_offset).max())
     bbox_ids = np.arange(6, dtype=np.int64)
@@ -405,8 +424,15 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
         # neighbouring cell (memory locality for the global passes, which matters from thousands of sites)
         faces = list(pool.map(cell_faces, grid[4]))
     faces.append(_domain_faces(domain, ids) + (-1,))
-    start, pts, vpl, epl, face_plane, face_cone, normal = _concatenate_records([f[:7] for f in faces], 3)
+    records = _concatenate_records([f[:7] for f in faces], 3)
     face_cell = np.repeat([f[7] for f in faces], [len(f[4]) for f in faces]).astype(np.int64)
+    return records + (face_cell,)
+
+
+def _matched_polygons(faces, planes, tol):
+    """``_faces.match_faces`` on the face records of :func:`_cell_face_records`, by ranges of whole plane
+    clusters in parallel: a list of the ranges' ``(poly_start, poly_pts, poly_vpl, labels)``."""
+    start, pts, vpl, epl, face_plane, face_cone, normal, face_cell = faces
     cluster, sign = _plane_clusters(planes, face_plane, normal, tol)
     # planes are matched independently: the clusters in ranges, one per thread
     order = np.argsort(cluster, kind="stable").astype(np.int64)
@@ -416,13 +442,7 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
         return _faces.match_faces(start, pts, vpl, epl, face_plane, face_cone, face_cell, normal, cluster,
                                   sign, order, first, last, tol, tables)
 
-    parts = map_ranges(match, whole_run_ranges(cluster[order], 10_000))
-    poly_start, poly_pts, poly_vpl, labels = _concatenate_records(parts, 2)
-    # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
-    soup = FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
-                    labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy())
-    soup.vertex_cell = np.repeat(labels[:, 1], np.diff(poly_start))
-    return soup
+    return map_ranges(match, whole_run_ranges(cluster[order], 10_000))
 
 
 def _certificate_grid(sites, cones, grid, refine):
