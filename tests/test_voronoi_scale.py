@@ -4,6 +4,8 @@ Inputs as ``benchmarks/voronoi.py`` builds them: uniform random sites in the uni
 rotated icosahedron drawn from a pool of 256 metrics.
 """
 
+import os
+import sys
 import warnings
 
 import numpy as np
@@ -11,6 +13,9 @@ import pytest
 
 import starvoronoi as sv
 from starvoronoi.diagram.defects import DiagramDefectWarning, surface_defects
+
+sys.path.insert(0, os.path.dirname(__file__))
+import naive  # noqa: E402
 
 
 def random_case(n, seed, pool=256):
@@ -35,6 +40,16 @@ def cell_volumes(d, n):
     np.add.at(vol, d.interface_sites[:, 1], -it)
     np.add.at(vol, d.boundary_sites, tet_volumes(d.boundary))
     return vol
+
+
+def test_random_sites_sharing_a_pool_of_metrics_pass_every_oracle():
+    # the issue's input at a size the oracles can afford: 300 sites, 256 metrics, so that some sites share
+    # a metric (exactly parallel cone functions between neighbours, ties broken by index)
+    sites, metrics, box = random_case(300, seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DiagramDefectWarning)
+        d = sv.voronoi(sites, metrics, box)
+    naive.check_diagram(d, sites, metrics, box, max_sample_points=5000, n_winding_points=200)
 
 
 @pytest.mark.slow
