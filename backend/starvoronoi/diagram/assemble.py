@@ -91,34 +91,11 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     concatenation).
     """
     n_welded, rep = weld(soup.pos, tolerance)
-    # welded position: the first member's (positions are recomputed from planes by the caller)
-    order = np.argsort(rep, kind="stable")
-    first_idx = np.searchsorted(rep[order], np.arange(n_welded))
-    first = order[first_idx]
-    welded_pos = soup.pos[first]
-
+    welded_pos = _welded_positions(soup.pos, rep, n_welded)
     group_key, poly_group = _group_keys(soup.labels, soup.cell)
     n_groups = group_key.shape[0]
-    # per polygon: welded loops
-    loop_vertices = rep[soup.poly_vertices]
-    poly_of_vertex = np.repeat(np.arange(len(soup.poly_start) - 1), np.diff(soup.poly_start))
-
-    # half-edges with their group
-    starts = soup.poly_start
-    nxt = np.arange(1, len(loop_vertices) + 1)
-    ends = starts[1:] - 1
-    nxt[ends] = starts[:-1]
-    he_from = loop_vertices
-    he_to = loop_vertices[nxt]
-    he_group = poly_group[poly_of_vertex]
-    keep = he_from != he_to
-    he_from, he_to, he_group = he_from[keep], he_to[keep], he_group[keep]
-
+    he_from, he_to, he_group = _group_half_edges(soup, rep, poly_group)
     protected = protected_fn(rep, n_welded)
-
-    # within a group, polygons meet edge to edge only once split at each other's vertices
-    by_group = np.argsort(he_group, kind="stable")
-    he_from, he_to, he_group = he_from[by_group], he_to[by_group], he_group[by_group]
 
     def merge_groups(first, last):
         # groups are independent: ranges of whole groups run in parallel
@@ -127,8 +104,8 @@ def assemble(soup, tolerance, protected_fn, triangulate):
         keep = surplus_half_edges(f, t, g)
         return f[keep], t[keep], g[keep]
 
-    parts = map_ranges(merge_groups, whole_run_ranges(he_group, 50_000))
-    he_from, he_to, he_group = (np.concatenate(column) for column in zip(*parts))
+    he_from, he_to, he_group = (np.concatenate(column)
+                                for column in zip(*map_ranges(merge_groups, whole_run_ranges(he_group, 50_000))))
 
     group_normal = _group_normals(welded_pos, he_from, he_to, he_group, n_groups)
     loops_start, loops_vertex, loops_group = chain_loops(welded_pos, he_from, he_to, he_group, group_normal)
@@ -175,6 +152,30 @@ def assemble(soup, tolerance, protected_fn, triangulate):
     group_cell = group_key[:, 0]
     group_labels = group_key[:, 1:].copy()
     return Assembled(welded_pos, rep, triangles, triangle_group, group_labels, group_cell)
+
+
+def _welded_positions(pos, rep, n_welded):
+    """Position of each welded vertex: its first member's (positions are recomputed from planes by the
+    caller)."""
+    order = np.argsort(rep, kind="stable")
+    return pos[order[np.searchsorted(rep[order], np.arange(n_welded))]]
+
+
+def _group_half_edges(soup, rep, poly_group):
+    """The soup polygons' half-edges between welded vertices ``(from, to, group)``, sorted by group (stable),
+    those welded to a point left out. (A function of its own: its per-point temporaries, a few soup-sized
+    arrays, are freed before the groups are merged.)"""
+    loop_vertices = rep[soup.poly_vertices]
+    poly_of_vertex = np.repeat(np.arange(len(soup.poly_start) - 1), np.diff(soup.poly_start))
+    starts = soup.poly_start
+    nxt = np.arange(1, len(loop_vertices) + 1)
+    nxt[starts[1:] - 1] = starts[:-1]
+    he_to = loop_vertices[nxt]
+    keep = loop_vertices != he_to
+    he_from, he_to, he_group = loop_vertices[keep], he_to[keep], poly_group[poly_of_vertex][keep]
+    # within a group, polygons meet edge to edge only once split at each other's vertices
+    by_group = np.argsort(he_group, kind="stable")
+    return he_from[by_group], he_to[by_group], he_group[by_group]
 
 
 def split_edges_at_vertices(pos, he_from, he_to, he_tag, vertex_mask, tol):
