@@ -33,8 +33,9 @@ import numpy as np
 
 from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
-from starvoronoi.mechanics.homogenization import strain_parametrization
-from starvoronoi.mechanics.tensors import voigt_dyad
+from starvoronoi.mechanics.gauge import strain_parametrization
+from starvoronoi.mechanics.tensors import uniaxial_compliance
+from starvoronoi.specs import MeshSpec
 
 LINEAR_STEP = 1e-3
 """Strain step of the Richardson-extrapolated difference along each unit-strain mode (linear path)."""
@@ -64,6 +65,11 @@ class MeshSettings:
         length = None if self.target_edge_length is None else self.target_edge_length * cell.size
         return cell.shell_mesh(exclude_self=self.exclude_self, target_edge_length=length,
                                merge_tolerance=self.merge_tolerance)
+
+    def spec(self, size):
+        """The :class:`~starvoronoi.specs.MeshSpec` (lengths in m) of a cell of ``size``."""
+        length = None if self.target_edge_length is None else self.target_edge_length * size
+        return MeshSpec(self.exclude_self, length, self.merge_tolerance)
 
     def homogenization(self, shell, material, options):
         return Homogenization(shell, material, options)
@@ -97,6 +103,10 @@ class StrutSettings:
 
     def build(self, cell):
         return cell.strut_network(exclude_self=self.exclude_self, merge_tolerance=self.merge_tolerance)
+
+    def spec(self, size):
+        """The :class:`~starvoronoi.specs.MeshSpec` of the cell's shell (the struts' cell, unrefined)."""
+        return MeshSpec(self.exclude_self, None, self.merge_tolerance)
 
     def homogenization(self, network, material, options):
         return FrameHomogenization(network, material, self.radius * network.size, options)
@@ -312,8 +322,7 @@ def _linear(sim, curves, gradients):
     d = np.concatenate([np.repeat(np.asarray(c.direction, float)[None], len(c.strains), axis=0) for c in curves])
     eps = np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
     C = sim.elasticity_tensor()
-    dyad = voigt_dyad(d)  # (K, 6)
-    compliance = np.linalg.solve(C, dyad.T).T  # C^-1 (d x d)
+    dyad, compliance = uniaxial_compliance(C, d)  # (K, 6): d x d and C^-1 (d x d)
     modulus = 1.0 / np.sum(dyad * compliance, axis=1)
     energies = 0.5 * sim.volume * modulus * eps**2
     dU_dX = None

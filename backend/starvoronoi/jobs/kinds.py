@@ -1,6 +1,6 @@
 """The job kinds: ``function(params, inputs, context) -> {"files": {...}, "summary": {...}}``.
 
-``params`` are JSON values (specs in :mod:`.specs`), ``inputs`` map names to ``.npz`` files the client
+``params`` are JSON values (specs in :mod:`starvoronoi.specs`), ``inputs`` map names to ``.npz`` files the client
 wrote, ``context`` is a :class:`~.protocol.JobContext`. Files in the result are ``.npz`` archives whose
 arrays are listed in each function's docstring; the summary holds JSON scalars for the user.
 
@@ -15,9 +15,10 @@ from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.orientation import orient_pieces
 from starvoronoi.io import read_mesh, write_mesh
 from starvoronoi.mechanics import Homogenization, sphere_directions
+from starvoronoi.specs import MetricSpec, built_metrics, flag, material_from_spec, number, shell_from_spec, take, vector
+from starvoronoi.specs.grading import FieldSpec, LayoutSpec
 
 from .protocol import JobCancelled
-from .specs import flag, material_from_spec, metric_from_spec, metrics_from_spec, number, shell_from_spec, take, vector
 
 
 def tiling(shell, k):
@@ -80,7 +81,7 @@ def unit_cell(params, inputs, context):
     Files: ``mesh``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (wound consistently per piece),
     ``labels (nt,)`` (lower site of each triangle), ``cells (nt,)`` (the block's cell each triangle bounds),
     ``sources (nv,)``, ``shifts (nv, 3)`` (see :func:`tiling`), ``sites (n, 3)`` m. A refinement past
-    :data:`~.specs.MAX_TRIANGLES` in the block is refused.
+    :data:`~starvoronoi.specs.MAX_TRIANGLES` in the block is refused.
     """
     params = take(params, "params", ("cell", "tiles"))
     k = _tiles(params)
@@ -216,40 +217,24 @@ def _load(inputs, name, keys):
         return [archive[key] for key in keys]
 
 
-LAYOUT_KEYS = {"random": ("kind", "count", "seed", "min_separation", "clearance"),
-               "lattice": ("kind", "lattice", "cell_size", "origin", "rotation", "jitter", "seed", "clearance")}
-
-
 def layout_from_spec(spec, domain):
-    """A :class:`~starvoronoi.grading.SiteLayout` in ``domain`` from a layout spec.
+    """A :class:`~starvoronoi.grading.SiteLayout` in ``domain`` from a layout spec
+    (:class:`~starvoronoi.specs.grading.LayoutSpec`; none: 20 random sites).
 
     ``{"kind": "random", "count": 20, "seed": 0, "min_separation": null, "clearance": null}`` or
     ``{"kind": "lattice", "lattice": "bcc", "cell_size": ..., "origin": [0, 0, 0], "rotation": [0, 0, 0],
     "jitter": 0, "seed": 0, "clearance": null}`` (lengths in the domain's unit, angles in radians;
     :func:`~starvoronoi.grading.random_layout`, :func:`~starvoronoi.grading.lattice_layout`).
     """
-    from starvoronoi import grading
+    from starvoronoi.grading.run import build_layout
 
-    spec = spec or {"kind": "random"}
-    kind = spec.get("kind") if isinstance(spec, dict) else None
-    if kind not in LAYOUT_KEYS:
-        raise ValueError(f"params.layout.kind must be one of {sorted(LAYOUT_KEYS)}, got {kind!r}")
-    spec = take(spec, "params.layout", LAYOUT_KEYS[kind])
-    optional = {key: number(spec, key, None, "params.layout", positive=True)
-                for key in ("min_separation", "clearance") if spec.get(key) is not None}
-    seed = number(spec, "seed", 0, "params.layout", integer=True)
-    if kind == "random":
-        count = number(spec, "count", 20, "params.layout", positive=True, integer=True)
-        return grading.random_layout(domain, count, seed, **optional)
-    return grading.lattice_layout(
-        domain, spec.get("lattice", "bcc"), number(spec, "cell_size", None, "params.layout", positive=True),
-        vector(spec.get("origin", [0.0, 0.0, 0.0]), 3, "params.layout.origin"),
-        vector(spec.get("rotation", [0.0, 0.0, 0.0]), 3, "params.layout.rotation"),
-        number(spec, "jitter", 0.0, "params.layout"), seed, **optional)
+    layout = LayoutSpec.from_dict(spec or {"kind": "random"}, "params.layout", default_kind=None, default_count=20)
+    return build_layout(layout.to_dict(), domain)
 
 
 def field_from_spec(spec, n_sites):
-    """A metric field (or one metric per site) from a field spec.
+    """A metric field (or one metric per site) from a field spec (:class:`~starvoronoi.specs.grading.FieldSpec`
+    with metric specs).
 
     ``{"kind": "constant", "metric": spec}`` (random parts drawn per site);
     ``{"kind": "ranges", "axis": "x", "ranges": [{"lo": null, "hi": -4, "metric": spec}, ...]}`` (paper Eq. 20,
@@ -258,28 +243,16 @@ def field_from_spec(spec, n_sites):
     """
     from starvoronoi import grading
 
-    kind = spec.get("kind") if isinstance(spec, dict) else None
-    allowed = {"constant": ("kind", "metric"), "ranges": ("kind", "axis", "ranges"),
-               "points": ("kind", "power", "points")}
-    if kind not in allowed:
-        raise ValueError(f"params.field.kind must be one of {sorted(allowed)}, got {kind!r}")
-    spec = take(spec, "params.field", allowed[kind])
-    if kind == "constant":
-        return metrics_from_spec(spec.get("metric"), n_sites, "params.field.metric")
-    entries = spec.get(kind)
-    if not isinstance(entries, list) or not entries:
-        raise ValueError(f"params.field.{kind} must be a non-empty list")
-    keys = ("lo", "hi", "metric") if kind == "ranges" else ("at", "metric")
-    entries = [take(e, f"params.field.{kind}[{k}]", keys) for k, e in enumerate(entries)]
-    metrics = [metric_from_spec(e.get("metric"), f"params.field.{kind}[{k}].metric") for k, e in enumerate(entries)]
-    if kind == "ranges":
-        ranges = [[-np.inf if e.get("lo") is None else number(e, "lo", None, f"params.field.ranges[{k}]"),
-                   np.inf if e.get("hi") is None else number(e, "hi", None, f"params.field.ranges[{k}]")]
-                  for k, e in enumerate(entries)]
-        axis = spec.get("axis", "x")
-        return grading.AxisRanges(metrics, ranges, axis if isinstance(axis, str) else vector(axis, 3, "params.field.axis"))
-    points = [vector(e.get("at"), 3, f"params.field.points[{k}].at") for k, e in enumerate(entries)]
-    return grading.ControlPoints(points, metrics, number(spec, "power", 2.0, "params.field", positive=True))
+    field = FieldSpec.from_dict(spec, MetricSpec.from_dict, "params.field", kinds=("constant", "ranges", "points"),
+                                open_ends_only=False)
+    if field.kind == "constant":
+        return built_metrics(field.metric, n_sites, "params.field.metric")
+    metrics = [built_metrics(e.metric, 1, f"params.field.{field.kind}[{k}].metric")[0]
+               for k, e in enumerate(field.entries)]
+    if field.kind == "ranges":
+        ranges = [[-np.inf if e.lo is None else e.lo, np.inf if e.hi is None else e.hi] for e in field.entries]
+        return grading.AxisRanges(metrics, ranges, field.axis if isinstance(field.axis, str) else np.array(field.axis))
+    return grading.ControlPoints([np.array(e.at) for e in field.entries], metrics, field.power)
 
 
 def infill(params, inputs, context):
@@ -319,7 +292,7 @@ def infill(params, inputs, context):
 def grade(params, inputs, context):
     """A grading run from a configuration file (:func:`starvoronoi.grading.run_grading`).
 
-    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.config`). Inputs: ``domain`` (optional; as for
+    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.settings`). Inputs: ``domain`` (optional; as for
     :func:`infill`), replacing the configuration's domain. The run's files stay in ``out_dir``.
 
     Files: ``infill`` (as for :func:`infill`, from the run's ``shell.obj`` and ``sites.npz``, plus each site's
@@ -348,22 +321,6 @@ def grade(params, inputs, context):
             "summary": {"name": summary["name"], **summary["counts"], "out_dir": summary["out_dir"]}}
 
 
-def _design_cell_spec(config, final, cell):
-    """The cell spec (:mod:`.specs`) of a design run's final parameters and its built (wrapped) ``cell``."""
-    mesh = config["mesh"]
-    names = config["cell"]["metric"]
-    names = names if isinstance(names, list) else [names] * len(cell.sites)
-    size = cell.size
-    return {
-        "sites": cell.sites.tolist(),
-        "size": size,
-        "metric": [{"shape": name, "euler": e, "radii": r} for name, e, r in zip(names, final["euler"], final["radii"])],
-        "exclude_self": mesh["exclude_self"],
-        "target_edge_length": mesh["target_edge_length"] * size or None,
-        "merge_tolerance": mesh["merge_tolerance"] or None,
-    }
-
-
 def optimize(params, inputs, context):
     """An inverse-design run (:func:`starvoronoi.design.run_optimization`) and the mesh of its best design.
 
@@ -380,21 +337,19 @@ def optimize(params, inputs, context):
     params = take(params, "params", ("config", "config_file", "resume", "tiles"))
     if ("config" in params) == ("config_file" in params):
         raise ValueError("params: give exactly one of config (a dict) or config_file (a TOML path)")
-    config = design.validate_config(params["config"]) if "config" in params else design.load_config(
-        params["config_file"])
+    settings = design.DesignSettings.read(params["config"] if "config" in params else params["config_file"])
     k = _tiles(params)
     result = design.run_optimization(
-        config, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
+        settings, context.out_dir, resume=flag(params, "resume", False, "params"), should_stop=context.should_stop,
         fraction_progress=lambda fraction, iteration, objective, message: context.progress(
             fraction, message, iteration=iteration, objective=objective))
     if "parameters" not in result:  # stopped before the first evaluation
         raise JobCancelled()
     final = result["parameters"]["final"]
-    parts = design.build(config)
-    cell = parts["space"].cell(design.Design(np.array(final["sites"]), np.array(final["euler"]),
+    cell = settings.space.cell(design.Design(np.array(final["sites"]), np.array(final["euler"]),
                                              tuple(np.array(r) for r in final["radii"])))
-    shell = parts["mesh"].build(cell)
-    spec = _design_cell_spec(config, final, cell)
+    shell = settings.mesh.build(cell)
+    spec = settings.cell_spec(cell, final).to_dict()
     files, summary = _cell_mesh(context, cell, shell, k)
     files["result"] = str(context.out_dir / "result.json")
     summary.update(status=result["status"], stop_reason=result["stop_reason"], iterations=result["iterations"],

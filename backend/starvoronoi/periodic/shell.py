@@ -34,12 +34,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from starvoronoi._checks import positive_integer, positive_number, real_number
-from starvoronoi.diagram.jacobian import boundary_gradient, design_arguments, metric_parameter_jacobian
+from starvoronoi.diagram.jacobian import boundary_gradient
 from starvoronoi.geometry.metric import euler_matrix
+from starvoronoi.geometry.metric_parameters import design_arguments, metric_parameter_jacobian
 
 from . import _clip, _quotient
 from ._clip import EDGE, FACE, VERTEX
-from .unit_cell import NEAR_DEGENERATE
+from .lattices import NEAR_DEGENERATE
 
 MERGE_TOLERANCE = 1e-2
 """Default ``merge_tolerance`` ``δ`` (x cell size ``a``): features of the diagram smaller than ``δ a``
