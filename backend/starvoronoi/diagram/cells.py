@@ -17,7 +17,25 @@ from .face_records import FaceRecords, concatenate_polygons, domain_faces
 
 
 def build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol):
-    """Pieces of every cell, their faces matched into labelled interface and boundary polygons."""
+    """Pieces of every cell, their faces matched into labelled interface and boundary polygons.
+
+    Each stage's input is freed before the next stage's output is copied together: at thousands of sites
+    these intermediates are tens of kilobytes per site each, and they set the peak memory.
+    """
+    faces, face_cell = _surface_records(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, tol)
+    parts = _match_ranges(faces, face_cell, planes, tol)
+    del faces, face_cell
+    poly_start, poly_pts, poly_vpl, labels = concatenate_polygons(parts, 2)
+    del parts
+    # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
+    return FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
+                    labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy(),
+                    np.repeat(labels[:, 1], np.diff(poly_start)))
+
+
+def _surface_records(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, tol):
+    """The surface faces of every cell and the domain's faces as one ``FaceRecords``, and each face's cell
+    (-1 for the domain); the cells' own records are freed on return."""
     grid = site_grid(sites, bbox_lo, bbox_hi)
     surface = _cell_surface_faces(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, grid, tol)
     # in the site grid's order, so that everything built from the faces is numbered cell by
@@ -26,7 +44,7 @@ def build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, tol
     cells = list(grid[4]) + [-1]
     faces.append(domain_faces(domain))
     face_cell = np.repeat(cells, [len(f) for f in faces]).astype(np.int64)
-    return matched_polygons(FaceRecords.concatenate(faces), face_cell, planes, tol)
+    return FaceRecords.concatenate(faces), face_cell
 
 
 def _cell_surface_faces(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, grid, tol):
@@ -66,10 +84,11 @@ def _cell_surface_faces(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, gri
     return surface
 
 
-def matched_polygons(faces, face_cell, planes, tol):
+def _match_ranges(faces, face_cell, planes, tol):
     """The labelled polygons where faces of different cells (interfaces) or a cell and the domain (boundary)
-    overlap: ``faces`` the surface faces of every cell and the domain's faces, ``face_cell`` each face's
-    cell (-1 for the domain)."""
+    overlap, as a list of ``(poly_start, poly_pts, poly_vpl, labels)`` parts, one per range of planes:
+    ``faces`` the surface faces of every cell and the domain's faces, ``face_cell`` each face's cell (-1 for
+    the domain)."""
     cluster, sign = plane_clusters(planes, faces.plane, faces.normal)
     # planes are matched independently: the clusters in ranges, one per thread
     order = np.argsort(cluster, kind="stable").astype(np.int64)
@@ -80,12 +99,7 @@ def matched_polygons(faces, face_cell, planes, tol):
                                   faces.cone, face_cell, faces.normal, cluster, sign, order, first, last, tol,
                                   tables)
 
-    parts = map_ranges(match, whole_run_ranges(cluster[order], 10_000))
-    poly_start, poly_pts, poly_vpl, labels = concatenate_polygons(parts, 2)
-    # (kind, cell, other, cone, other_cone, plane) -> FaceSoup's (kind, other, cone, other_cone, plane)
-    return FaceSoup(poly_pts, poly_vpl, poly_start, np.arange(len(poly_pts), dtype=np.int64),
-                    labels[:, [0, 2, 3, 4, 5]].copy(), labels[:, 1].copy(),
-                    np.repeat(labels[:, 1], np.diff(poly_start)))
+    return map_ranges(match, whole_run_ranges(cluster[order], 10_000))
 
 
 def plane_clusters(planes, face_plane, normal):
