@@ -14,6 +14,7 @@ from test_periodic_shell import clipped_area, random_library_metrics, total_edge
 
 M = sv.Metric
 EXACT = dict(merge_tolerance=0.0)
+SWEEP_CELLS = 141
 
 
 # --------------------------------------------------------------------------- independent oracles
@@ -86,7 +87,7 @@ def assert_valid_merged_shell(cell, exclude):
         assert overlapping_count(s, 1e-9 * a) == 0
         assert np.array_equal(s.vertices, s.vertices[s.periodic_source] + a * s.periodic_shift)
         q = s.quality()
-        assert q["free_edges"] == 0 and q["stacked_triangles"] == 0
+        assert q["free_edges"] == 0 and q["stacked_triangles"] == 0 and q["overlapping_triangles"] == 0
         assert "defective" not in s.connectivity["message"]
         PeriodicShell.from_mesh(s)
     # merging moved the surface by about delta a: area within delta a x the wire length
@@ -140,14 +141,26 @@ def test_lattices(lattice, shape):
     assert_valid_merged_shell(cell, lattice != "sc")
 
 
-# known: two walls snapped onto one cell plane overlap by one triangle, triangulated differently
-PARTLY_OVERLAPPING = {18, 26, 52, 80}
+@pytest.mark.parametrize("seed", [18, 80])
+def test_walls_folded_onto_a_cell_plane_become_one(seed):
+    """A cell thinner than the merge tolerance over a cell plane: both its walls were put onto the plane,
+    triangulated through their own crossing lines, and overlapped by a triangle (about 3e-5 a^2) without
+    sharing corners; now they are refined to their common overlay there and made one wall."""
+    cell = sweep_cell(seed)
+    shell, _ = assert_valid_merged_shell(cell, True)
+    q = shell.quality()
+    assert q["plane_splits"] > 0 and q["stacked_merged"] > 0
+
+
+# known: a flip across a crease of one piece lays a triangle over the piece's other facet (one overlap,
+# reported by quality() as overlapping_triangles; shell_mesh refuses it)
+FLIPPED_OVER = {52}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.xfail(
-    strict=True, reason="two walls snapped onto a cell plane overlap")) if s in PARTLY_OVERLAPPING else s
-    for s in range(141)])
+    strict=True, raises=RuntimeError, reason="a flip lays a triangle over its own piece")) if s in FLIPPED_OVER
+    else s for s in range(SWEEP_CELLS)])
 def test_random_cell_sweep(seed):
     cell = sweep_cell(seed)
     assert_valid_merged_shell(cell, len(cell.sites) > 1)
@@ -160,24 +173,36 @@ def test_refined_merged_shell_stays_closed():
     assert shell.quality()["max_edge"] <= 0.2 + 1e-12
 
 
-def test_jacobian_of_a_shell_with_merged_walls():
+def assert_jacobian_matches_differences(sites0, metrics):
     """Central differences of rebuilt shells (vertices matched by position) against ``jacobian()``."""
-    sites0 = UnitCell.random(4, M.icosahedron(), size=1.0, seed=0).sites.copy()
-    metric = M.icosahedron()
-    shell = UnitCell(sites0, metric, 1.0).shell_mesh()
-    assert shell.quality()["stacked_merged"] > 0
+    shell = UnitCell(sites0, metrics, 1.0).shell_mesh()
     j = shell.jacobian()[:, :sites0.size]
     v = np.random.default_rng(3).normal(size=sites0.shape)
     eps = 1e-7
     moved = []
     for sign in (1, -1):
-        other = UnitCell(sites0 + sign * eps * v, metric, 1.0).shell_mesh()
+        other = UnitCell(sites0 + sign * eps * v, metrics, 1.0).shell_mesh()
         assert len(other.vertices) == len(shell.vertices)
         dist, idx = cKDTree(other.vertices).query(shell.vertices)
         assert len(np.unique(idx)) == len(idx) and dist.max() < 1e3 * eps
         moved.append(other.vertices[idx])
     fd = (moved[0] - moved[1]) / (2 * eps)
     np.testing.assert_allclose((j @ v.ravel()).reshape(-1, 3), fd, atol=1e-5)
+    return shell
+
+
+def test_jacobian_of_a_shell_with_merged_walls():
+    sites0 = UnitCell.random(4, M.icosahedron(), size=1.0, seed=0).sites.copy()
+    shell = assert_jacobian_matches_differences(sites0, M.icosahedron())
+    assert shell.quality()["stacked_merged"] > 0
+
+
+def test_jacobian_of_walls_refined_in_a_cell_plane():
+    """Seed 18's fold: crossing points of two walls' edges in a cell plane are new vertices, whose
+    derivative is the chain rule of the two lines' intersection (the cell at a = 1; gauges scale)."""
+    cell = sweep_cell(18)
+    shell = assert_jacobian_matches_differences(cell.sites / cell.size, cell.metrics)
+    assert shell.quality()["plane_splits"] > 0
 
 
 # --------------------------------------------------------------------------- defects are refused

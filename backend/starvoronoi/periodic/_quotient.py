@@ -57,7 +57,14 @@ class QuotientMesh:
         return self.position[self.tri_class] + self.size * self.tri_shift
 
 
-def _coordinate_rows(classes):
+def wrapped(points, lo, a):
+    """Points moved into ``[0, a)`` per coordinate, cell ``[lo, lo + a)`` (for a periodic ``cKDTree``)."""
+    w = np.mod(points - lo, a)
+    w[(w >= a) | (w < 0)] = 0.0
+    return w
+
+
+def coordinate_rows(classes):
     """Rows ``3 c, 3 c + 1, 3 c + 2`` of every class ``c`` in ``weights``."""
     return (3 * np.asarray(classes, dtype=np.int64)[:, None] + np.arange(3)).ravel()
 
@@ -75,9 +82,7 @@ def _periodic_clusters(canon, size, radius):
     """
     a = size
     n = len(canon)
-    wrapped = np.mod(canon + 0.5 * a, a)
-    wrapped[(wrapped >= a) | (wrapped < 0)] = 0.0
-    pairs = cKDTree(wrapped, boxsize=a).query_pairs(radius, output_type="ndarray")
+    pairs = cKDTree(wrapped(canon, -0.5 * a, a), boxsize=a).query_pairs(radius, output_type="ndarray")
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, label = connected_components(graph, directed=False)
     first = np.full(label.max() + 1, n, dtype=np.int64)
@@ -285,7 +290,7 @@ def keep_triangles(mesh, keep):
     mesh.position = mesh.position[used]
     mesh.on_plane = mesh.on_plane[used]
     mesh.kind = mesh.kind[used]
-    mesh.weights = mesh.weights[_coordinate_rows(np.flatnonzero(used))]
+    mesh.weights = mesh.weights[coordinate_rows(np.flatnonzero(used))]
     mesh.tri_class = renumber[mesh.tri_class]
     return mesh
 
@@ -363,15 +368,21 @@ def _split_edges(mesh, uniq, inverse, a_low, split):
     mesh.on_plane = np.vstack([mesh.on_plane, on])
     mesh.kind = np.concatenate([mesh.kind, np.full(len(chosen), REFINED, dtype=np.int64)])
     k = len(chosen)
-    rows = np.concatenate([_coordinate_rows(np.arange(k))] * 2)
-    cols = np.concatenate([_coordinate_rows(c_lo), _coordinate_rows(c_hi)])
+    rows = np.concatenate([coordinate_rows(np.arange(k))] * 2)
+    cols = np.concatenate([coordinate_rows(c_lo), coordinate_rows(c_hi)])
     average = csr_matrix((np.full(len(rows), 0.5), (rows, cols)), shape=(3 * k, 3 * nc))
     mesh.weights = vstack([mesh.weights, average @ mesh.weights], format="csr")
     mid_sigma = np.zeros((len(uniq), 3), dtype=np.int64)
     mid_sigma[chosen] = sigma
-    # split triangles: at most one split edge each (terminal edges are each triangle's longest)
+    split_edges_at(mesh, inverse, a_low, new_class, mid_sigma)
+
+
+def split_edges_at(mesh, inverse, a_low, point_class, point_shift):
+    """Split every edge ``e`` with ``point_class[e] >= 0`` at that class, whose corner sits at shift
+    ``point_shift[e]`` relative to the edge's low end, in every triangle containing it (at most one split
+    edge per triangle); ``inverse``/``a_low`` as from :func:`edge_keys` of the current triangles."""
     tri_edge = inverse
-    has = split[tri_edge]
+    has = point_class[tri_edge] >= 0
     t_idx, j_idx = np.nonzero(has)
     tc, ts, tg = mesh.tri_class, mesh.tri_shift, mesh.tri_group
     e = tri_edge[t_idx, j_idx]
@@ -380,8 +391,8 @@ def _split_edges(mesh, uniq, inverse, a_low, split):
     start_shift = ts[t_idx, j_idx]
     end_shift = ts[t_idx, (j_idx + 1) % 3]
     low_shift = np.where(low_is_start[:, None], start_shift, end_shift)
-    m_corner_class = new_class[e]
-    m_corner_shift = mid_sigma[e] + low_shift
+    m_corner_class = point_class[e]
+    m_corner_shift = point_shift[e] + low_shift
     j0, j1, j2 = j_idx, (j_idx + 1) % 3, (j_idx + 2) % 3
     first_c = np.stack([tc[t_idx, j0], m_corner_class, tc[t_idx, j2]], axis=1)
     first_s = np.stack([ts[t_idx, j0], m_corner_shift, ts[t_idx, j2]], axis=1)
@@ -392,7 +403,6 @@ def _split_edges(mesh, uniq, inverse, a_low, split):
     mesh.tri_class = np.vstack([tc[keep], first_c, second_c])
     mesh.tri_shift = np.concatenate([ts[keep], first_s, second_s])
     mesh.tri_group = np.concatenate([tg[keep], tg[t_idx], tg[t_idx]])
-
 
 # --------------------------------------------------------------------------- reports
 
@@ -529,6 +539,60 @@ def remove_caps(mesh, height, rel=1e-12, max_passes=20):
         _drop_degenerate(mesh)
     mesh.stats["caps_removed"] = mesh.stats.get("caps_removed", 0) + removed
     return mesh
+
+
+
+def overlap_count(mesh, tol):
+    """Number of triangles that partly cover another one in one plane (within ``tol``; interiors
+    overlapping by more than ``tol`` in every direction) without having its corners: two walls on one
+    place, triangulated differently (:func:`stack_count` counts those with the same corners)."""
+    pairs, corners, shift = _near_triangle_pairs(mesh, tol)
+    if len(pairs) == 0:
+        return 0
+    t, u = pairs[:, 0], pairs[:, 1]
+    shape_id, _ = _shape_ids(mesh)
+    A = corners[t]
+    B = corners[u] + mesh.size * shift[:, None]
+    normal = np.cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0])
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    height = np.abs(np.einsum("ijk,ik->ij", B - A[:, :1], normal)).max(axis=1)
+    candidate = (height <= tol) & (shape_id[t] != shape_id[u])
+    A, B, normal = A[candidate], B[candidate], normal[candidate]
+    # in-plane coordinates, and the separating-axis test over the six edge normals
+    e1 = A[:, 1] - A[:, 0]
+    e1 /= np.maximum(np.linalg.norm(e1, axis=1, keepdims=True), 1e-300)
+    e2 = np.cross(normal, e1)
+    basis = np.stack([e1, e2], axis=2)  # (m, 3, 2)
+    a2 = np.einsum("ijk,ikl->ijl", A, basis)
+    b2 = np.einsum("ijk,ikl->ijl", B, basis)
+    overlapping = np.ones(len(A), dtype=bool)
+    for tri in (a2, b2):
+        for j in range(3):
+            edge = tri[:, (j + 1) % 3] - tri[:, j]
+            axis = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
+            axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
+            pa, pb = np.einsum("ijk,ik->ij", a2, axis), np.einsum("ijk,ik->ij", b2, axis)
+            depth = np.minimum(pa.max(axis=1), pb.max(axis=1)) - np.maximum(pa.min(axis=1), pb.min(axis=1))
+            overlapping &= depth > tol
+    return int(len(np.unique(pairs[candidate][overlapping])))
+
+
+def _near_triangle_pairs(mesh, tol):
+    """Pairs ``(t, u)``, ``t < u``, of triangles whose circumscribing balls about their centroids meet
+    (periodically), the corner positions ``(nt, 3, 3)``, and the lattice shift ``(m, 3)`` that brings
+    ``u`` next to ``t``."""
+    a = mesh.size
+    corners = mesh.corners()
+    centre = corners.mean(axis=1)
+    reach = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
+    if len(centre) < 2:
+        return np.zeros((0, 2), dtype=np.int64), corners, np.zeros((0, 3), dtype=np.int64)
+    tree = cKDTree(wrapped(centre, mesh.lo, a), boxsize=a)
+    pairs = tree.query_pairs(2 * reach.max() + tol, output_type="ndarray")
+    shift = np.round((centre[pairs[:, 0]] - centre[pairs[:, 1]]) / a).astype(np.int64)
+    gap = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]] - a * shift, axis=1)
+    close = gap <= reach[pairs[:, 0]] + reach[pairs[:, 1]] + tol
+    return pairs[close], corners, shift[close]
 
 
 def _splits_well(mesh, corners, removed, new):

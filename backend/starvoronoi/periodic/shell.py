@@ -37,7 +37,7 @@ from starvoronoi._checks import positive_integer, positive_number, real_number
 from starvoronoi.diagram.jacobian import boundary_gradient, design_arguments, metric_parameter_jacobian
 from starvoronoi.geometry.metric import euler_matrix
 
-from . import _clip, _quotient
+from . import _clip, _planes, _quotient
 from ._clip import EDGE, FACE, VERTEX
 from .unit_cell import NEAR_DEGENERATE
 
@@ -167,19 +167,19 @@ class ShellMesh:
             message = (f"no piece spans the tiling in all three directions (ranks {ranks.tolist()}): the "
                        "metamaterial has no stiffness in some direction")
         defects = self.defects
-        if defects["free_edges"] or defects["stacked_triangles"]:
-            message += (f"; but the mesh is defective: {defects['free_edges']} free edge(s), "
-                        f"{defects['stacked_triangles']} stacked triangle(s)")
+        if any(defects.values()):
+            message += f"; but the mesh is defective: {_defect_words(defects)}"
         return {"components": n, "ranks": ranks, "spanning": spanning, "connected": n == 1,
                 "message": message, **defects}
 
     @property
     def defects(self):
-        """``free_edges`` (edges of the periodic mesh used by a single triangle: holes) and
-        ``stacked_triangles`` (triangles with the corners of another: two walls on one place). Both are
-        0 for every shell :meth:`UnitCell.shell_mesh` returns (it raises otherwise)."""
-        return {"free_edges": _quotient.free_edge_count(self._mesh),
-                "stacked_triangles": _quotient.stack_count(self._mesh)}
+        """``free_edges`` (edges of the periodic mesh used by a single triangle: holes),
+        ``stacked_triangles`` (triangles with the corners of another: two walls on one place) and
+        ``overlapping_triangles`` (triangles partly covering another in one plane: two walls on one place,
+        triangulated differently). All are 0 for every shell :meth:`UnitCell.shell_mesh` returns (it
+        raises otherwise)."""
+        return _defects(self._mesh)
 
     def check_spanning(self):
         """Raise ``ValueError`` with :attr:`connectivity`'s message unless a piece spans the tiling."""
@@ -200,7 +200,9 @@ class ShellMesh:
             cell plane), ``max_merge_displacement`` (relative to ``a``), ``caps_removed``,
             ``stacked_merged`` (triangles dropped because another wall was merged onto the same place,
             which then counts once), ``fin_triangles_removed`` (what such a merge left hanging by a free
-            edge); ``flips``; and the :attr:`defects` ``free_edges`` and ``stacked_triangles`` (0).
+            edge), ``plane_splits`` (triangles in a cell plane split at a vertex that merging put inside
+            them); ``flips``; and the :attr:`defects` ``free_edges``, ``stacked_triangles`` and
+            ``overlapping_triangles`` (0).
         """
         t = self.vertices[self.triangles]
         angles = np.degrees(_quotient.triangle_angles(t)).min(axis=1)
@@ -221,6 +223,7 @@ class ShellMesh:
             "caps_removed": int(self.stats.get("caps_removed", 0)),
             "stacked_merged": int(self.stats.get("stacked_merged", 0)),
             "fin_triangles_removed": int(self.stats.get("fin_triangles_removed", 0)),
+            "plane_splits": int(self.stats.get("plane_splits", 0)),
             "flips": int(self.stats.get("flips", 0)),
             **self.defects,
         }
@@ -422,18 +425,28 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
             raise ValueError("exclude_self removes every face: all interfaces separate copies of one site "
                              "(e.g. a cell with a single site); use exclude_self=False")
         mesh = _quotient.keep_triangles(mesh, keep)
-    mesh, group_sites = _quotient.merge_stacked(mesh, group_sites, same_site)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol)
     mesh = _quotient.flip_to_delaunay(mesh)
     mesh = _quotient.remove_caps(mesh, merge)
+    # a cap's split can lay a triangle onto another wall's (merged before flips move them apart)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol)
     mesh = _quotient.flip_to_delaunay(mesh)
-    # a cap's split can lay a triangle onto another wall's
-    mesh, group_sites = _quotient.merge_stacked(mesh, group_sites, same_site)
+    # a flip of a pair that merging bent (one triangle in a cell plane) can lay a new triangle into the
+    # plane over another wall's
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol)
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length))
         mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
     mesh = _quotient.keep_triangles(mesh, np.ones(len(mesh.tri_class), dtype=bool))
     _check_closed(mesh)
     return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance))
+
+
+def _merge_walls(mesh, group_sites, same_site, tol):
+    """Walls that merging laid onto each other made one (:func:`._planes.conform_in_planes`, then
+    :func:`._quotient.merge_stacked`)."""
+    mesh = _planes.conform_in_planes(mesh, tol)
+    return _quotient.merge_stacked(mesh, group_sites, same_site)
 
 
 def _conforming_mesh(cell, tol, merge):
@@ -463,10 +476,22 @@ def _near_degenerate_as_value_error(cell, tol, merge):
         raise ValueError(f"{error}; {NEAR_DEGENERATE}") from None
 
 
+def _defects(mesh):
+    """:attr:`ShellMesh.defects` of a quotient mesh."""
+    return {"free_edges": _quotient.free_edge_count(mesh),
+            "stacked_triangles": _quotient.stack_count(mesh),
+            "overlapping_triangles": _quotient.overlap_count(mesh, SNAP_TOLERANCE * mesh.size)}
+
+
+def _defect_words(defects):
+    """``"2 free edge(s), 0 stacked triangle(s), 0 overlapping triangle(s)"``."""
+    return (f"{defects['free_edges']} free edge(s), {defects['stacked_triangles']} stacked triangle(s), "
+            f"{defects['overlapping_triangles']} overlapping triangle(s)")
+
+
 def _check_closed(mesh):
-    """Raise unless the shell has no free edge and no stacked triangles (what the construction
-    guarantees; a failure is a bug, never a mesh to pass on)."""
-    free, stacked = _quotient.free_edge_count(mesh), _quotient.stack_count(mesh)
-    if free or stacked:
-        raise RuntimeError(f"the shell has {free} free edge(s) and {stacked} stacked triangle(s); "
-                           "merge_tolerance=0 builds the exact diagram")
+    """Raise unless the shell has no free edge, no stacked and no overlapping triangles (what the
+    construction guarantees; a failure is a bug, never a mesh to pass on)."""
+    defects = _defects(mesh)
+    if any(defects.values()):
+        raise RuntimeError(f"the shell has {_defect_words(defects)}; merge_tolerance=0 builds the exact diagram")
