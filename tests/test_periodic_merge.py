@@ -277,3 +277,27 @@ def test_snapped_cell_stays_in_the_half_open_cell():
     steps = (snapped.sites + 0.5 * a) / a * 2**16
     assert np.abs(steps - np.round(steps)).max() < 1e-9
     assert snapped.metrics == cell.metrics
+
+
+def test_overlapping_triangles_are_counted_periodically():
+    """``overlap_count`` on a small hand-made quotient mesh: a triangle inside another of the same plane
+    (also through a lattice translation) overlaps it; a neighbour across a shared edge, a triangle lifted
+    off the plane or the same corners (a stack, counted apart) do not."""
+    from scipy.sparse import csr_matrix
+
+    position = np.array([[0, 0, 0.1], [0.2, 0, 0.1], [0, 0.2, 0.1], [0.05, 0.05, 0.1], [0.1, -0.1, 0.1],
+                         [0.05, 0.05, 0.1 + 1e-3]])
+
+    def count(triangles, shifts=None):
+        tri = np.array(triangles)
+        shift = np.zeros((len(tri), 3, 3), dtype=np.int64) if shifts is None else np.array(shifts)
+        mesh = _quotient.QuotientMesh(size=1.0, position=position, on_plane=np.zeros((6, 3), dtype=bool),
+                                      weights=csr_matrix((18, 18)), kind=np.zeros(6, dtype=np.int64),
+                                      tri_class=tri, tri_shift=shift, tri_group=np.zeros(len(tri), dtype=np.int64))
+        return _quotient.overlap_count(mesh, 1e-9)
+
+    assert count([[0, 1, 2], [0, 1, 3]]) == 2
+    assert count([[0, 1, 2], [0, 1, 3]], [[[1, 0, 0]] * 3, [[0, 0, 0]] * 3]) == 2  # seen across the seam
+    assert count([[0, 1, 2], [1, 0, 4]]) == 0
+    assert count([[0, 1, 2], [0, 1, 5]]) == 0
+    assert count([[0, 1, 2], [2, 1, 0]]) == 0

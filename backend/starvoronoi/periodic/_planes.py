@@ -131,15 +131,17 @@ def _split_triangles_at(mesh, t, c, s):
 
 
 def _in_plane_edges(mesh, uniq, inverse):
-    """Per axis ``k``: the edges of the triangles lying in the cell plane normal to ``k`` and their two
-    ends in 2D (the other two axes), in the frame of the edge's low end: ``[(edges, p0, p1), ...]``."""
+    """Per axis ``k``: the edges (of non-zero length) of the triangles lying in the cell plane normal to
+    ``k`` and their two ends in 2D (the other two axes), in the frame of the edge's low end:
+    ``[(edges, p0, p1), ...]``."""
     out = []
     for k in range(3):
         edges = np.unique(inverse[_in_plane_triangles(mesh, k)])
         axes = _axes(k)
         p0 = mesh.position[uniq[edges, 0]][:, axes]
         p1 = mesh.position[uniq[edges, 1]][:, axes] + mesh.size * uniq[edges][:, 2:][:, axes]
-        out.append((edges, p0, p1))
+        long = np.linalg.norm(p1 - p0, axis=1) > 0.0  # (an edge of zero length has no interior)
+        out.append((edges[long], p0[long], p1[long]))
     return out
 
 

@@ -7,16 +7,20 @@ Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :da
    it, and points within ``δ a`` of each other (periodically, transitively) become one vertex at their
    mean, kept on every cell plane one of them is on (:func:`._quotient.weld`); the full foam is checked
    to have no free edge, which catches a non-periodic or non-conforming cut;
-3. interface exclusion drops the faces between copies of one site; walls that merging laid onto each
-   other (triangles with the same corners: a cell thinner than ``δ a`` between two others) become one wall,
+3. interface exclusion drops the faces between copies of one site; the triangles lying in each cell plane
+   are refined to their common overlay (:func:`._planes.conform_in_planes`: where merging folded two walls
+   onto a plane they overlap without sharing corners), then walls that merging laid onto each other
+   (triangles with the same corners: a cell thinner than ``δ a`` between two others) become one wall,
    the one between the cells on its two sides, counted once, and fins that leaves hanging by a free edge
    are removed (:func:`._quotient.merge_stacked`);
 4. edge flips make every interface piece Delaunay (never making an edge that exists already); *caps* (a
    vertex within ``δ a`` of the opposite edge, with an angle of at least :data:`._quotient.CAP_ANGLE`
    there) are removed by splitting the triangles across that edge at the vertex
-   (:func:`._quotient.remove_caps`); flips again; stacked walls merged again (a split can lay a triangle
-   onto another wall's); optional longest-edge refinement, flips again;
-5. the result is checked to have no free edge and no stacked triangles (else ``RuntimeError``).
+   (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's),
+   flips again, walls merged again (a flip of a pair bent into a cell plane can lay a triangle over
+   another wall's); optional longest-edge refinement, flips again;
+5. the result is checked to have no free edge, no stacked and no overlapping triangles (else
+   ``RuntimeError``).
 
 A cut that fails (or a tiled diagram with defects) for sites a jitter away from a lattice or a tie is
 reported as a ``ValueError`` that says to use :meth:`UnitCell.snapped`.
@@ -89,7 +93,7 @@ class ShellMesh:
     vertex_kind : (nv,) int
         What each vertex is: 0 a Voronoi vertex, 1 a Voronoi edge crossing a cell face, 2 an interface
         crossing a cell edge, 3 a cell corner, -1 a refinement vertex, -2 a merge (the mean of several
-        of those, or one moved onto a cell plane).
+        of those, one moved onto a cell plane, or where two walls merged onto a cell plane cross).
     cell : UnitCell
         The cell it was built from.
     exclude_self : bool
