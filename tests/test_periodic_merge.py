@@ -14,7 +14,7 @@ from test_periodic_shell import clipped_area, random_library_metrics, total_edge
 
 M = sv.Metric
 EXACT = dict(merge_tolerance=0.0)
-SWEEP_CELLS = 141
+SWEEP_CELLS = 200
 
 
 # --------------------------------------------------------------------------- independent oracles
@@ -152,15 +152,16 @@ def test_walls_folded_onto_a_cell_plane_become_one(seed):
     assert q["plane_splits"] > 0 and q["stacked_merged"] > 0
 
 
-# known: a flip across a crease of one piece lays a triangle over the piece's other facet (one overlap,
-# reported by quality() as overlapping_triangles; shell_mesh refuses it)
-FLIPPED_OVER = {52}
+# known, refused with a RuntimeError naming the overlap (quality()'s overlapping_triangles): 52, a flip
+# across a crease of one piece lays a triangle over the piece's other facet; 146, a cap split lays a
+# triangle over a coplanar wall inside the cell (not in a cell plane, where the overlay would resolve it)
+KNOWN_OVERLAPS = {52, 146}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.xfail(
-    strict=True, raises=RuntimeError, reason="a flip lays a triangle over its own piece")) if s in FLIPPED_OVER
-    else s for s in range(SWEEP_CELLS)])
+    strict=True, raises=RuntimeError, reason="a flip or a cap split lays a triangle over a coplanar one"))
+    if s in KNOWN_OVERLAPS else s for s in range(SWEEP_CELLS)])
 def test_random_cell_sweep(seed):
     cell = sweep_cell(seed)
     assert_valid_merged_shell(cell, len(cell.sites) > 1)

@@ -21,8 +21,8 @@ from scipy.spatial import cKDTree
 from ._quotient import MERGED, coordinate_rows, edge_keys, split_edges_at, unique_rows, wrapped
 
 MAX_PASSES = 50
-"""Refinement passes before :func:`conform_in_planes` gives up (each pass splits every triangle at most
-once; a fold needs two or three)."""
+"""Refinement passes before :func:`conform_in_planes` stops (each pass splits every triangle at most
+once; a fold needs a few); an overlap left then is counted and refused by the shell's final check."""
 
 
 def conform_in_planes(mesh, tol):
@@ -39,7 +39,7 @@ def conform_in_planes(mesh, tol):
         keys, a_low = edge_keys(mesh.tri_class, mesh.tri_shift)
         uniq, inverse, _ = unique_rows(keys.reshape(-1, 5))
         inverse = inverse.reshape(-1, 3)
-        planes = _in_plane_edges(mesh, uniq, inverse)
+        planes = _in_plane_edges(mesh, uniq, inverse, tol)
         point_class, point_shift = _vertices_on_edges(mesh, uniq, planes, inverse, tol)
         if not np.any(point_class >= 0):
             point_class, point_shift = _crossings(mesh, uniq, planes, inverse, tol)
@@ -47,16 +47,20 @@ def conform_in_planes(mesh, tol):
             break
         split_edges_at(mesh, inverse, a_low, point_class, point_shift)
         splits += int(np.sum(point_class >= 0))
-    else:
-        raise RuntimeError("refining the walls merged onto a cell plane to their overlay did not end")
     mesh.stats["plane_splits"] = mesh.stats.get("plane_splits", 0) + splits
     return mesh
 
 
-def _in_plane_triangles(mesh, k):
-    """Triangles lying in a cell plane normal to axis ``k`` (all corners on it, in one frame)."""
-    return np.flatnonzero(np.all(mesh.on_plane[mesh.tri_class, k], axis=1)
-                          & np.all(mesh.tri_shift[:, :, k] == mesh.tri_shift[:, :1, k], axis=1))
+def _in_plane_triangles(mesh, k, tol):
+    """Triangles lying in a cell plane normal to axis ``k`` (all corners on it, in one frame), but not flat
+    ones (height within ``tol``: their corners are on a line, and splitting them at each other's corners
+    would go round in circles)."""
+    in_plane = np.flatnonzero(np.all(mesh.on_plane[mesh.tri_class, k], axis=1)
+                              & np.all(mesh.tri_shift[:, :, k] == mesh.tri_shift[:, :1, k], axis=1))
+    corners = mesh.corners()[in_plane]
+    e = corners[:, [1, 2, 0]] - corners
+    twice_area = np.linalg.norm(np.cross(e[:, 0], e[:, 1]), axis=1)
+    return in_plane[twice_area > tol * np.linalg.norm(e, axis=2).max(axis=1)]
 
 
 def _axes(k):
@@ -72,7 +76,7 @@ def _vertices_inside(mesh, tol):
     found = []
     for k in range(3):
         axes = _axes(k)
-        tris = _in_plane_triangles(mesh, k)
+        tris = _in_plane_triangles(mesh, k, tol)
         verts = np.flatnonzero(mesh.on_plane[:, k])
         if len(tris) == 0:
             continue
@@ -130,13 +134,13 @@ def _split_triangles_at(mesh, t, c, s):
     mesh.tri_group = np.concatenate([mesh.tri_group[keep]] + [mesh.tri_group[t]] * 3)
 
 
-def _in_plane_edges(mesh, uniq, inverse):
+def _in_plane_edges(mesh, uniq, inverse, tol):
     """Per axis ``k``: the edges (of non-zero length) of the triangles lying in the cell plane normal to
     ``k`` and their two ends in 2D (the other two axes), in the frame of the edge's low end:
     ``[(edges, p0, p1), ...]``."""
     out = []
     for k in range(3):
-        edges = np.unique(inverse[_in_plane_triangles(mesh, k)])
+        edges = np.unique(inverse[_in_plane_triangles(mesh, k, tol)])
         axes = _axes(k)
         p0 = mesh.position[uniq[edges, 0]][:, axes]
         p1 = mesh.position[uniq[edges, 1]][:, axes] + mesh.size * uniq[edges][:, 2:][:, axes]
