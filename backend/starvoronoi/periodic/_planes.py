@@ -25,10 +25,11 @@ MAX_PASSES = 50
 once; a fold needs a few); an overlap left then is counted and refused by the shell's final check."""
 
 
-def conform_in_planes(mesh, tol):
+def conform_in_planes(mesh, tol, near):
     """Refine the triangles lying in cell planes to their common overlay (module notes); ``tol`` (m) is
-    the distance below which a vertex is on an edge or a line. Counts the splits in
-    ``mesh.stats["plane_splits"]``."""
+    the distance below which points are one, ``near`` (m, the merge tolerance) the distance within which a
+    vertex is put onto an edge (as a cap's vertex is), so that no crossing lands next to a vertex. Counts
+    the splits in ``mesh.stats["plane_splits"]``."""
     splits = 0
     for _ in range(MAX_PASSES):
         t, c, s = _vertices_inside(mesh, tol)
@@ -40,9 +41,9 @@ def conform_in_planes(mesh, tol):
         uniq, inverse, _ = unique_rows(keys.reshape(-1, 5))
         inverse = inverse.reshape(-1, 3)
         planes = _in_plane_edges(mesh, uniq, inverse, tol)
-        point_class, point_shift = _vertices_on_edges(mesh, uniq, planes, inverse, tol)
+        point_class, point_shift = _vertices_on_edges(mesh, uniq, planes, inverse, tol, near)
         if not np.any(point_class >= 0):
-            point_class, point_shift = _crossings(mesh, uniq, planes, inverse, tol)
+            point_class, point_shift = _crossings(mesh, uniq, planes, inverse, near)
         if not np.any(point_class >= 0):
             break
         split_edges_at(mesh, inverse, a_low, point_class, point_shift)
@@ -149,8 +150,8 @@ def _in_plane_edges(mesh, uniq, inverse, tol):
     return out
 
 
-def _vertices_on_edges(mesh, uniq, planes, inverse, tol):
-    """A vertex on each in-plane edge that has one in its interior (within ``tol`` of the line, farther
+def _vertices_on_edges(mesh, uniq, planes, inverse, tol, near):
+    """A vertex on each in-plane edge that has one in its interior (within ``near`` of the line, farther
     than ``tol`` from both ends), at most one split edge per triangle: ``(point_class (ne,), -1 for none,
     point_shift (ne, 3))`` relative to the edge's low end."""
     a, lo = mesh.size, mesh.lo
@@ -164,11 +165,11 @@ def _vertices_on_edges(mesh, uniq, planes, inverse, tol):
         point = mesh.position[verts][:, axes]
         d = p1 - p0
         length = np.linalg.norm(d, axis=1)
-        ei, vi, offset = _near(point, 0.5 * (p0 + p1), 0.5 * length + tol, lo, a)
+        ei, vi, offset = _near(point, 0.5 * (p0 + p1), 0.5 * length + near, lo, a)
         r = point[vi] + a * offset - p0[ei]
         along = np.einsum("ij,ij->i", r, d[ei]) / length[ei]
         off_line = np.abs(d[ei, 0] * r[:, 1] - d[ei, 1] * r[:, 0]) / length[ei]
-        on = (off_line <= tol) & (along > tol) & (along < length[ei] - tol)
+        on = (off_line <= near) & (along > tol) & (along < length[ei] - tol)
         shift = np.zeros((int(on.sum()), 3), dtype=np.int64)
         shift[:, axes] = offset[on]
         chosen = _one_per_triangle(edges[ei[on]], inverse, len(mesh.tri_class), point_class >= 0)
@@ -195,7 +196,8 @@ def _one_per_triangle(candidates, inverse, n_triangles, already):
 
 
 def _crossings(mesh, uniq, planes, inverse, tol):
-    """New vertices where two in-plane edges cross (each end farther than ``tol`` from the other line),
+    """New vertices where two in-plane edges cross (each end farther than ``tol`` from the other line, else
+    :func:`_vertices_on_edges` puts it onto that line),
     at most one per edge and one split edge per triangle: ``(point_class, point_shift)`` as
     :func:`_vertices_on_edges`, the classes appended to ``mesh``."""
     a, lo = mesh.size, mesh.lo

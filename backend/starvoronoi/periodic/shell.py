@@ -429,15 +429,15 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
             raise ValueError("exclude_self removes every face: all interfaces separate copies of one site "
                              "(e.g. a cell with a single site); use exclude_self=False")
         mesh = _quotient.keep_triangles(mesh, keep)
-    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
     mesh = _quotient.flip_to_delaunay(mesh)
     mesh = _quotient.remove_caps(mesh, merge)
     # a cap's split can lay a triangle onto another wall's (merged before flips move them apart)
-    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
     mesh = _quotient.flip_to_delaunay(mesh)
     # a flip of a pair that merging bent (one triangle in a cell plane) can lay a new triangle into the
     # plane over another wall's
-    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length))
         mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
@@ -446,10 +446,12 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
     return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance))
 
 
-def _merge_walls(mesh, group_sites, same_site, tol):
-    """Walls that merging laid onto each other made one (:func:`._planes.conform_in_planes`, then
-    :func:`._quotient.merge_stacked`)."""
-    mesh = _planes.conform_in_planes(mesh, tol)
+def _merge_walls(mesh, group_sites, same_site, tol, merge):
+    """Walls that merging laid onto each other made one (:func:`._planes.conform_in_planes` where they
+    overlap, then :func:`._quotient.merge_stacked`); where nothing overlaps, the overlay's splits would
+    only make slivers."""
+    if _quotient.overlap_count(mesh, tol):
+        mesh = _planes.conform_in_planes(mesh, tol, max(tol, merge))
     return _quotient.merge_stacked(mesh, group_sites, same_site)
 
 
