@@ -14,11 +14,13 @@ A crossing's derivative is the chain rule of the two lines' intersection through
 four ends (exact for the current combinatorics), recorded like every other class's in ``weights``.
 """
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.sparse import csr_matrix, vstack
 from scipy.spatial import cKDTree
 
-from ._quotient import MERGED, coordinate_rows, edge_keys, split_edges_at, unique_rows, wrapped
+from ._quotient import MERGED, edge_keys, overlap_count, split_edges_at, unique_rows, wrapped
 
 MAX_PASSES = 50
 """Refinement passes before :func:`conform_in_planes` stops (each pass splits every triangle at most
@@ -50,6 +52,13 @@ def conform_in_planes(mesh, tol, near):
         splits += int(np.sum(point_class >= 0))
     mesh.stats["plane_splits"] = mesh.stats.get("plane_splits", 0) + splits
     return mesh
+
+
+def overlap_in_planes(mesh, tol):
+    """Whether triangles lying in cell planes overlap (:func:`._quotient.overlap_count` of those alone)."""
+    tris = np.unique(np.concatenate([_in_plane_triangles(mesh, k, tol) for k in range(3)]))
+    return overlap_count(replace(mesh, tri_class=mesh.tri_class[tris], tri_shift=mesh.tri_shift[tris],
+                                 tri_group=mesh.tri_group[tris]), tol) > 0 if len(tris) > 1 else False
 
 
 def _in_plane_triangles(mesh, k, tol):

@@ -450,7 +450,7 @@ def _merge_walls(mesh, group_sites, same_site, tol, merge):
     """Walls that merging laid onto each other made one (:func:`._planes.conform_in_planes` where they
     overlap, then :func:`._quotient.merge_stacked`); where nothing overlaps, the overlay's splits would
     only make slivers."""
-    if _quotient.overlap_count(mesh, tol):
+    if _planes.overlap_in_planes(mesh, tol):
         mesh = _planes.conform_in_planes(mesh, tol, max(tol, merge))
     return _quotient.merge_stacked(mesh, group_sites, same_site)
 
