@@ -7,16 +7,20 @@ Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :da
    it, and points within ``δ a`` of each other (periodically, transitively) become one vertex at their
    mean, kept on every cell plane one of them is on (:func:`._quotient.weld`); the full foam is checked
    to have no free edge, which catches a non-periodic or non-conforming cut;
-3. interface exclusion drops the faces between copies of one site; walls that merging laid onto each
-   other (triangles with the same corners: a cell thinner than ``δ a`` between two others) become one wall,
+3. interface exclusion drops the faces between copies of one site; the triangles lying in each cell plane
+   are refined to their common overlay (:func:`._planes.conform_in_planes`: where merging folded two walls
+   onto a plane they overlap without sharing corners), then walls that merging laid onto each other
+   (triangles with the same corners: a cell thinner than ``δ a`` between two others) become one wall,
    the one between the cells on its two sides, counted once, and fins that leaves hanging by a free edge
    are removed (:func:`._quotient.merge_stacked`);
 4. edge flips make every interface piece Delaunay (never making an edge that exists already); *caps* (a
    vertex within ``δ a`` of the opposite edge, with an angle of at least :data:`._quotient.CAP_ANGLE`
    there) are removed by splitting the triangles across that edge at the vertex
-   (:func:`._quotient.remove_caps`); flips again; stacked walls merged again (a split can lay a triangle
-   onto another wall's); optional longest-edge refinement, flips again;
-5. the result is checked to have no free edge and no stacked triangles (else ``RuntimeError``).
+   (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's),
+   flips again, walls merged again (a flip of a pair bent into a cell plane can lay a triangle over
+   another wall's); optional longest-edge refinement, flips again;
+5. the result is checked to have no free edge, no stacked and no overlapping triangles (else
+   ``RuntimeError``).
 
 A cut that fails (or a tiled diagram with defects) for sites a jitter away from a lattice or a tie is
 reported as a ``ValueError`` that says to use :meth:`UnitCell.snapped`.
@@ -38,7 +42,7 @@ from starvoronoi.diagram.jacobian import boundary_gradient
 from starvoronoi.geometry.metric import euler_matrix
 from starvoronoi.geometry.metric_parameters import design_arguments, metric_parameter_jacobian
 
-from . import _clip, _quotient
+from . import _clip, _planes, _quotient
 from ._clip import EDGE, FACE, VERTEX
 from .lattices import NEAR_DEGENERATE
 
@@ -90,7 +94,7 @@ class ShellMesh:
     vertex_kind : (nv,) int
         What each vertex is: 0 a Voronoi vertex, 1 a Voronoi edge crossing a cell face, 2 an interface
         crossing a cell edge, 3 a cell corner, -1 a refinement vertex, -2 a merge (the mean of several
-        of those, or one moved onto a cell plane).
+        of those, one moved onto a cell plane, or where two walls merged onto a cell plane cross).
     cell : UnitCell
         The cell it was built from.
     exclude_self : bool
@@ -168,19 +172,19 @@ class ShellMesh:
             message = (f"no piece spans the tiling in all three directions (ranks {ranks.tolist()}): the "
                        "metamaterial has no stiffness in some direction")
         defects = self.defects
-        if defects["free_edges"] or defects["stacked_triangles"]:
-            message += (f"; but the mesh is defective: {defects['free_edges']} free edge(s), "
-                        f"{defects['stacked_triangles']} stacked triangle(s)")
+        if any(defects.values()):
+            message += f"; but the mesh is defective: {_defect_words(defects)}"
         return {"components": n, "ranks": ranks, "spanning": spanning, "connected": n == 1,
                 "message": message, **defects}
 
     @property
     def defects(self):
-        """``free_edges`` (edges of the periodic mesh used by a single triangle: holes) and
-        ``stacked_triangles`` (triangles with the corners of another: two walls on one place). Both are
-        0 for every shell :meth:`UnitCell.shell_mesh` returns (it raises otherwise)."""
-        return {"free_edges": _quotient.free_edge_count(self._mesh),
-                "stacked_triangles": _quotient.stack_count(self._mesh)}
+        """``free_edges`` (edges of the periodic mesh used by a single triangle: holes),
+        ``stacked_triangles`` (triangles with the corners of another: two walls on one place) and
+        ``overlapping_triangles`` (triangles partly covering another in one plane: two walls on one place,
+        triangulated differently). All are 0 for every shell :meth:`UnitCell.shell_mesh` returns (it
+        raises otherwise)."""
+        return _defects(self._mesh)
 
     def check_spanning(self):
         """Raise ``ValueError`` with :attr:`connectivity`'s message unless a piece spans the tiling."""
@@ -201,7 +205,9 @@ class ShellMesh:
             cell plane), ``max_merge_displacement`` (relative to ``a``), ``caps_removed``,
             ``stacked_merged`` (triangles dropped because another wall was merged onto the same place,
             which then counts once), ``fin_triangles_removed`` (what such a merge left hanging by a free
-            edge); ``flips``; and the :attr:`defects` ``free_edges`` and ``stacked_triangles`` (0).
+            edge), ``plane_splits`` (triangles in a cell plane split at a vertex that merging put inside
+            them); ``flips``; and the :attr:`defects` ``free_edges``, ``stacked_triangles`` and
+            ``overlapping_triangles`` (0).
         """
         t = self.vertices[self.triangles]
         angles = np.degrees(_quotient.triangle_angles(t)).min(axis=1)
@@ -222,6 +228,7 @@ class ShellMesh:
             "caps_removed": int(self.stats.get("caps_removed", 0)),
             "stacked_merged": int(self.stats.get("stacked_merged", 0)),
             "fin_triangles_removed": int(self.stats.get("fin_triangles_removed", 0)),
+            "plane_splits": int(self.stats.get("plane_splits", 0)),
             "flips": int(self.stats.get("flips", 0)),
             **self.defects,
         }
@@ -423,18 +430,30 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
             raise ValueError("exclude_self removes every face: all interfaces separate copies of one site "
                              "(e.g. a cell with a single site); use exclude_self=False")
         mesh = _quotient.keep_triangles(mesh, keep)
-    mesh, group_sites = _quotient.merge_stacked(mesh, group_sites, same_site)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
     mesh = _quotient.flip_to_delaunay(mesh)
     mesh = _quotient.remove_caps(mesh, merge)
+    # a cap's split can lay a triangle onto another wall's (merged before flips move them apart)
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
     mesh = _quotient.flip_to_delaunay(mesh)
-    # a cap's split can lay a triangle onto another wall's
-    mesh, group_sites = _quotient.merge_stacked(mesh, group_sites, same_site)
+    # a flip of a pair that merging bent (one triangle in a cell plane) can lay a new triangle into the
+    # plane over another wall's
+    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length))
         mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
     mesh = _quotient.keep_triangles(mesh, np.ones(len(mesh.tri_class), dtype=bool))
     _check_closed(mesh)
     return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance))
+
+
+def _merge_walls(mesh, group_sites, same_site, tol, merge):
+    """Walls that merging laid onto each other made one (:func:`._planes.conform_in_planes` where they
+    overlap, then :func:`._quotient.merge_stacked`); where nothing overlaps, the overlay's splits would
+    only make slivers."""
+    if _planes.overlap_in_planes(mesh, tol):
+        mesh = _planes.conform_in_planes(mesh, tol, max(tol, merge))
+    return _quotient.merge_stacked(mesh, group_sites, same_site)
 
 
 def _conforming_mesh(cell, tol, merge):
@@ -464,10 +483,22 @@ def _near_degenerate_as_value_error(cell, tol, merge):
         raise ValueError(f"{error}; {NEAR_DEGENERATE}") from None
 
 
+def _defects(mesh):
+    """:attr:`ShellMesh.defects` of a quotient mesh."""
+    return {"free_edges": _quotient.free_edge_count(mesh),
+            "stacked_triangles": _quotient.stack_count(mesh),
+            "overlapping_triangles": _quotient.overlap_count(mesh, SNAP_TOLERANCE * mesh.size)}
+
+
+def _defect_words(defects):
+    """``"2 free edge(s), 0 stacked triangle(s), 0 overlapping triangle(s)"``."""
+    return (f"{defects['free_edges']} free edge(s), {defects['stacked_triangles']} stacked triangle(s), "
+            f"{defects['overlapping_triangles']} overlapping triangle(s)")
+
+
 def _check_closed(mesh):
-    """Raise unless the shell has no free edge and no stacked triangles (what the construction
-    guarantees; a failure is a bug, never a mesh to pass on)."""
-    free, stacked = _quotient.free_edge_count(mesh), _quotient.stack_count(mesh)
-    if free or stacked:
-        raise RuntimeError(f"the shell has {free} free edge(s) and {stacked} stacked triangle(s); "
-                           "merge_tolerance=0 builds the exact diagram")
+    """Raise unless the shell has no free edge, no stacked and no overlapping triangles (what the
+    construction guarantees; a failure is a bug, never a mesh to pass on)."""
+    defects = _defects(mesh)
+    if any(defects.values()):
+        raise RuntimeError(f"the shell has {_defect_words(defects)}; merge_tolerance=0 builds the exact diagram")
