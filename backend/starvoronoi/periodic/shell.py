@@ -8,7 +8,7 @@ Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :da
    mean, kept on every cell plane one of them is on (:func:`._quotient.weld`); the full foam is checked
    to have no free edge, which catches a non-periodic or non-conforming cut;
 3. interface exclusion drops the faces between copies of one site; the triangles lying in each cell plane
-   are refined to their common overlay (:func:`._planes.conform_in_planes`: where merging folded two walls
+   are refined to their common overlay (:func:`._folded_walls.conform_in_planes`: where merging folded two walls
    onto a plane they overlap without sharing corners), then walls that merging laid onto each other
    (triangles with the same corners: a cell thinner than ``δ a`` between two others) become one wall,
    the one between the cells on its two sides, counted once, and fins that leaves hanging by a free edge
@@ -42,7 +42,7 @@ from starvoronoi.diagram.jacobian import boundary_gradient
 from starvoronoi.geometry.metric import euler_matrix
 from starvoronoi.geometry.metric_parameters import design_arguments, metric_parameter_jacobian
 
-from . import _clip, _planes, _quotient
+from . import _clip, _folded_walls, _quotient
 from ._clip import EDGE, FACE, VERTEX
 from .lattices import NEAR_DEGENERATE
 
@@ -448,11 +448,11 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
 
 
 def _merge_walls(mesh, group_sites, same_site, tol, merge):
-    """Walls that merging laid onto each other made one (:func:`._planes.conform_in_planes` where they
+    """Walls that merging laid onto each other made one (:func:`._folded_walls.conform_in_planes` where they
     overlap, then :func:`._quotient.merge_stacked`); where nothing overlaps, the overlay's splits would
     only make slivers."""
-    if _planes.overlap_in_planes(mesh, tol):
-        mesh = _planes.conform_in_planes(mesh, tol, max(tol, merge))
+    if _folded_walls.overlap_in_planes(mesh, tol):
+        mesh = _folded_walls.conform_in_planes(mesh, tol, max(tol, merge))
     return _quotient.merge_stacked(mesh, group_sites, same_site)
 
 
