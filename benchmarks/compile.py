@@ -2,7 +2,8 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/compile.py [--repeats 2] [--profile] [--warmup]
+    .venv/bin/python benchmarks/compile.py [--repeats 2] [--profile [--save after.json] [--before before.json]]
+                                           [--warmup]
 
 Each run is a fresh process with its own empty ``NUMBA_CACHE_DIR`` (so the repository's own cache is
 neither used nor touched): the cold process runs the stages below in order and fills the cache, then
@@ -13,7 +14,8 @@ and the process's CPU seconds (the machine is shared: repeat and read the spread
 times ``starvoronoi warmup`` on a new empty cache and then the stages in a fresh process, as a user
 sees them after installing. ``--profile`` lists, for the cold run, the compile CPU time per kernel
 module and of the costliest kernels (Numba's compile events, each kernel's own share) and the number of
-compiled specializations of every dispatcher that has more than one.
+compiled specializations of every dispatcher that has more than one; ``--save`` writes that profile and the
+stage times as JSON, and ``--before`` (such a file of an earlier checkout) puts its numbers beside them.
 """
 
 import argparse
@@ -148,12 +150,35 @@ def _row(name, pairs):
     return f"  {name:<16}{cells}   wall {min(walls):.1f}-{max(walls):.1f}"
 
 
+def _per_module(prof):
+    per_module = {}
+    for name, s in prof["seconds"].items():
+        module = name.split(":")[0]
+        per_module[module] = per_module.get(module, 0.0) + s
+    return per_module
+
+
+def _module_table(prof, before=None):
+    """Compile CPU seconds per module (and of an earlier profile ``before``, if given), largest first."""
+    after = _per_module(prof)
+    earlier = _per_module(before) if before else {}
+    print("cold compile CPU seconds per module (each kernel's own, nested compilations subtracted)"
+          + (", before -> after:" if before else ":"))
+    for module in sorted(set(after) | set(earlier), key=lambda m: -max(after.get(m, 0.0), earlier.get(m, 0.0))):
+        was = f"{earlier.get(module, 0.0):8.1f} ->" if before else ""
+        print(f"  {module:<48}{was}{after.get(module, 0.0):6.1f}")
+    was = f"{sum(earlier.values()):8.1f} ->" if before else ""
+    print(f"  {'all compilation':<48}{was}{sum(after.values()):6.1f}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=1, help="cold+warm pairs, each on a new empty cache")
     parser.add_argument("--profile", action="store_true", help="compile time per module, specialization counts")
     parser.add_argument("--warmup", action="store_true",
                         help="also: `starvoronoi warmup` on a new empty cache, then the stages in a fresh process")
+    parser.add_argument("--save", metavar="JSON", help="with --profile: write the stage times and the profile here")
+    parser.add_argument("--before", metavar="JSON", help="with --profile: a --save file to compare with")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -182,13 +207,20 @@ def main():
             print(_row(stage, [t[stage] for t in runs]))
         print(_row("total", [tuple(map(sum, zip(*t.values()))) for t in runs]))
     if prof:
-        per_module = {}
-        for name, s in prof["seconds"].items():
-            module = name.split(":")[0]
-            per_module[module] = per_module.get(module, 0.0) + s
-        print("cold compile CPU seconds per module (each kernel's own, nested compilations subtracted):")
-        for module, s in sorted(per_module.items(), key=lambda kv: -kv[1]):
-            print(f"  {module:<48}{s:8.1f}")
+        if args.save:
+            with open(args.save, "w") as f:
+                json.dump({"cold": cold[0], "profile": prof}, f)
+        before = None
+        if args.before:
+            with open(args.before) as f:
+                before = json.load(f)
+        _module_table(prof, before and before["profile"])
+        if before:
+            print("cold stage CPU seconds, before -> after:")
+            for stage in STAGES:
+                print(f"  {stage:<16}{before['cold'][stage][1]:8.1f} ->{cold[0][stage][1]:6.1f}")
+            print(f"  {'total':<16}{sum(t[1] for t in before['cold'].values()):8.1f} ->"
+                  f"{sum(t[1] for t in cold[0].values()):6.1f}")
         print("the 15 costliest kernels:")
         for name, s in sorted(prof["seconds"].items(), key=lambda kv: -kv[1])[:15]:
             print(f"  {name:<64}{s:8.1f}")

@@ -8,6 +8,7 @@ import pytest
 import starvoronoi as sv
 from starvoronoi import config
 from starvoronoi.diagram import _bounds, _cells
+from starvoronoi.diagram._status import CellStatus
 from starvoronoi.diagram.bounded import PlaneIds, _certificate_grid, _cone_tables, _site_grid
 from starvoronoi.geometry.shapes import l_shape_domain
 
@@ -97,14 +98,14 @@ def test_a_cap_below_the_cell_is_reported():
             np.arange(6, dtype=np.int64), 6, ids.n_separators, ids.n_cones, 20, 1e-11, 200_000)
     caps = _caps(0, sites, cones, grid, upper, nearest)
     pieces, piece_cone, status = _cells.cell_pieces(*args, caps)
-    assert status == 0
+    assert status == CellStatus.DONE
     top = np.zeros(20)
     for poly, f in zip(pieces, piece_cone):
         top[f] = max(top[f], np.max((poly[0] - sites[0]) @ cones.grad[f]))
     reached = int(np.argmax(top))
     tight = caps.copy()
     tight[reached] = 0.5 * top[reached]
-    assert _cells.cell_pieces(*args, tight)[2] == 4
+    assert _cells.cell_pieces(*args, tight)[2] == CellStatus.CAP_TOUCHED
 
 
 def _summary(d):

@@ -56,6 +56,7 @@ def test_kernels_are_compiled_for_few_argument_types(tmp_path):
     many = {name: n for name, n in counts.items() if n > MAX_PER_KERNEL}
     assert not many, f"kernels compiled for more than {MAX_PER_KERNEL} argument type combinations: {many}"
     duplicated = {name for name, n in counts.items() if n > 1}
-    # only the energies evaluated both on floats and on jets have more than one
+    # only the energies evaluated both on floats and on jets have more than one (the rest constants are
+    # computed in NumPy, so ``_hinge_weight`` sees jets only)
     assert duplicated <= {f"starvoronoi.mechanics._shell_kernels.{name}" for name in
-                          ("_hinge_energy", "_hinge_weight", "_membrane_energy", "_dihedral")}, duplicated
+                          ("_hinge_energy", "_membrane_energy", "_dihedral")}, duplicated

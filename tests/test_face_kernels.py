@@ -7,6 +7,7 @@ from numba.typed import List
 
 from starvoronoi.diagram._faces import covered_faces, piece_faces, select_faces
 from starvoronoi.diagram._polytope import box_polytope, clip, clip_workspace
+from starvoronoi.diagram._status import ClipStatus
 
 from naive import clip_polygon
 
@@ -19,7 +20,7 @@ def _cut(poly, normal, offset, plane_id):
     n = np.asarray(normal, dtype=float)
     st_in, inside = clip(poly, n, float(offset), plane_id, TOL, ws)
     st_out, outside = clip(poly, -n, -float(offset), plane_id, TOL, ws)
-    assert st_in == 1 and st_out == 1
+    assert st_in == ClipStatus.CUT and st_out == ClipStatus.CUT
     return inside, outside
 
 
@@ -94,8 +95,8 @@ def test_random_tilings_against_the_area_of_what_is_across():
                 ws = clip_workspace(256)
                 for sign in (1.0, -1.0):
                     st, part = clip(p, sign * n, sign * offset, 20 + k, TOL, ws)
-                    assert st >= 0
-                    if st != 2:
+                    assert st != ClipStatus.INCONSISTENT
+                    if st != ClipStatus.EMPTY:
                         grown.append(part)
             pieces = grown
         kept = [p for p in pieces if rng.random() > 0.25]

@@ -16,6 +16,9 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
+from starvoronoi.diagram._status import (CELL_CAP_TOUCHED, CELL_DONE, CELL_INCONSISTENT, CELL_TOO_MANY_PIECES,
+                                        CLIP_EMPTY, CLIP_INCONSISTENT)
+
 from ._bounds import CAP_PLANE
 from ._polytope import box_polytope, clip, clip_workspace
 
@@ -126,9 +129,9 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
             c = order[j]
             # tag R's planes with negative ids to recognise them among the region's faces
             st, region = clip(region, inward[c], -offsets[c], -(c + 2), tol, workspace)
-            if st == 2:
+            if st == CLIP_EMPTY:
                 return 0
-            if st < 0:
+            if st == CLIP_INCONSISTENT:
                 return -1
         for face_plane in region[2]:
             if face_plane <= -2:
@@ -142,9 +145,9 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
         if not bounding[c]:
             continue
         st, part = clip(rest, normals[c], offsets[c], plane_ids[c], tol, workspace)
-        if st < 0:
+        if st == CLIP_INCONSISTENT:
             return -1
-        if st != 2:
+        if st != CLIP_EMPTY:
             out.append(part)
             out_cone.append(f)
             out_q.append(resume_q)
@@ -152,9 +155,9 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
         if c == last:
             break  # what is left is R's part of the piece: removed
         st, rest = clip(rest, inward[c], -offsets[c], plane_ids[c], tol, workspace)
-        if st < 0:
+        if st == CLIP_INCONSISTENT:
             return -1
-        if st == 2:
+        if st == CLIP_EMPTY:
             break
     return 1
 
@@ -296,8 +299,11 @@ def _extend_neighbours(i, sites, shell, centre_cell, grid_dims, grid_start, grid
                                             + (sites[k, 2] - sites[i, 2]) ** 2)
                     n_nb += 1
     order = np.argsort(nb_dist[n_done:n_nb]) + n_done
-    nb[n_done:n_nb] = nb[order]
-    nb_dist[n_done:n_nb] = nb_dist[order]
+    sorted_nb = nb[order]
+    sorted_dist = nb_dist[order]
+    for r in range(n_nb - n_done):  # (element by element: a slice assignment compiles a shape-mismatch message)
+        nb[n_done + r] = sorted_nb[r]
+        nb_dist[n_done + r] = sorted_dist[r]
     return nb, nb_dist, n_nb
 
 
@@ -308,15 +314,16 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     """Convex pieces of cell ``i`` inside the bounding box; ``max_cones`` is the most cones any site has.
 
     Each cone first is cut at its cap ``d_i <= caps[f]`` (``inf``: none; see ``_bounds``), a bound the cell
-    stays inside; should a finished piece still touch a cap, status 4 says so (the cell is then to be built
+    stays inside; should a finished piece still touch a cap, the status says so (the cell is then to be built
     again without caps).
 
     Neighbours are met nearest to the site first (the ones that shape the cell cut big pieces early), from
     a list grown shell by shell of the site grid. A piece is done once the next neighbour is too far to win
     anywhere in it: ``d_k(p) >= |p - c_k| / R_k``, and ``i``'s distance in the piece is at most ``dmax``.
 
-    Returns ``(pieces, cones, status)``: the pieces, the cone of ``i`` each lies in, and status 0 = done,
-    2 = a clip was numerically inconsistent, 3 = more than ``max_pieces`` pieces, 4 = a cap was touched.
+    Returns ``(pieces, cones, status)``: the pieces, the cone of ``i`` each lies in, and a
+    ``_status.CellStatus``: done, inconsistent (a clip was), too many pieces (more than ``max_pieces``), or
+    cap touched.
     """
     site = sites[i]
     workspace = clip_workspace(np.int64(256))
@@ -333,19 +340,19 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
         for e in range(3):
             status, poly = _cone_clip(poly, site, cone_sep_normal[f, e], n_boundary + cone_sep_id[f, e],
                                       True, tol, workspace)
-            if status == 2:
+            if status == CLIP_EMPTY:
                 empty = True
                 break
-            if status < 0:
-                return pieces, piece_cone, 2
+            if status == CLIP_INCONSISTENT:
+                return pieces, piece_cone, CELL_INCONSISTENT
         cap = caps[f - cone_offset[i]]
         if not empty and cap < np.inf:
             grad = cone_grad[f].copy()
             status, poly = clip(poly, grad, -(grad[0] * site[0] + grad[1] * site[1] + grad[2] * site[2]) - cap,
                                 np.int64(CAP_PLANE), tol, workspace)
-            empty = status == 2
-            if status < 0:
-                return pieces, piece_cone, 2
+            empty = status == CLIP_EMPTY
+            if status == CLIP_INCONSISTENT:
+                return pieces, piece_cone, CELL_INCONSISTENT
         if not empty:
             work.append(poly)
             work_cone.append(f)
@@ -366,7 +373,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     n_sorted = np.int64(0)
     while len(work) > 0:
         if len(work) + len(pieces) > max_pieces:
-            return pieces, piece_cone, 3
+            return pieces, piece_cone, CELL_TOO_MANY_PIECES
         poly = work.pop()
         f = work_cone.pop()
         q = work_q.pop()
@@ -399,7 +406,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
                                              cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones,
                                              tol, work, work_cone, work_q, work_h, workspace, cut)
                 if status < 0:
-                    return pieces, piece_cone, 2
+                    return pieces, piece_cone, CELL_INCONSISTENT
                 if status == 1:
                     consumed = True
                     break
@@ -411,11 +418,11 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     for poly in pieces:
         for plane in poly[2]:
             if plane == CAP_PLANE:
-                return pieces, piece_cone, 4
+                return pieces, piece_cone, CELL_CAP_TOUCHED
         for plane in poly[1].ravel():
             if plane == CAP_PLANE:
-                return pieces, piece_cone, 4
-    return pieces, piece_cone, 0
+                return pieces, piece_cone, CELL_CAP_TOUCHED
+    return pieces, piece_cone, CELL_DONE
 
 
 @njit(cache=True, nogil=True)
@@ -439,7 +446,7 @@ def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, lea
             alive = True
             for q in range(leaf_start[leaf], leaf_start[leaf + 1]):
                 st, part = clip(part, leaf_normal[q], leaf_offset[q], leaf_id[q], tol, workspace)
-                if st == 2 or st < 0:
+                if st == CLIP_EMPTY or st == CLIP_INCONSISTENT:
                     alive = False
                     break
             if alive:

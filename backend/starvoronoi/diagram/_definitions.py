@@ -50,7 +50,7 @@ def key_starts(keys, n_items, nv):
     return starts
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _has_key(keys, starts, v, key):
     for k in range(starts[v], starts[v + 1]):
         if keys[k] == key:
@@ -58,13 +58,13 @@ def _has_key(keys, starts, v, key):
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _det3(a):
     return a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]) - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0]) \
         + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _solve3(a, b, x):
     """``x = a^-1 b`` for a 3 x 3 system by Gaussian elimination with partial pivoting (``a``, ``b``
     are overwritten)."""
@@ -89,7 +89,7 @@ def _solve3(a, b, x):
         x[c] = s / a[c, c]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _smallest_eigenvalue(g):
     """Smallest eigenvalue of a symmetric 3 x 3 matrix (closed form, trigonometric)."""
     off = g[0, 1] ** 2 + g[0, 2] ** 2 + g[1, 2] ** 2

@@ -16,6 +16,8 @@ leaves it unchanged instead of creating slivers.
 import numpy as np
 from numba import njit
 
+from starvoronoi.diagram._status import CLIP_CUT, CLIP_EMPTY, CLIP_INCONSISTENT, CLIP_UNCHANGED
+
 _EMPTY_POS = np.zeros((0, 3))
 
 
@@ -60,16 +62,16 @@ RETRY_TOLERANCE_FACTOR = 8.0
 def clip(poly, normal, offset, plane_id, tol, workspace):
     """Keep the part of ``poly`` where ``normal . x + offset <= 0``.
 
-    ``workspace`` comes from :func:`clip_workspace`. Returns ``(status, polytope)`` with status
-    0 = unchanged (the input is returned), 1 = cut, 2 = empty (nothing strictly inside), -1 = the cap could
-    not be closed (numerically inconsistent input).
+    ``workspace`` comes from :func:`clip_workspace`. Returns ``(status, polytope)``, the status a
+    ``_status.ClipStatus``: unchanged (the input is returned), cut, empty (nothing strictly inside), or
+    inconsistent (the cap could not be closed: numerically inconsistent input).
 
     A vertex just beyond the on-plane band (a sliver of the tolerance's thickness) can leave the cap
     without a closed loop; then the classification is redone once with a coarser band, which counts that
     vertex as on the plane.
     """
     status, result = _clip_with_band(poly, normal, offset, plane_id, tol, workspace)
-    if status < 0:
+    if status == CLIP_INCONSISTENT:
         status, result = _clip_with_band(poly, normal, offset, plane_id, tol * RETRY_TOLERANCE_FACTOR,
                                          workspace)
     return status, result
@@ -97,9 +99,9 @@ def _clip_with_band(poly, normal, offset, plane_id, tol, workspace):
         elif s < -tol:
             n_in += 1
     if n_out == 0:
-        return 0, poly
+        return CLIP_UNCHANGED, poly
     if n_in == 0:
-        return 2, poly
+        return CLIP_EMPTY, poly
     # rows of the index scratch (plain integers, not views: views cost reference counting)
     REMAP, CROSS_A, CROSS_B, CROSS_ID, OUT_PLANE, OUT_START, OUT_VERTS = 0, 1, 2, 3, 4, 5, 6
     CAND_A, CAND_B, CAP_FROM, CAP_TO, FINAL = 7, 8, 9, 10, 11
@@ -194,7 +196,7 @@ def _clip_with_band(poly, normal, offset, plane_id, tol, workspace):
             index[CAP_TO, n_cap] = index[CAND_A, c]
             n_cap += 1
     if n_cap < 3:
-        return -1, poly
+        return CLIP_INCONSISTENT, poly
     for c in range(n_cap):
         flags[USED, c] = False
     begin = n_loop
@@ -212,10 +214,10 @@ def _clip_with_band(poly, normal, offset, plane_id, tol, workspace):
                 nxt = c
                 break
         if nxt < 0:
-            return -1, poly
+            return CLIP_INCONSISTENT, poly
         current = nxt
     if n_loop - begin != n_cap:
-        return -1, poly  # more than one cap loop: inconsistent classification
+        return CLIP_INCONSISTENT, poly  # more than one cap loop: inconsistent classification
     index[OUT_PLANE, n_faces] = plane_id
     n_faces += 1
     index[OUT_START, n_faces] = n_loop
@@ -249,7 +251,7 @@ def _clip_with_band(poly, normal, offset, plane_id, tol, workspace):
         res_start[f] = index[OUT_START, f]
     for k in range(n_loop):
         res_verts[k] = index[FINAL, index[OUT_VERTS, k]]
-    return 1, (res_pos, res_planes, res_face_plane, res_start, res_verts)
+    return CLIP_CUT, (res_pos, res_planes, res_face_plane, res_start, res_verts)
 
 
 @njit(cache=True)

@@ -19,6 +19,7 @@ from starvoronoi.geometry.metric import metrics_per_site
 from . import _bounds, _cells, _faces
 from ._definitions import key_starts, members_by_vertex, vertex_definitions, vertex_keys
 from ._planes import plane_coefficients
+from ._status import CellStatus
 from ._threads import item_ranges, map_ranges, whole_run_ranges
 from .assemble import FaceSoup, assemble
 from .bsp import box_leaves, domain_leaves
@@ -384,11 +385,11 @@ def _build_cells(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, planes, to
         caps = _bounds.cone_caps(i, sites, cones.cone_offset, cones.grad, cones.site_convex, cones.site_rmax,
                                  *grid[:3], refine, upper, nearest, upper_max, config.MAX_CAP_BOXES)
         pieces, piece_cone, status = pieces_of(i, caps)
-        if status == 4:  # a cap was touched: it did not bound the cell after all (rounding); build it whole
+        if status == CellStatus.CAP_TOUCHED:  # a cap was touched: it did not bound the cell after all (rounding); build it whole
             pieces, piece_cone, status = pieces_of(i, np.full(len(caps), np.inf))
-        if status == 2:
+        if status == CellStatus.INCONSISTENT:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
-        if status == 3:
+        if status == CellStatus.TOO_MANY_PIECES:
             raise ValueError(f"cell {i} needs more than {config.MAX_PIECES_PER_CELL} convex pieces")
         if not domain.is_box:
             pieces, piece_cone = _cells.clip_to_leaves(pieces, piece_cone, leaves.start, leaves.normal,

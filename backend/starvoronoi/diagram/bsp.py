@@ -14,6 +14,7 @@ from starvoronoi import config
 
 from ._bsp_kernels import crossing_triangles
 from ._polytope import box_polytope, clip, clip_workspace
+from ._status import ClipStatus
 
 
 @dataclass
@@ -93,9 +94,9 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
         for sign in (1.0, -1.0):
             pid = first_plane_id + (plane if sign > 0 else opposite[plane])
             status, part = clip(poly, sign * n, sign * b, pid, tol, workspace)
-            if status == 2:
+            if status == ClipStatus.EMPTY:
                 continue
-            if status < 0:
+            if status == ClipStatus.INCONSISTENT:
                 raise ValueError("the domain mesh is numerically degenerate (a convex split failed)")
             stack.append((part, halfspaces + [(sign * n, sign * b)], rest))
     inside = domain.contains(np.array([poly[0].mean(axis=0) for poly in leaves]))

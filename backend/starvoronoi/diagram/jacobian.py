@@ -389,11 +389,14 @@ def _inverses(a):
     column = np.empty(3)
     for v in range(a.shape[0]):
         for c in range(3):
-            system[:] = a[v]
+            for r in range(3):  # (element by element: a row assignment compiles a shape-mismatch message)
+                for k in range(3):
+                    system[r, k] = a[v, r, k]
             unit[:] = 0.0
             unit[c] = 1.0
             _solve3(system, unit, column)
-            out[v, :, c] = column
+            for r in range(3):
+                out[v, r, c] = column[r]
     return out
 
 

@@ -24,16 +24,6 @@ _KERNEL = dict(cache=True, error_model="numpy")
 
 
 @njit(**_KERNEL)
-def variable(value, index, n):
-    """The jet of variable ``index`` (of ``n``) at ``value``."""
-    jet = np.zeros((n + 1, n + 1))
-    jet[0, 0] = value
-    jet[0, 1 + index] = 1.0
-    jet[1 + index, 0] = 1.0
-    return jet
-
-
-@njit(**_KERNEL)
 def _unary(a, f0, f1, f2):
     """``f(a)`` from ``f``, ``f'`` and ``f''`` at ``a``'s value (chain rule)."""
     n = a.shape[0] - 1
@@ -93,40 +83,50 @@ def _is_float(t):
     return isinstance(t, (types.Float, types.Integer))
 
 
-# Each operation has a Python stub (documentation only) and a Numba overload choosing the
-# float, mixed or jet implementation by argument types at compile time.
+# Each operation has a Python function and a Numba overload choosing the float, mixed or jet
+# implementation by argument types at compile time. The Python functions compute the float case, with the
+# same operations, on floats or NumPy arrays of them: an energy's ``py_func`` then evaluates it on many
+# elements at once (the shell's rest constants), bit for bit as the kernels do on floats.
 
 
 def add(a, b):
     """``a + b``."""
+    return a + b
 
 
 def sub(a, b):
     """``a - b``."""
+    return a - b
 
 
 def mul(a, b):
     """``a * b``."""
+    return a * b
 
 
 def div(a, b):
     """``a / b``."""
+    return a * (1.0 / b)
 
 
 def square(a):
     """``a^2``."""
+    return a * a
 
 
 def sqrt(a):
     """``sqrt(a)``."""
+    return np.sqrt(a)
 
 
 def atan2(y, x):
     """The angle of ``(x, y)`` in ``(-pi, pi]``; ``nan`` at ``x = y = 0``, where it is undefined."""
+    return np.where(x * x + y * y > 0, np.arctan2(y, x), np.nan)
 
 
 def value(a):
     """The value of a jet (a float is its own value)."""
+    return a
 
 
 @overload(value, jit_options=_KERNEL)

@@ -30,7 +30,9 @@ HINGE = 1
 
 _KERNEL = dict(cache=True, error_model="numpy")
 # Integer constants passed to kernels are wrapped in ``np.int64``: Numba types a bare literal (``0``,
-# ``HINGE``) as that value and would compile the callee once more for each literal.
+# ``HINGE``) as that value and would compile the callee once more for each literal. Arrays are copied
+# element by element, not by slice assignment, which compiles Numba's shape-mismatch message (string
+# formatting: seconds of compile time).
 
 
 @njit(**_KERNEL)
@@ -47,7 +49,8 @@ def _edge_vectors(x):
     m = x.shape[0] - 1
     w = np.empty((m, 3))
     for j in range(m):
-        w[j] = x[j + 1] - x[0]
+        for c in range(3):
+            w[j, c] = x[j + 1, c] - x[0, c]
     return w
 
 
@@ -211,9 +214,27 @@ _THETA_INPUTS = (0, 1, 2, 4, 6)
 # ----------------------------------------------------------------------------- per-element constants
 
 
+def _rows_dot(a, b):
+    """Row-wise ``a . b`` of ``(ne, 3)`` arrays, summed in the order of :func:`_dot`."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
+def _rows_cross(a, b):
+    """Row-wise ``a x b`` of ``(ne, 3)`` arrays, as :func:`_cross_into` computes it."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
 @njit(**_KERNEL)
-def membrane_constants(X, ks, nu):
-    """Rest frame ``b (3,)`` and the constant Hessian ``K (3, 3)`` of the membrane energy in the frame metric.
+def _unit_membrane_hessian(nu):
+    """Hessian ``(3, 3)`` of :func:`_membrane_energy` at the rest metric ``(1, 0, 1)`` (a triangle of area 1/2)."""
+    unit = np.array([1.0, 0.0, 1.0])
+    return _membrane_energy(_seeded(unit, np.int64(0), np.int64(3)), unit, nu)[1:, 1:].copy()
+
+
+def membrane_constants(w, ks, nu):
+    """Rest frames ``b (ne, 3)`` and the constant Hessians ``K (ne, 3, 3)`` of the membrane energy in the frame
+    metric, from the rest edge vectors ``w (ne, 2, 3)``.
 
     ``b`` maps the edges to the rest-orthonormal frame edges ``f`` (:func:`_frame_edges`),
     whose metric ``c = (f0.f0, f0.f1, f1.f1)`` is ``(1, 0, 1)`` at rest, so the Green strain
@@ -224,17 +245,14 @@ def membrane_constants(X, ks, nu):
     rounding error would dwarf the strain energy of the whole cell's equilibrium search).
     The frame comes from the edges' cross product, not their metric, for the same reason.
     """
-    w = _edge_vectors(X)
-    normal = np.empty(3)
-    _cross_into(w[0], w[1], normal)
-    r11 = np.sqrt(_dot(w[0], w[0]))
-    twice_area = np.sqrt(_dot(normal, normal))
-    r12 = _dot(w[0], w[1]) / r11
+    w0, w1 = w[:, 0], w[:, 1]
+    normal = _rows_cross(w0, w1)
+    r11 = np.sqrt(_rows_dot(w0, w0))
+    twice_area = np.sqrt(_rows_dot(normal, normal))
+    r12 = _rows_dot(w0, w1) / r11
     r22 = twice_area / r11
-    b = np.array([1.0 / r11, -r12 / (r11 * r22), 1.0 / r22])
-    unit = np.array([1.0, 0.0, 1.0])
-    u = _membrane_energy(_seeded(unit, np.int64(0), np.int64(3)), unit, nu)  # the frame's triangle has area 1/2
-    return b, (ks * twice_area) * u[1:, 1:]
+    b = np.stack([1.0 / r11, -r12 / (r11 * r22), 1.0 / r22], axis=1)
+    return b, (ks * twice_area)[:, None, None] * _unit_membrane_hessian(nu)
 
 
 @njit(**_KERNEL)
@@ -262,18 +280,24 @@ def _frame_to_edge_matrix(hf, b):
     """``L^T hf L`` for the linear map ``f = L w`` of :func:`_frame_edges`: ``(6, 6) -> (6, 6)``."""
     tmp = np.empty((6, 6))
     for j in range(6):
-        tmp[:, j] = _frame_to_edge_gradient(hf[:, j].copy(), b)  # contiguous: one specialization
+        column = _frame_to_edge_gradient(hf[:, j].copy(), b)  # contiguous: one specialization
+        for i in range(6):
+            tmp[i, j] = column[i]
     out = np.empty((6, 6))
     for i in range(6):
-        out[i, :] = _frame_to_edge_gradient(tmp[i, :], b)
+        row = _frame_to_edge_gradient(tmp[i, :], b)
+        for j in range(6):
+            out[i, j] = row[j]
     return out
 
 
-@njit(**_KERNEL)
-def hinge_constants(X, kb):
-    """Rest angle ``theta_rest`` (rad) and ``k_b * weight`` (J) of a hinge."""
-    P, _ = invariants(_edge_vectors(X), np.int64(HINGE))
-    return _dihedral(P[0], P[1], P[2], P[4], P[6]), kb * _hinge_weight(P)
+def hinge_constants(w, kb):
+    """Rest angles ``theta_rest (ne,)`` (rad) and ``k_b * weight (ne,)`` (J) of hinges from their rest edge
+    vectors ``w (ne, 3, 3)``: :func:`_dihedral` and :func:`_hinge_weight` of the invariants, on arrays of floats."""
+    e, u, v = w[:, 0], w[:, 1], w[:, 2]
+    P = np.array([_rows_dot(e, e), _rows_dot(e, u), _rows_dot(e, v), _rows_dot(u, u), _rows_dot(u, v),
+                  _rows_dot(v, v), _rows_dot(e, _rows_cross(u, v))])  # the order of invariants()
+    return _dihedral.py_func(P[0], P[1], P[2], P[4], P[6]), kb * _hinge_weight.py_func(P)
 
 
 # ----------------------------------------------------------------------------- element derivatives
@@ -283,9 +307,11 @@ def hinge_constants(X, kb):
 def _seeded(values, first, n):
     """Jets ``(ni, n+1, n+1)`` of invariant values, as variables ``first, first+1, ...`` of ``n``."""
     ni = values.shape[0]
-    out = np.empty((ni, n + 1, n + 1))
+    out = np.zeros((ni, n + 1, n + 1))
     for a in range(ni):
-        out[a] = jet.variable(values[a], first + a, n)
+        out[a, 0, 0] = values[a]
+        out[a, 0, 1 + first + a] = 1.0
+        out[a, 1 + first + a, 0] = 1.0
     return out
 
 
@@ -445,17 +471,9 @@ def element_rest_derivatives(x, X, kind, params):
     return _edge_to_vertex_gradient(gw_rest), _edge_to_vertex_matrix(mixed_w)
 
 
-@njit(**_KERNEL)
 def element_constants(X, kind, params):
-    """The rest constants :func:`element_energy` takes, as one flat array."""
-    if kind == MEMBRANE:
-        b, K = membrane_constants(X, params[0], params[1])
-        out = np.empty(12)
-        out[:3] = b
-        out[3:] = K.ravel()
-        return out
-    theta_rest, weight = hinge_constants(X, params[0])
-    return np.array([theta_rest, weight])
+    """The rest constants :func:`element_energy` takes, as one flat array (:func:`all_constants` of one element)."""
+    return all_constants(np.asarray(X, dtype=np.float64)[None], kind, params)[0]
 
 
 # ----------------------------------------------------------------------------- assembly over a periodic cell
@@ -625,7 +643,9 @@ def assemble_rest(kind, source, shift, rest, rest_vertex, constants, params, y, 
                 ncol += 1
         col_vertex = np.empty(ncol, dtype=np.int64)
         Mx = np.zeros((3 * k, 3 * ncol))
-        Mx[:, : 3 * k] = M
+        for r in range(3 * k):
+            for c in range(3 * k):
+                Mx[r, c] = M[r, c]
         for j in range(k):
             col_vertex[j] = rest_vertex[e, j]
             for c in range(3):
@@ -637,7 +657,9 @@ def assemble_rest(kind, source, shift, rest, rest_vertex, constants, params, y, 
                 gv = gauge_vertex[source[e, j]]
                 if gv >= 0:
                     col_vertex[col] = gv
-                    Mx[:, 3 * col : 3 * col + 3] = H[:, 3 * j : 3 * j + 3]
+                    for r in range(3 * k):
+                        for c in range(3):
+                            Mx[r, 3 * col + c] = H[r, 3 * j + c]
                     for c in range(3):
                         rest_gradient[3 * gv + c] += g[3 * j + c]
                     col += 1
@@ -664,11 +686,18 @@ def assemble_rest(kind, source, shift, rest, rest_vertex, constants, params, y, 
     return count
 
 
-@njit(**_KERNEL)
 def all_constants(rest, kind, params):
-    """:func:`element_constants` of every element, ``(ne, 12)`` or ``(ne, 2)``."""
-    ne = rest.shape[0]
-    out = np.empty((ne, 12 if kind == MEMBRANE else 2))
-    for e in range(ne):
-        out[e] = element_constants(rest[e], kind, params)
-    return out
+    """The rest constants :func:`element_energy` takes, of every element with rest positions ``rest (ne, k, 3)``:
+    ``(b, K.ravel())`` of :func:`membrane_constants` ``(ne, 12)`` or ``(theta_rest, weight)`` of
+    :func:`hinge_constants` ``(ne, 2)``.
+
+    Computed once per mesh, so in NumPy, with the kernels' floating-point operations in their order (the same
+    bits): compiling them would cost seconds of a first use for milliseconds of work.
+    """
+    w = rest[:, 1:] - rest[:, :1]  # edge vectors, as _edge_vectors
+    with np.errstate(all="ignore"):  # degenerate elements give inf / nan, as in the kernels
+        if kind == MEMBRANE:
+            b, K = membrane_constants(w, params[0], params[1])
+            return np.concatenate([b, K.reshape(len(w), 9)], axis=1)
+        theta_rest, weight = hinge_constants(w, params[0])
+        return np.stack([theta_rest, weight], axis=1)

@@ -1,10 +1,7 @@
 """Numba kernels of the periodic shell mesh: Delaunay edge flips on the 3-torus (:func:`._quotient.flip_to_delaunay`)."""
 
 import numpy as np
-from numba import njit, types
-from numba.typed import Dict
-
-_EDGE_KEY = types.UniTuple(types.int64, 5)
+from numba import njit
 
 
 @njit(cache=True)
@@ -29,6 +26,49 @@ def _edge_key(ca, sa, cb, sb):
     if a_low:
         return (ca, cb, sb[0] - sa[0], sb[1] - sa[1], sb[2] - sa[2])
     return (cb, ca, sa[0] - sb[0], sa[1] - sb[1], sa[2] - sb[2])
+
+
+# The edges are found by key in an open-addressing hash table of plain arrays, not a ``numba.typed.Dict``
+# (whose hashing and dictionary code take seconds to compile): ``slots (size,)`` holds the edge of each
+# slot (-1: empty; ``size`` a power of two, at most half full), ``edge_keys (capacity, 5)`` each edge's key.
+
+
+@njit(cache=True)
+def _slot(slots, edge_keys, key):
+    """The slot of ``key``: the one holding its edge, or the empty one where it would go."""
+    mask = slots.shape[0] - 1
+    h = 0
+    for k in range(5):
+        h = h * 1000003 + key[k]
+    s = h & mask
+    while slots[s] >= 0:
+        e = slots[s]
+        if edge_keys[e, 0] == key[0] and edge_keys[e, 1] == key[1] and edge_keys[e, 2] == key[2] \
+                and edge_keys[e, 3] == key[3] and edge_keys[e, 4] == key[4]:
+            return s
+        s = (s + 1) & mask
+    return s
+
+
+@njit(cache=True)
+def _edge_of(slots, edge_keys, key):
+    """The edge with ``key``, or -1."""
+    return slots[_slot(slots, edge_keys, key)]
+
+
+@njit(cache=True)
+def _add_edge(slots, edge_keys, n_edges, key):
+    """Record edge ``n_edges`` with ``key`` (absent so far); returns the table, rebuilt twice as large
+    when it would be more than half full (``edge_keys`` must have room for the edge)."""
+    for k in range(5):
+        edge_keys[n_edges, k] = key[k]
+    slots[_slot(slots, edge_keys, key)] = n_edges
+    if 2 * (n_edges + 1) > slots.shape[0]:
+        slots = np.full(2 * slots.shape[0], -1, dtype=np.int64)
+        for e in range(n_edges + 1):
+            row = edge_keys[e]
+            slots[_slot(slots, edge_keys, (row[0], row[1], row[2], row[3], row[4]))] = e
+    return slots
 
 
 @njit(cache=True)
@@ -68,18 +108,18 @@ def flip_kernel(tc, ts, tg, pos, a, max_length, max_iterations):
     """
     nt = tc.shape[0]
     capacity = 4 * nt + 16  # edges; each flip may add one (grown by doubling)
-    index = Dict.empty(key_type=_EDGE_KEY, value_type=types.int64)
+    slots = np.full(1 << int(np.ceil(np.log2(2 * capacity))), -1, dtype=np.int64)
+    edge_keys = np.empty((capacity, 5), dtype=np.int64)
     e_count = np.zeros(capacity, dtype=np.int64)
     e_half = np.full((capacity, 2), -1, dtype=np.int64)  # the half-edges 3 t + j, exact while count <= 2
     n_edges = 0
     for t in range(nt):
         for j in range(3):
             key = _edge_key(tc[t, j], ts[t, j], tc[t, (j + 1) % 3], ts[t, (j + 1) % 3])
-            if key in index:
-                e = index[key]
-            else:
+            e = _edge_of(slots, edge_keys, key)
+            if e < 0:
                 e = n_edges
-                index[key] = e
+                slots = _add_edge(slots, edge_keys, n_edges, key)
                 n_edges += 1
             if e_count[e] < 2:
                 e_half[e, e_count[e]] = 3 * t + j
@@ -125,34 +165,35 @@ def flip_kernel(tc, ts, tg, pos, a, max_length, max_iterations):
         if _cross(S - P, R - P) @ n <= 0.0 or _cross(Q - S, R - S) @ n <= 0.0:
             continue
         diagonal = _edge_key(tc[t1, r1], ts[t1, r1], tc[t2, s2], ts[t2, s2])
-        if diagonal in index and e_count[index[diagonal]] > 0:
+        f = _edge_of(slots, edge_keys, diagonal)  # (-1: none; else an edge flipped away earlier, or a wall's)
+        if f >= 0 and e_count[f] > 0:
             continue  # R S is already an edge (of another wall): the flip would stack triangles on it
         # the outer edges (Q R, R P of t1; P S, S Q of t2) before relabelling
-        e_qr = index[_edge_key(tc[t1, k1], ts[t1, k1], tc[t1, r1], ts[t1, r1])]
-        e_rp = index[_edge_key(tc[t1, r1], ts[t1, r1], tc[t1, j1], ts[t1, j1])]
-        e_ps = index[_edge_key(tc[t2, k2], ts[t2, k2], tc[t2, s2], ts[t2, s2])]
-        e_sq = index[_edge_key(tc[t2, s2], ts[t2, s2], tc[t2, j2], ts[t2, j2])]
+        e_qr = _edge_of(slots, edge_keys, _edge_key(tc[t1, k1], ts[t1, k1], tc[t1, r1], ts[t1, r1]))
+        e_rp = _edge_of(slots, edge_keys, _edge_key(tc[t1, r1], ts[t1, r1], tc[t1, j1], ts[t1, j1]))
+        e_ps = _edge_of(slots, edge_keys, _edge_key(tc[t2, k2], ts[t2, k2], tc[t2, s2], ts[t2, s2]))
+        e_sq = _edge_of(slots, edge_keys, _edge_key(tc[t2, s2], ts[t2, s2], tc[t2, j2], ts[t2, j2]))
         pc, qc, rc, sc = tc[t1, j1], tc[t1, k1], tc[t1, r1], tc[t2, s2]
         ps, qs, rs, ss = ts[t1, j1].copy(), ts[t1, k1].copy(), ts[t1, r1].copy(), ts[t2, s2].copy()
         # t1 = (P, S, R), t2 = (S, Q, R)
         tc[t1, 0], tc[t1, 1], tc[t1, 2] = pc, sc, rc
-        ts[t1, 0], ts[t1, 1], ts[t1, 2] = ps, ss, rs
         tc[t2, 0], tc[t2, 1], tc[t2, 2] = sc, qc, rc
-        ts[t2, 0], ts[t2, 1], ts[t2, 2] = ss, qs, rs
+        for k in range(3):  # (element by element: a row assignment compiles Numba's shape-mismatch message)
+            ts[t1, 0, k], ts[t1, 1, k], ts[t1, 2, k] = ps[k], ss[k], rs[k]
+            ts[t2, 0, k], ts[t2, 1, k], ts[t2, 2, k] = ss[k], qs[k], rs[k]
         _replace_half(e_half, e_qr, 3 * t1 + k1, 3 * t2 + 1)
         _replace_half(e_half, e_rp, 3 * t1 + r1, 3 * t1 + 2)
         _replace_half(e_half, e_ps, 3 * t2 + k2, 3 * t1 + 0)
         _replace_half(e_half, e_sq, 3 * t2 + s2, 3 * t2 + 0)
         e_count[e] = 0
         e_half[e, 0], e_half[e, 1] = -1, -1
-        if diagonal in index:
-            f = index[diagonal]  # an edge flipped away earlier
-        else:
+        if f < 0:
             if n_edges == e_count.shape[0]:
                 e_count = np.concatenate((e_count, np.zeros(n_edges, dtype=np.int64)))
                 e_half = np.concatenate((e_half, np.full((n_edges, 2), -1, dtype=np.int64)))
+                edge_keys = np.concatenate((edge_keys, np.empty((n_edges, 5), dtype=np.int64)))
             f = n_edges
-            index[diagonal] = f
+            slots = _add_edge(slots, edge_keys, n_edges, diagonal)
             n_edges += 1
         e_half[f, 0], e_half[f, 1] = 3 * t1 + 1, 3 * t2 + 2
         e_count[f] = 2
