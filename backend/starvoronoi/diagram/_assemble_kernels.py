@@ -180,7 +180,7 @@ def _add_found(found_v, found_t, n_found, v, t):
     return n_found + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _vertices_on_edge(pos, a, b, abx, aby, abz, length2, cand_vertex, cand_pos, k0, k1, tol2, found_v, found_t,
                       n_found):
     """Record the candidates ``k0 <= k < k1`` (vertex ``cand_vertex[k]`` at ``cand_pos[k]``) lying inside the
@@ -513,7 +513,7 @@ def shared_group_edges(triangles, groups, n_vertices):
     return shared
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_use(first, key, sign, a, b, cell, n_vertices):
     """Record the use ``a -> b`` of an edge by a cell's surface in the bucket of its lower vertex."""
     low, high = (a, b) if a < b else (b, a)

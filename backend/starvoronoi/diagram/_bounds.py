@@ -20,14 +20,14 @@ CAP_PLANE = -1
 """Plane id of the caps (ids from 0 name the diagram's planes; ``_cells._subtract`` tags with ids <= -2)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _corner(lo, h, a, b, c, v, d):
     """Coordinate ``d`` of corner ``v`` (bits x, y, z) of the fine box ``(a, b, c)``."""
     index = (a, b, c)[d] + ((v >> d) & 1)
     return lo[d] + index * h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cone_value(cone_grad, g, sites, k, lo, h, a, b, c, v):
     """Cone function ``g`` of site ``k`` at corner ``v`` of the fine box ``(a, b, c)``."""
     value = 0.0

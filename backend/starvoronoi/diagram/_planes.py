@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def plane_of(p, tables):
     """``(nx, ny, nz, b)``: the plane ``n . x + b = 0`` with id ``p`` (not normalised)."""
     (n_boundary, n_separators, n_cones, box_normal, box_offset, domain_normal, domain_offset, separator_cone,
