@@ -184,3 +184,19 @@ def test_needle_membrane_energy_is_accurate():
     trace_sq = M[0][0] ** 2 + M[1][1] ** 2 + 2 * M[0][1] * M[1][0]
     exact = ks * np.sqrt(float(det)) / 2 * float((1 - Fraction(nu)) * trace_sq + Fraction(nu) * trace**2)
     assert energy == pytest.approx(exact, rel=1e-8)
+
+
+def test_rest_constants_in_numpy_are_the_kernels_float_arithmetic():
+    """``all_constants`` evaluates the energies' Python bodies on arrays: the same bits as the kernels on floats."""
+    rng = np.random.default_rng(11)
+    hinges = np.array([_hinge_rest(rng, rng.uniform(-2.5, 2.5)) for _ in range(20)])
+    constants = kernels.all_constants(hinges, HINGE, PARAMS[HINGE])
+    for X, (theta_rest, weight) in zip(hinges, constants):
+        P, _ = kernels.invariants(kernels._edge_vectors(X), np.int64(HINGE))
+        assert theta_rest == kernels._dihedral(P[0], P[1], P[2], P[4], P[6])
+        assert weight == PARAMS[HINGE][0] * kernels._hinge_weight(P)
+    triangles = rng.normal(size=(20, 3, 3))
+    b = kernels.all_constants(triangles, MEMBRANE, PARAMS[MEMBRANE])[:, :3]
+    for X, (b0, b1, b2) in zip(triangles, b):
+        f0, f1 = b0 * (X[1] - X[0]), b1 * (X[1] - X[0]) + b2 * (X[2] - X[0])  # the rest frame: orthonormal
+        assert np.allclose([f0 @ f0, f0 @ f1, f1 @ f1], [1.0, 0.0, 1.0], atol=1e-12)

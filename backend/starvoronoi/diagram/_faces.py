@@ -92,7 +92,7 @@ _MAX_FRAGMENTS = 64
 _MAX_FRAGMENT_VERTICES = 64
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cut_fragment(store, src, m, ax, ay, bx, by, orient, tol, keep_left, dst):
     """The part of a 2D convex polygon (first ``m`` vertices of row ``src`` of ``store``) on the left of the
     line ``a -> b`` (``keep_left``) or on its right, the sides swapped if ``orient < 0``, written into row
@@ -118,7 +118,7 @@ def _cut_fragment(store, src, m, ax, ay, bx, by, orient, tol, keep_left, dst):
     return n if beyond and n >= 3 else 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reversed_twin(pts, sa, sb, m, tol):
     """Whether the polygons of ``m`` rows at ``sa`` and ``sb`` have the same vertices in reverse order."""
     for shift in range(m):
@@ -133,21 +133,21 @@ def _reversed_twin(pts, sa, sb, m, tol):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _copy_polygon(store, src, dst, m):
     """Copy the first ``m`` vertices of row ``src`` of ``store`` into row ``dst``."""
     for k in range(m):
         store[dst, k, 0], store[dst, k, 1] = store[src, k, 0], store[src, k, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _project_face(pts, s, m, u, v, store, row):
     """The face of the ``m`` points from row ``s`` of ``pts``, coordinates ``u`` and ``v``, into row ``row``."""
     for k in range(m):
         store[row, k, 0], store[row, k, 1] = pts[s + k, u], pts[s + k, v]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _orientation_2d(store, p, m):
     """1.0 if the 2D polygon of the first ``m`` vertices of row ``p`` of ``store`` runs counter-clockwise,
     else -1.0."""
@@ -158,7 +158,7 @@ def _orientation_2d(store, p, m):
     return 1.0 if twice_area > 0.0 else -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _outside_some_edge(store, p, m, q, mq, orient, tol):
     """Whether no point of polygon ``q`` lies more than ``tol`` inside some edge line of polygon ``p`` (rows
     of ``store``; ``orient > 0``: ``p`` counter-clockwise, inside on the left)."""
@@ -179,7 +179,7 @@ def _outside_some_edge(store, p, m, q, mq, orient, tol):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _separated(store, frag, m, other, mb, orient, tol):
     """Whether two convex polygons (rows of ``store``) overlap by no more than ``tol`` (separating-axis test
     on the edges of both; ``other`` counter-clockwise if ``orient > 0``, ``frag`` of either orientation)."""
@@ -187,7 +187,7 @@ def _separated(store, frag, m, other, mb, orient, tol):
         _outside_some_edge(store, frag, m, other, mb, _orientation_2d(store, frag, m), tol)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _subtract_polygon(store, counts, src, n_frags, other, mb, orient, tol, dst, scratch):
     """Remove the convex polygon in row ``other`` of ``store`` (``mb`` vertices, counter-clockwise if
     ``orient > 0``) from each of the convex fragments in rows ``src .. src + n_frags - 1``; what is left, cut
@@ -367,7 +367,7 @@ def _clip_polygon(buf_p, buf_v, buf_e, src, m, nx, ny, nz, offset, plane_id, fac
     return n if n >= 3 else 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _unit_plane(p, tables):
     nx, ny, nz, b = plane_of(p, tables)
     length = np.sqrt(nx * nx + ny * ny + nz * nz)
@@ -447,7 +447,7 @@ def _intersect(pts, vpl, epl, a, b, start, face_plane, normal, tol, buf_p, buf_v
     return m, slot
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _face_bounds(start, pts, f, lo, hi):
     """Write face ``f``'s bounding box into ``lo[f]``, ``hi[f]``."""
     for d in range(3):

@@ -11,7 +11,8 @@ arithmetic of :mod:`._jets`; the polynomial invariants are differentiated by han
 
 From that one definition: per-element rest constants (the membrane energy is exactly a
 quadratic form in the deformed metric, whose matrix the jets give once; the hinge's
-rest angle and weight), the Newton-time energy, gradient and Hessian (hinges: jets over
+rest angle and weight, evaluated by the energies' Python bodies on arrays of all elements
+at once: computed once per mesh, they are not worth compiling), the Newton-time energy, gradient and Hessian (hinges: jets over
 the five invariants the angle depends on), and the rest-position derivatives (jets over
 deformed and rest invariants together).
 

@@ -112,7 +112,7 @@ def flip_kernel(tc, ts, tg, pos, a, max_length, max_iterations):
     edge_keys = np.empty((capacity, 5), dtype=np.int64)
     e_count = np.zeros(capacity, dtype=np.int64)
     e_half = np.full((capacity, 2), -1, dtype=np.int64)  # the half-edges 3 t + j, exact while count <= 2
-    n_edges = 0
+    n_edges = np.int64(0)  # not a literal: Numba would compile _add_edge once more for it
     for t in range(nt):
         for j in range(3):
             key = _edge_key(tc[t, j], ts[t, j], tc[t, (j + 1) % 3], ts[t, (j + 1) % 3])
