@@ -19,8 +19,8 @@ class ClipStatus(IntEnum):
 class CellStatus(IntEnum):
     """How building a cell's pieces ended."""
 
-    INCONSISTENT = -1  # a clip was numerically inconsistent
     DONE = 0
+    INCONSISTENT = 2  # a clip was numerically inconsistent (the code of before the names: callers may compare)
     TOO_MANY_PIECES = 3  # more than ``max_pieces``
     CAP_TOUCHED = 4  # a finished piece touches a cone cap: build the cell again without caps
 
