@@ -125,3 +125,15 @@ def existing_file(value, path, base):
     if not file.is_file():
         fail(path, f"file {str(file)!r} does not exist")
     return str(file)
+
+
+def dataclass_copy(cls, value, what):
+    """``value`` if it is a ``cls``, else a ``cls`` built (and validated) from its attributes of the dataclass
+    fields' names; ``ValueError`` naming ``what`` and the fields when one is missing."""
+    if isinstance(value, cls):
+        return value
+    try:
+        fields = {name: getattr(value, name) for name in cls.__dataclass_fields__}
+    except AttributeError as error:
+        raise ValueError(f"{what} needs the attributes {list(cls.__dataclass_fields__)}: {error}") from None
+    return cls(**fields)

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from starvoronoi._checks import integer_array, positive_number
+from starvoronoi._checks import dataclass_copy, integer_array, positive_number
 from starvoronoi.mechanics import _array_jets as jets
 from starvoronoi.mechanics.energy import Evaluation
 from starvoronoi.mechanics.gauge import gauge_rotation
@@ -161,13 +161,7 @@ class PeriodicFrame:
     @classmethod
     def from_network(cls, network):
         """A validated copy of any object with the five attributes (e.g. a ``StrutNetwork``)."""
-        if isinstance(network, cls):
-            return network
-        try:
-            fields = {name: getattr(network, name) for name in cls.__dataclass_fields__}
-        except AttributeError as error:
-            raise ValueError(f"a periodic frame needs the attributes {list(cls.__dataclass_fields__)}: {error}") from None
-        return cls(**fields)
+        return dataclass_copy(cls, network, "a periodic frame")
 
     # the names Homogenization reads
     @property

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from starvoronoi._checks import integer_array, positive_number
+from starvoronoi._checks import dataclass_copy, integer_array, positive_number
 
 PERIODICITY_TOLERANCE = 1e-9
 """Largest accepted ``|X_v - (X_src + a shift)|``, relative to the cell size ``a``."""
@@ -119,13 +119,7 @@ class PeriodicShell:
     @classmethod
     def from_mesh(cls, mesh):
         """A validated copy of any object with the five attributes (e.g. a ``ShellMesh``)."""
-        if isinstance(mesh, cls):
-            return mesh
-        try:
-            fields = {name: getattr(mesh, name) for name in cls.__dataclass_fields__}
-        except AttributeError as error:
-            raise ValueError(f"a periodic shell needs the attributes {list(cls.__dataclass_fields__)}: {error}") from None
-        return cls(**fields)
+        return dataclass_copy(cls, mesh, "a periodic shell")
 
     @property
     def volume(self):
