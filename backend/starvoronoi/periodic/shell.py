@@ -32,6 +32,7 @@ the Jacobian is exact for the current combinatorics.
 The result has exactly the fields :class:`starvoronoi.mechanics.PeriodicShell` asks for.
 """
 
+import copy
 from functools import cached_property
 
 import numpy as np
@@ -430,15 +431,13 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
             raise ValueError("exclude_self removes every face: all interfaces separate copies of one site "
                              "(e.g. a cell with a single site); use exclude_self=False")
         mesh = _quotient.keep_triangles(mesh, keep)
-    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
-    mesh = _quotient.flip_to_delaunay(mesh)
-    mesh = _quotient.remove_caps(mesh, merge)
-    # a cap's split can lay a triangle onto another wall's (merged before flips move them apart)
-    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
-    mesh = _quotient.flip_to_delaunay(mesh)
-    # a flip of a pair that merging bent (one triangle in a cell plane) can lay a new triangle into the
-    # plane over another wall's
-    mesh, group_sites = _merge_walls(mesh, group_sites, same_site, tol, merge)
+    # the plain merge first; only where it leaves walls folded onto a cell plane over each other, the
+    # overlay (it would only add slivers elsewhere: the add-on's scaled BCC cell got zero-area triangles)
+    plain, plain_sites = _merged(copy.deepcopy(mesh), group_sites, same_site, tol, merge, overlay=False)
+    if _defects(plain)["overlapping_triangles"]:
+        mesh, group_sites = _merged(mesh, group_sites, same_site, tol, merge, overlay=True)
+    else:
+        mesh, group_sites = plain, plain_sites
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length))
         mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
@@ -447,13 +446,24 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
     return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance))
 
 
-def _merge_walls(mesh, group_sites, same_site, tol, merge):
-    """Walls that merging laid onto each other made one (:func:`._folded_walls.conform_in_planes` where they
-    overlap, then :func:`._quotient.merge_stacked`); where nothing overlaps, the overlay's splits would
-    only make slivers."""
-    if _folded_walls.overlap_in_planes(mesh, tol):
-        mesh = _folded_walls.conform_in_planes(mesh, tol, max(tol, merge))
-    return _quotient.merge_stacked(mesh, group_sites, same_site)
+def _merged(mesh, group_sites, same_site, tol, merge, overlay):
+    """Stacked walls made one, flips to Delaunay and caps removed; with ``overlay``, walls that merging
+    folded onto a cell plane are first refined to their common overlay (:func:`._folded_walls.conform_in_planes`),
+    and again after the caps' splits and the flips, which can lay a triangle into the plane over another wall."""
+
+    def merge_walls(mesh, group_sites):
+        if overlay and _folded_walls.overlap_in_planes(mesh, tol):
+            mesh = _folded_walls.conform_in_planes(mesh, tol, max(tol, merge))
+        return _quotient.merge_stacked(mesh, group_sites, same_site)
+
+    mesh, group_sites = merge_walls(mesh, group_sites)
+    mesh = _quotient.flip_to_delaunay(mesh)
+    mesh = _quotient.remove_caps(mesh, merge)
+    if overlay:
+        mesh, group_sites = merge_walls(mesh, group_sites)
+    mesh = _quotient.flip_to_delaunay(mesh)
+    mesh, group_sites = merge_walls(mesh, group_sites)
+    return mesh, group_sites
 
 
 def _conforming_mesh(cell, tol, merge):
