@@ -1190,3 +1190,22 @@ def clip_polygon(poly, signed):
         if ss * se < 0:
             out.append(s + ss / (ss - se) * (e - s))
     return out
+
+
+# --------------------------------------------------------------------------
+# Finite differences of rebuilt meshes
+# --------------------------------------------------------------------------
+
+
+def matched_central_difference(points_of, x0, v, eps, reference):
+    """Central difference along ``v`` of the points ``points_of(x)`` rebuilds, each matched by position to
+    its point of ``reference (m, 3)`` (a rebuilt mesh numbers its points its own way). The match must be
+    one to one and within ``1e3 eps``."""
+    moved = []
+    for sign in (1, -1):
+        points = points_of(x0 + sign * eps * v)
+        assert len(points) == len(reference)
+        dist, idx = cKDTree(points).query(reference)
+        assert len(np.unique(idx)) == len(idx) and dist.max() < 1e3 * eps
+        moved.append(points[idx])
+    return (moved[0] - moved[1]) / (2 * eps)

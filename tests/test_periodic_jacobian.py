@@ -2,9 +2,9 @@
 central finite differences of rebuilt shells (the cell is built again from perturbed inputs, vertices
 matched by position), with refinement and the default merging on."""
 
+import naive
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 import starvoronoi as sv
 from starvoronoi.geometry.metric_parameters import design_metrics
@@ -23,15 +23,13 @@ def _shell(sites, metrics):
 
 def _difference(build, x0, v, eps, reference):
     """Central difference of the rebuilt shells' vertices along ``v``, matched to ``reference``'s."""
-    out = []
-    for sign in (1, -1):
-        shell = build(x0 + sign * eps * v)
-        assert len(shell.vertices) == len(reference.vertices)
+
+    def vertices(x):
+        shell = build(x)
         assert np.array_equal(np.sort(shell.vertex_kind), np.sort(reference.vertex_kind))
-        dist, idx = cKDTree(shell.vertices).query(reference.vertices)
-        assert len(np.unique(idx)) == len(idx) and dist.max() < 1e3 * eps
-        out.append(shell.vertices[idx])
-    return (out[0] - out[1]) / (2 * eps)
+        return shell.vertices
+
+    return naive.matched_central_difference(vertices, x0, v, eps, reference.vertices)
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,7 @@
 cells and lattices, defects counted and refused, jittered lattices either built or refused with the
 remedy (snapping)."""
 
+import naive
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -179,15 +180,8 @@ def assert_jacobian_matches_differences(sites0, metrics):
     shell = UnitCell(sites0, metrics, 1.0).shell_mesh()
     j = shell.jacobian()[:, :sites0.size]
     v = np.random.default_rng(3).normal(size=sites0.shape)
-    eps = 1e-7
-    moved = []
-    for sign in (1, -1):
-        other = UnitCell(sites0 + sign * eps * v, metrics, 1.0).shell_mesh()
-        assert len(other.vertices) == len(shell.vertices)
-        dist, idx = cKDTree(other.vertices).query(shell.vertices)
-        assert len(np.unique(idx)) == len(idx) and dist.max() < 1e3 * eps
-        moved.append(other.vertices[idx])
-    fd = (moved[0] - moved[1]) / (2 * eps)
+    fd = naive.matched_central_difference(lambda x: UnitCell(x, metrics, 1.0).shell_mesh().vertices, sites0, v,
+                                          1e-7, shell.vertices)
     np.testing.assert_allclose((j @ v.ravel()).reshape(-1, 3), fd, atol=1e-5)
     return shell
 

@@ -3,6 +3,7 @@ three site copies are nearest at its midpoint, an oracle independent of the cons
 keeps exactly the struts between different sites, tiling and periodic twins are consistent, and the
 Jacobians match central finite differences of rebuilt networks."""
 
+import naive
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -108,16 +109,15 @@ def test_tiling_repeats_the_cell(cell):
     assert np.allclose(np.sort(np.linalg.norm(nodes[edges[:, 1]] - nodes[edges[:, 0]], axis=1)), base_lengths)
 
 
-def _difference(build, x0, v, eps, reference):
+def _node_difference(build, x0, v, eps, reference):
     """Central difference of rebuilt networks' nodes along ``v``, matched to ``reference``'s by position."""
-    out = []
-    for sign in (1, -1):
-        net = build(x0 + sign * eps * v)
-        assert len(net.nodes) == len(reference.nodes) and len(net.edges) == len(reference.edges)
-        dist, idx = cKDTree(net.nodes).query(reference.nodes)
-        assert len(np.unique(idx)) == len(idx) and dist.max() < 1e3 * eps
-        out.append(net.nodes[idx])
-    return (out[0] - out[1]) / (2 * eps)
+
+    def nodes(x):
+        net = build(x)
+        assert len(net.edges) == len(reference.edges)
+        return net.nodes
+
+    return naive.matched_central_difference(nodes, x0, v, eps, reference.nodes)
 
 
 def test_jacobians_match_finite_differences(cell):
@@ -141,7 +141,7 @@ def test_jacobians_match_finite_differences(cell):
     assert j.shape == (3 * len(net.nodes), x0.size)
     v = np.random.default_rng(0).normal(size=x0.size)
     v /= np.linalg.norm(v)
-    fd = _difference(build, x0, v, 1e-6, net)
+    fd = _node_difference(build, x0, v, 1e-6, net)
     analytic = (j @ v).reshape(-1, 3)
     assert np.abs(analytic).max() > 0.1
     assert np.abs(fd - analytic).max() < 1e-6 * np.abs(analytic).max()
@@ -160,7 +160,7 @@ def test_jacobians_match_finite_differences(cell):
     jp = net.parameter_jacobian(BASE, EULER)
     v = np.random.default_rng(1).normal(size=p0.size)
     v /= np.linalg.norm(v)
-    fd = _difference(build_design, p0, v, 1e-6, net)
+    fd = _node_difference(build_design, p0, v, 1e-6, net)
     assert np.abs(fd - (jp @ v).reshape(-1, 3)).max() < 1e-6 * np.abs(fd).max()
     with pytest.raises(ValueError, match="not base.with_radii"):
         net.parameter_jacobian(BASE, EULER + 0.1)
