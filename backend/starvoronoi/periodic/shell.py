@@ -434,7 +434,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
     # the plain merge first; only where it leaves walls folded onto a cell plane over each other, the
     # overlay (it would only add slivers elsewhere: the add-on's scaled BCC cell got zero-area triangles)
     plain, plain_sites = _merged(copy.deepcopy(mesh), group_sites, same_site, tol, merge, overlay=False)
-    if _defects(plain)["overlapping_triangles"]:
+    if _quotient.overlap_count(plain, tol):
         mesh, group_sites = _merged(mesh, group_sites, same_site, tol, merge, overlay=True)
     else:
         mesh, group_sites = plain, plain_sites
