@@ -112,21 +112,25 @@ class Catalog:
                     values.append(float(bound))
         return self.records("WHERE " + " AND ".join(conditions) if conditions else "", values)
 
-    def nearest(self, target):
+    def nearest(self, target, among=None):
         """The record closest to ``target`` (``{property: value}``, keys from :data:`NUMBERS`): the least sum of
         squared differences, each divided by that property's range over the catalog (so units do not matter).
+        ``among``: choose from these records instead (records of this catalog, possibly with derived properties
+        added, which ``target`` may then name).
 
         Raises
         ------
         ValueError
             An unknown property, or an empty catalog.
         """
-        unknown = [k for k in target if k not in NUMBERS]
+        records = self.records() if among is None else list(among)
+        known = NUMBERS if among is None else [k for k in target if records and all(k in r for r in records)]
+        unknown = [k for k in target if k not in known]
         if unknown or not target:
             raise ValueError(f"nearest: target needs properties from {', '.join(NUMBERS)}, got {sorted(target)}")
-        records = self.records()
         if not records:
-            raise ValueError(f"nearest: the catalog {self.path} is empty")
+            raise ValueError(f"nearest: the catalog {self.path} is empty" if among is None
+                             else "nearest: no records to choose from")
         table = np.array([[r[k] for k in target] for r in records], dtype=float)
         spread = np.ptp(table, axis=0)
         spread[spread == 0] = 1.0

@@ -100,7 +100,7 @@ def blend_metrics(metrics, weights, points):
     return [blended[r] for r in row_of_point]
 
 
-def _axis_direction(axis):
+def axis_direction(axis):
     """Unit vector of ``axis``: ``"x"``, ``"y"``, ``"z"`` or a 3-vector."""
     if isinstance(axis, str):
         if axis not in AXES:
@@ -134,21 +134,8 @@ class AxisRanges:
 
     def __init__(self, metrics, ranges, axis="x"):
         self.metrics = _same_connectivity(metrics)
-        ranges = np.array(ranges, dtype=np.float64)
-        if ranges.shape != (len(self.metrics), 2):
-            raise ValueError(f"ranges must have shape ({len(self.metrics)}, 2): one [lo, hi] per metric, "
-                             f"got {ranges.shape}")
-        if np.any(np.isnan(ranges)) or np.any(np.isinf(ranges[1:, 0])) or np.any(np.isinf(ranges[:-1, 1])):
-            raise ValueError("ranges must be numbers; only the first lo may be -inf and the last hi +inf")
-        if np.any(ranges[:, 0] > ranges[:, 1]):
-            k = int(np.flatnonzero(ranges[:, 0] > ranges[:, 1])[0])
-            raise ValueError(f"range {k} has lo {ranges[k, 0]} > hi {ranges[k, 1]}")
-        if np.any(ranges[1:, 0] <= ranges[:-1, 1]):
-            k = int(np.flatnonzero(ranges[1:, 0] <= ranges[:-1, 1])[0])
-            raise ValueError(f"range {k + 1} starts at {ranges[k + 1, 0]}, not after range {k} ends at "
-                             f"{ranges[k, 1]}: ranges must be increasing and disjoint")
-        self.ranges = ranges
-        self.direction = _axis_direction(axis)
+        self.ranges = ranges_array(ranges, len(self.metrics))
+        self.direction = axis_direction(axis)
 
     def coordinate(self, points):
         """``(n,)`` coordinate ``p . u`` of each point along the axis."""
@@ -156,29 +143,50 @@ class AxisRanges:
 
     def weights(self, points):
         """``(n, K)`` interpolation weights of the points (class notes)."""
-        s = self.coordinate(points)
-        n, K = len(s), len(self.metrics)
-        weights = np.zeros((n, K))
-        # Segment index: the last range whose hi lies below s (so s is in range k or in the gap after it).
-        k = np.clip(np.searchsorted(self.ranges[:, 1], s, side="left") - 1, -1, K - 1)
-        in_range = np.zeros(n, dtype=bool)
-        for j in range(K):
-            member = (s >= self.ranges[j, 0]) & (s <= self.ranges[j, 1])
-            weights[member, j] = 1.0
-            in_range |= member
-        before, after = ~in_range & (k < 0), ~in_range & (k == K - 1)
-        weights[before, 0] = 1.0
-        weights[after, K - 1] = 1.0
-        gap = np.flatnonzero(~in_range & (k >= 0) & (k < K - 1))
-        lo_end, hi_start = self.ranges[k[gap], 1], self.ranges[k[gap] + 1, 0]
-        t = (s[gap] - lo_end) / (hi_start - lo_end)
-        weights[gap, k[gap]] = 1.0 - t
-        weights[gap, k[gap] + 1] = t
-        return weights
+        return range_weights(self.coordinate(points), self.ranges)
 
     def metrics_at(self, points):
         """One :class:`Metric` per point (:func:`blend_metrics`)."""
         return blend_metrics(self.metrics, self.weights(points), points)
+
+
+def ranges_array(ranges, count):
+    """``ranges`` of :class:`AxisRanges` as a checked ``(count, 2)`` float array."""
+    ranges = np.array(ranges, dtype=np.float64)
+    if ranges.shape != (count, 2):
+        raise ValueError(f"ranges must have shape ({count}, 2): one [lo, hi] per metric, got {ranges.shape}")
+    if np.any(np.isnan(ranges)) or np.any(np.isinf(ranges[1:, 0])) or np.any(np.isinf(ranges[:-1, 1])):
+        raise ValueError("ranges must be numbers; only the first lo may be -inf and the last hi +inf")
+    if np.any(ranges[:, 0] > ranges[:, 1]):
+        k = int(np.flatnonzero(ranges[:, 0] > ranges[:, 1])[0])
+        raise ValueError(f"range {k} has lo {ranges[k, 0]} > hi {ranges[k, 1]}")
+    if np.any(ranges[1:, 0] <= ranges[:-1, 1]):
+        k = int(np.flatnonzero(ranges[1:, 0] <= ranges[:-1, 1])[0])
+        raise ValueError(f"range {k + 1} starts at {ranges[k + 1, 0]}, not after range {k} ends at "
+                         f"{ranges[k, 1]}: ranges must be increasing and disjoint")
+    return ranges
+
+
+def range_weights(s, ranges):
+    """``(n, K)`` weights of Eq. 20 (:class:`AxisRanges`) at the coordinates ``s (n,)`` for checked ``ranges``."""
+    n, K = len(s), len(ranges)
+    weights = np.zeros((n, K))
+    # Segment index: the last range whose hi lies below s (so s is in range k or in the gap after it).
+    k = np.clip(np.searchsorted(ranges[:, 1], s, side="left") - 1, -1, K - 1)
+    in_range = np.zeros(n, dtype=bool)
+    for j in range(K):
+        member = (s >= ranges[j, 0]) & (s <= ranges[j, 1])
+        weights[member, j] = 1.0
+        in_range |= member
+    before, after = ~in_range & (k < 0), ~in_range & (k == K - 1)
+    weights[before, 0] = 1.0
+    weights[after, K - 1] = 1.0
+    gap = np.flatnonzero(~in_range & (k >= 0) & (k < K - 1))
+    lo_end, hi_start = ranges[k[gap], 1], ranges[k[gap] + 1, 0]
+    t = (s[gap] - lo_end) / (hi_start - lo_end)
+    weights[gap, k[gap]] = 1.0 - t
+    weights[gap, k[gap] + 1] = t
+    return weights
 
 
 def shepard_weights(distances, power):
@@ -241,8 +249,7 @@ class ControlPoints:
 
     def weights(self, points):
         """``(n, K)`` weights of the points."""
-        points = _points(points)
-        return shepard_weights(np.linalg.norm(points[:, None, :] - self.points[None], axis=2), self.power)
+        return point_weights(points, self.points, self.power)
 
     def metrics_at(self, points):
         """One :class:`Metric` per point (:func:`blend_metrics`)."""
@@ -273,22 +280,38 @@ class ControlPlanes:
     def __init__(self, points, normals, metrics, power=2.0):
         self.metrics = _same_connectivity(metrics)
         self.points = _control_array(points, len(self.metrics), "plane points")
-        normals = _control_array(normals, len(self.metrics), "plane normals")
-        length = np.linalg.norm(normals, axis=1)
-        if not np.all(length > 0):
-            raise ValueError(f"plane normal {int(np.argmin(length))} is zero")
-        self.normals = normals / length[:, None]
+        self.normals = unit_normals(normals, len(self.metrics))
         self.power = _power(power)
 
     def weights(self, points):
         """``(n, K)`` weights of the points."""
-        points = _points(points)
-        distances = np.abs(np.einsum("nkc,kc->nk", points[:, None, :] - self.points[None], self.normals))
-        return shepard_weights(distances, self.power)
+        return plane_weights(points, self.points, self.normals, self.power)
 
     def metrics_at(self, points):
         """One :class:`Metric` per point (:func:`blend_metrics`)."""
         return blend_metrics(self.metrics, self.weights(points), points)
+
+
+def point_weights(points, controls, power):
+    """``(n, K)`` Shepard weights of the points for control points ``controls (K, 3)``."""
+    points = _points(points)
+    return shepard_weights(np.linalg.norm(points[:, None, :] - controls[None], axis=2), power)
+
+
+def plane_weights(points, plane_points, normals, power):
+    """``(n, K)`` Shepard weights of the points' distances to the planes through ``plane_points`` with unit
+    ``normals``."""
+    points = _points(points)
+    return shepard_weights(np.abs(np.einsum("nkc,kc->nk", points[:, None, :] - plane_points[None], normals)), power)
+
+
+def unit_normals(normals, count):
+    """``count`` plane normals, checked and made unit."""
+    normals = _control_array(normals, count, "plane normals")
+    length = np.linalg.norm(normals, axis=1)
+    if not np.all(length > 0):
+        raise ValueError(f"plane normal {int(np.argmin(length))} is zero")
+    return normals / length[:, None]
 
 
 class CallableField:

@@ -9,6 +9,9 @@
 - ``stiffness_cache.json`` — the stiffness of each distinct metric, written as each is computed, so a
   rerun with the same settings into the same directory resumes instead of recomputing;
 - ``stiffness.png`` — ``U`` and ``E(d)`` against position (paper Fig. 1's plot);
+- with a ``[target]`` (:mod:`.targets`): ``target.png`` — the target property, the measured pointwise property
+  and the blends' linear prediction against position; ``sites.npz`` also holds ``target``, ``target_choice``,
+  ``target_predicted``, ``target_measured``; ``result.json`` a ``target`` record (RMS deviation, choices);
 - ``result.json`` — the summary that :func:`run_grading` returns.
 """
 
@@ -28,6 +31,7 @@ from .fields import AXES, AxisRanges, ControlPlanes, ControlPoints, as_site_metr
 from .infill import distinct_metrics, graded_infill
 from .layouts import lattice_layout, random_layout
 from .stiffness import StiffnessCache, StiffnessSettings, plot_stiffness
+from .targets import choose_for_target, measure_target, target_site_arrays, write_target_report
 
 
 def _prefixed(key, build, *args):
@@ -187,17 +191,25 @@ def run_grading(config, out_dir, progress=None):
 
     start = time.perf_counter()
     domain = build_domain(cfg["domain"])
-    metrics = {name: _prefixed(f"metrics.{name}", build_metric, spec) for name, spec in cfg["metrics"].items()}
     layout = build_layout(cfg["layout"], domain)
-    field = build_field(cfg["field"], metrics)
     stiffness = cfg["stiffness"]
     settings = build_stiffness_settings(stiffness, layout, cfg["infill"]["exclusion"]) if stiffness["enabled"] else None
+    if "target" in cfg:
+        field = None
+        target = choose_for_target(cfg["target"], layout, cfg["infill"]["exclusion"])
+        site_metrics = target.site_metrics
+    else:
+        metrics = {name: _prefixed(f"metrics.{name}", build_metric, spec) for name, spec in cfg["metrics"].items()}
+        field = build_field(cfg["field"], metrics)
+        target = None
+        site_metrics = as_site_metrics(field, layout.sites)
     timings["setup"] = time.perf_counter() - start
 
-    site_metrics = as_site_metrics(field, layout.sites)
     n_distinct = len(distinct_metrics(site_metrics)[1])
-    # Steps: 0 set up, 1 diagram, 2 meshes, then one per distinct metric's stiffness and the plot.
-    total = 2 + (n_distinct + 1 if settings else 0)
+    # Steps: 0 set up, 1 diagram, 2 meshes, then one per blend measured for a target and its plot, then one per
+    # distinct metric's stiffness and the plot.
+    n_target = len(target.choices) + 1 if target else 0
+    total = 2 + n_target + (n_distinct + 1 if settings else 0)
     report(0, total, f"{len(layout)} sites, {n_distinct} distinct metrics")
     if stop():
         return finish("stopped")
@@ -223,6 +235,19 @@ def run_grading(config, out_dir, progress=None):
     files["sites"] = str((out / "sites.npz").resolve())
     timings["meshes"] = time.perf_counter() - start
     report(2, total, f"shell: {len(shell.triangles)} triangles ({int(infill.excluded.sum())} excluded)")
+    if stop():
+        return finish("stopped")
+    if target is not None:
+        start = time.perf_counter()
+        for k in measure_target(target):
+            report(3 + k, total, f"target: design {k + 1}/{len(target.choices)} measured")
+            if stop():
+                timings["target"] = time.perf_counter() - start
+                return finish("stopped")
+        summary["target"], files["target_plot"] = write_target_report(target, cfg, infill, out)
+        np.savez(out / "sites.npz", **_site_arrays(infill, energies, moduli), **target_site_arrays(target))
+        timings["target"] = time.perf_counter() - start
+        report(3 + n_target - 1, total, f"target: RMS deviation {summary['target']['rms_deviation']:.4g}")
     if stop() or settings is None:
         return finish("stopped" if settings is not None else "done")
 
@@ -235,12 +260,13 @@ def run_grading(config, out_dir, progress=None):
         result = cache.get(metric, settings)
         energies[k], moduli[k] = result.energy, result.youngs_modulus
         summary["stiffness"].append(_stiffness_entry(k, result, coordinate[infill.metric_index == k]))
-        report(3 + k, total, f"stiffness {k + 1}/{len(infill.distinct)}: U = {result.energy:.4g} J")
+        report(3 + n_target + k, total, f"stiffness {k + 1}/{len(infill.distinct)}: U = {result.energy:.4g} J")
         if stop():
             timings["stiffness"] = time.perf_counter() - start
             return finish("stopped")
     timings["stiffness"] = time.perf_counter() - start
-    np.savez(out / "sites.npz", **_site_arrays(infill, energies, moduli))
+    np.savez(out / "sites.npz", **_site_arrays(infill, energies, moduli),
+             **(target_site_arrays(target) if target else {}))
     files["plot"] = _plot(out / "stiffness.png", cfg, field, axis, coordinate, energies[infill.metric_index],
                           moduli[infill.metric_index], settings)
     summary["counts"]["stiffness_failures"] = int(np.sum(~np.isfinite(energies)))

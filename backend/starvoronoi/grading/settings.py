@@ -40,13 +40,28 @@ Sections and keys (defaults in brackets; lengths in the part's unit unless marke
     power = 2.0                                  # points / planes [2.0]
     metric = "M1"                                # constant
 
+    [target]                                     # grading by target property (targets.py), instead of
+                                                 # [metrics] and [field]: each site gets the catalog design
+                                                 # nearest to the target there, blended with a neighbour
+    catalog = "../catalog/bcc_ramp.sqlite"       # the catalog file, relative to the config (required)
+    property = "E_x"                             # E_hill, E_x, E_y, E_z (Pa), nu_xy ... nu_zy (required)
+    kind = "ranges"                              # as in [field], entries carry a value instead of a metric:
+    axis = "x"                                   # ranges ["x"]
+    ranges = [{ value = 8e6, hi = -5.0 }, { value = 3e7, lo = 5.0 }]
+    points = [{ at = [0, 0, 0], value = 1e7 }]   # points; planes = [{ point, normal, value }]; power [2.0]
+    value = 1e7                                  # constant
+    expression = "1.9e7 + 1.7e6 * x"             # kind = "expression": numbers, x, y, z, numpy functions
+    interpolation_steps = 4                      # blend weights in multiples of 1/steps; 0: nearest only [4]
+    plot_axis = "x"                              # position axis of target.png [the ranges axis, else x]
+
     [infill]
-    exclusion = "same_metric"                    # "same_metric", "lattice", "none" ["same_metric"]
+    exclusion = "same_metric"                    # "same_metric", "lattice", "none" ["same_metric"; with
+                                                 # [target]: "lattice", and "same_metric" is refused]
     skin = false                                 # add the part's boundary to the shell [false]
     formats = ["obj"]                            # any of "obj", "ply", "stl" [["obj"]]
 
     [stiffness]
-    enabled = true                               # [true]
+    enabled = true                               # [true; with [target]: false, its report measures]
     lattice = "bcc"                              # [the layout's; required for random layouts]
     cell_size = 0.01                             # m [0.01]
     strain = 0.01                                # [0.01]
@@ -67,10 +82,14 @@ from starvoronoi.specs.grading import FieldSpec, LayoutSpec, axis
 
 from .infill import EXCLUSION_MODES
 from .layouts import LATTICE_BASES
+from .targets import TARGET_PROPERTIES, check_expression
 
 MESH_FORMATS = ("obj", "ply", "stl")
 
-_SECTIONS = ("name", "domain", "layout", "metrics", "field", "infill", "stiffness")
+_SECTIONS = ("name", "domain", "layout", "metrics", "field", "target", "infill", "stiffness")
+TARGET_KEYS = ("catalog", "property", "interpolation_steps", "plot_axis", "expression")
+MAX_INTERPOLATION_STEPS = 64
+"""More steps would give more distinct blends (each one homogenized) than the result gains."""
 
 
 def _axis(value, key):
@@ -125,23 +144,65 @@ def _field(spec, metrics):
     return FieldSpec.from_dict(spec, lambda value, key: _metric_name(value, key, metrics)).to_dict()
 
 
-def _infill(spec):
+def _target(spec, base, layout):
+    """The normalized ``target`` table (module notes; the field keys read by :class:`FieldSpec`)."""
+    if not isinstance(spec, dict):
+        fail("target", "must be a table")
+    for key in ("catalog", "property"):
+        if key not in spec:
+            fail(f"target.{key}", "is required" + (f" (one of {', '.join(TARGET_PROPERTIES)})"
+                                                   if key == "property" else " (a catalog file: starvoronoi sweep)"))
+    if layout["kind"] != "lattice":
+        fail("layout.kind", "grading by target needs a lattice layout (catalog designs are lattice cells)")
+    if any(layout["rotation"]):
+        fail("layout.rotation", "grading by target needs an unrotated lattice (the catalog's tensors are in the "
+                                "cell's axes)")
+    out = {"catalog": existing_file(spec["catalog"], "target.catalog", base),
+           "property": choice(spec["property"], "target.property", TARGET_PROPERTIES)}
+    steps = spec.get("interpolation_steps", 4)
+    out["interpolation_steps"] = finite(steps, "target.interpolation_steps", minimum=0, integer=True)
+    if out["interpolation_steps"] > MAX_INTERPOLATION_STEPS:
+        fail("target.interpolation_steps", f"must be at most {MAX_INTERPOLATION_STEPS}, got {steps!r}")
+    field_keys = {k: v for k, v in spec.items() if k not in TARGET_KEYS}
+    if spec.get("kind") == "expression":
+        unknown = sorted(set(field_keys) - {"kind"})
+        if unknown:
+            fail(f"target.{unknown[0]}", "does not apply to an expression target")
+        check_expression(spec.get("expression"), "target.expression")
+        field = {"kind": "expression", "expression": spec["expression"].strip()}
+    else:
+        if "expression" in spec:
+            fail("target.expression", "applies to kind = \"expression\" only")
+        field = FieldSpec.from_dict(field_keys, lambda value, key: finite(value, key), "target",
+                                    value_key="value").to_dict(value_key="value")
+    out.update(field)
+    out["plot_axis"] = _axis(spec.get("plot_axis", field.get("axis", "x")), "target.plot_axis")
+    return out
+
+
+def _infill(spec, graded_by_target=False):
     table(spec, "infill", ("exclusion", "skin", "formats"))
     formats = spec.get("formats", ["obj"])
     if not isinstance(formats, list) or not formats:
         fail("infill.formats", f"must be a non-empty list of {', '.join(MESH_FORMATS)}")
+    exclusion = choice(spec.get("exclusion", "lattice" if graded_by_target else "same_metric"), "infill.exclusion",
+                       EXCLUSION_MODES)
+    if graded_by_target and exclusion == "same_metric":
+        fail("infill.exclusion", "must be \"lattice\" or \"none\" with [target] (neighbouring sites of one "
+                                 "sublattice get slightly different blends, whose walls \"same_metric\" would keep; "
+                                 "the catalog's cells drop them)")
     return {
-        "exclusion": choice(spec.get("exclusion", "same_metric"), "infill.exclusion", EXCLUSION_MODES),
+        "exclusion": exclusion,
         "skin": boolean(spec.get("skin", False), "infill.skin"),
         "formats": [choice(f, f"infill.formats[{k}]", MESH_FORMATS) for k, f in enumerate(formats)],
     }
 
 
-def _stiffness(spec, layout, field):
+def _stiffness(spec, layout, field, enabled=True):
     table(spec, "stiffness", ("enabled", "lattice", "cell_size", "strain", "direction", "refinement", "material",
                               "plot_axis"))
     default_axis = field.get("axis", "x")
-    out = {"enabled": boolean(spec.get("enabled", True), "stiffness.enabled")}
+    out = {"enabled": boolean(spec.get("enabled", enabled), "stiffness.enabled")}
     lattice = spec.get("lattice", layout.get("lattice"))
     if lattice is not None:
         out["lattice"] = choice(lattice, "stiffness.lattice", tuple(LATTICE_BASES))
@@ -192,26 +253,30 @@ def load_config(source):
             raise FileNotFoundError(f"config file {str(path)!r} does not exist")
         raw, base, stem = read_toml(path), path.resolve().parent, path.stem
     table(raw, "", _SECTIONS)
-    for section in ("domain", "layout", "metrics", "field"):
+    by_target = "target" in raw
+    for section in ("domain", "layout") + (() if by_target else ("metrics", "field")):
         if section not in raw:
-            fail(section, "section is required")
+            fail(section, "section is required (or a [target] instead of [metrics] and [field])"
+                 if section in ("metrics", "field") else "section is required")
+    if by_target and ("metrics" in raw or "field" in raw):
+        fail("field" if "field" in raw else "metrics", "give [metrics] and [field], or [target], not both")
     name = raw.get("name", stem)
     if not isinstance(name, str) or not name:
         fail("name", f"must be a non-empty string, got {name!r}")
-    if not isinstance(raw["metrics"], dict) or not raw["metrics"]:
-        fail("metrics", "must define at least one metric table, e.g. [metrics.M1]")
-    metrics = {key: metric_table(spec, f"metrics.{key}", base) for key, spec in raw["metrics"].items()}
     layout = LayoutSpec.from_dict(raw["layout"]).to_dict()
-    field = _field(raw["field"], metrics)
-    return {
-        "name": name,
-        "domain": _domain(raw["domain"], base),
-        "layout": layout,
-        "metrics": metrics,
-        "field": field,
-        "infill": _infill(raw.get("infill", {})),
-        "stiffness": _stiffness(raw.get("stiffness", {}), layout, field),
-    }
+    config = {"name": name, "domain": _domain(raw["domain"], base), "layout": layout}
+    if by_target:
+        target = _target(raw["target"], base, layout)
+        config["target"] = target
+        field = {"axis": target["plot_axis"]}
+    else:
+        if not isinstance(raw["metrics"], dict) or not raw["metrics"]:
+            fail("metrics", "must define at least one metric table, e.g. [metrics.M1]")
+        config["metrics"] = {key: metric_table(spec, f"metrics.{key}", base) for key, spec in raw["metrics"].items()}
+        field = config["field"] = _field(raw["field"], config["metrics"])
+    config["infill"] = _infill(raw.get("infill", {}), by_target)
+    config["stiffness"] = _stiffness(raw.get("stiffness", {}), layout, field, enabled=not by_target)
+    return config
 
 
 def build_metric(spec):

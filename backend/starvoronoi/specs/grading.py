@@ -93,13 +93,15 @@ class LayoutSpec:
 FIELD_KINDS = ("ranges", "points", "planes", "constant")
 FIELD_KEYS = {"ranges": ("axis", "ranges"), "points": ("points", "power"), "planes": ("planes", "power"),
               "constant": ("metric",)}
-ENTRY_KEYS = {"ranges": ("metric", "lo", "hi"), "points": ("metric", "at"), "planes": ("metric", "point", "normal")}
+ENTRY_KEYS = {"ranges": ("lo", "hi"), "points": ("at",), "planes": ("point", "normal")}
+"""Where each kind's entry is (besides its value: ``metric``, or ``value`` in a target field)."""
 AXIS_NAMES = ("x", "y", "z")
 
 
 @dataclass(frozen=True)
 class FieldEntry:
-    """One range, control point or control plane of a field, and its metric."""
+    """One range, control point or control plane of a field, and its metric (or, in a grading target, its
+    property value)."""
 
     metric: object
     lo: float | None = None
@@ -121,7 +123,7 @@ class FieldSpec:
     power: float = 2.0
 
     @classmethod
-    def from_dict(cls, spec, read_metric, path="field", kinds=FIELD_KINDS, open_ends_only=True):
+    def from_dict(cls, spec, read_metric, path="field", kinds=FIELD_KINDS, open_ends_only=True, value_key="metric"):
         """The spec of a field table.
 
         Parameters
@@ -134,35 +136,39 @@ class FieldSpec:
         open_ends_only : bool
             Only the first range may lack ``lo`` and only the last ``hi`` (else any bound may be missing or
             null: open).
+        value_key : str
+            The key of what each entry (or a constant field) carries: ``"metric"``, or ``"value"`` for the
+            property field of a grading target (``read_metric`` then reads a number).
         """
-        spec = table(spec, path, ("kind",) + tuple(dict.fromkeys(k for kind in kinds for k in FIELD_KEYS[kind])))
+        own_keys = {kind: (value_key,) if kind == "constant" else FIELD_KEYS[kind] for kind in kinds}
+        spec = table(spec, path, ("kind",) + tuple(dict.fromkeys(k for kind in kinds for k in own_keys[kind])))
         if "kind" not in spec:
             fail(key_path(path, "kind"), f"is required (one of {', '.join(kinds)})")
         kind = choice(spec["kind"], key_path(path, "kind"), kinds)
         for key in spec:
-            if key != "kind" and key not in FIELD_KEYS[kind]:
+            if key != "kind" and key not in own_keys[kind]:
                 fail(key_path(path, key), f"does not apply to a {kind} field")
         if kind == "constant":
-            return cls(kind, metric=read_metric(spec.get("metric"), key_path(path, "metric")))
+            return cls(kind, metric=read_metric(spec.get(value_key), key_path(path, value_key)))
         entries = spec.get(kind)
         if not isinstance(entries, list) or not entries:
             fail(key_path(path, kind), "must be a non-empty list of tables")
         read = [_entry(kind, e, f"{key_path(path, kind)}[{k}]", read_metric,
-                       (k == 0 or not open_ends_only, k == len(entries) - 1 or not open_ends_only))
+                       (k == 0 or not open_ends_only, k == len(entries) - 1 or not open_ends_only), value_key)
                 for k, e in enumerate(entries)]
         if kind == "ranges":
             return cls(kind, entries=tuple(read), axis=axis(spec.get("axis", "x"), key_path(path, "axis")))
         return cls(kind, entries=tuple(read), power=finite(spec.get("power", 2.0), key_path(path, "power"),
                                                            positive=True))
 
-    def to_dict(self, write_metric=lambda metric: metric):
-        """The field table (``write_metric`` turns an entry's metric back into its value)."""
+    def to_dict(self, write_metric=lambda metric: metric, value_key="metric"):
+        """The field table (``write_metric`` turns an entry's metric back into its value, under ``value_key``)."""
         if self.kind == "constant":
-            return {"kind": self.kind, "metric": write_metric(self.metric)}
+            return {"kind": self.kind, value_key: write_metric(self.metric)}
         entries = []
         for entry in self.entries:
-            item = {"metric": write_metric(entry.metric)}
-            for key in ENTRY_KEYS[self.kind][1:]:
+            item = {value_key: write_metric(entry.metric)}
+            for key in ENTRY_KEYS[self.kind]:
                 value = getattr(entry, key)
                 if value is not None:
                     item[key] = list(value) if isinstance(value, tuple) else value
@@ -175,10 +181,10 @@ class FieldSpec:
         return out
 
 
-def _entry(kind, entry, path, read_metric, may_open):
+def _entry(kind, entry, path, read_metric, may_open, value_key):
     """One :class:`FieldEntry`; ``may_open``: whether (lo, hi) of a range may be missing."""
-    entry = table(entry, path, ENTRY_KEYS[kind])
-    values = {"metric": read_metric(entry.get("metric"), key_path(path, "metric"))}
+    entry = table(entry, path, (value_key,) + ENTRY_KEYS[kind])
+    values = {"metric": read_metric(entry.get(value_key), key_path(path, value_key))}
     if kind == "ranges":
         for bound, open_allowed, which in (("lo", may_open[0], "first"), ("hi", may_open[1], "last")):
             if entry.get(bound) is not None:
@@ -186,7 +192,7 @@ def _entry(kind, entry, path, read_metric, may_open):
             elif not open_allowed:
                 fail(key_path(path, bound), f"is required (only the {which} range may be left open)")
         return FieldEntry(**values)
-    for key in ENTRY_KEYS[kind][1:]:
+    for key in ENTRY_KEYS[kind]:
         if key not in entry:
             fail(key_path(path, key), "is required")
         values[key] = tuple(vector(entry[key], key_path(path, key)))
