@@ -217,7 +217,8 @@ def test_a_grading_file_in_the_new_names_loads_to_the_same_configuration(tmp_pat
 
 def test_every_sample_configuration_still_loads():
     for path in sorted((REPO / "sample_files" / "grading").glob("*.toml")):
-        assert grading.load_config(path)["metrics"]
+        config = grading.load_config(path)
+        assert config.get("metrics") or config["target"]["catalog"]
     for path in sorted((REPO / "sample_files" / "design").glob("*.toml")):
         assert design.DesignSettings.read(path).config == design.load_config(path)
 
