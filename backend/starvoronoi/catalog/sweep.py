@@ -58,11 +58,11 @@ from pathlib import Path
 import numpy as np
 
 from starvoronoi._folder_lock import locked_folder
-from starvoronoi.catalog.cells import cell_spec, evaluate_spec
+from starvoronoi.catalog.cells import build_cell, cell_spec, evaluate_spec
 from starvoronoi.catalog.store import Catalog
 from starvoronoi.design.parameters import Design
 from starvoronoi.design.run import code_version, read_json, run_optimization, write_json
-from starvoronoi.design.settings import build, load_config, validate_config
+from starvoronoi.design.settings import DesignSettings, build, load_config, validate_config
 from starvoronoi.specs import read_toml
 from starvoronoi.progress import as_progress
 
@@ -233,6 +233,18 @@ def run_entry(entry):
         "created": time.time(), **evaluation,
     }
     return {"record": record, "design_result": design_result, "seconds": time.perf_counter() - start}
+
+
+def payload_cell_spec(record):
+    """The job-payload cell spec (:class:`~starvoronoi.specs.CellSpec` as a dict: explicit sites, a metric spec
+    per site) that rebuilds a sweep's record, for the add-on's cell objects; None for a record without a sweep's
+    parameters (a design and its configuration)."""
+    parameters = record.get("parameters") or {}
+    if "design" not in parameters or "config" not in parameters:
+        return None
+    config = parameters["config"]
+    settings = DesignSettings.read({**config, "objective": config.get("objective", EVALUATE_OBJECTIVE)})
+    return settings.cell_spec(build_cell(record["cell"]), parameters["design"]).to_dict()
 
 
 # ---------------------------------------------------------------------------------------------- the sweep

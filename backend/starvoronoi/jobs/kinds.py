@@ -250,20 +250,26 @@ def infill(params, inputs, context):
 def grade(params, inputs, context):
     """A grading run from a configuration file (:func:`starvoronoi.grading.run_grading`).
 
-    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.settings`). Inputs: ``domain`` (optional; as for
-    :func:`infill`), replacing the configuration's domain. The run's files stay in ``out_dir``.
+    Params: ``config_file`` (TOML, :mod:`starvoronoi.grading.settings`) or ``config`` (the same as a dict; its
+    ``domain`` may be left out when the input gives it; relative file names against the backend's working
+    directory: give absolute ones). Inputs: ``domain`` (optional; as for :func:`infill`), replacing the
+    configuration's domain. The run's files stay in ``out_dir``.
 
     Files: ``infill`` (as for :func:`infill`, from the run's ``shell.obj`` and ``sites.npz``, plus each site's
-    pointwise stiffness ``energy (n,)`` in J, NaN where not computed), ``result`` (``result.json``).
+    pointwise stiffness ``energy (n,)`` in J, NaN where not computed), ``result`` (``result.json``); with a
+    ``[target]``, ``target_plot`` (``target.png``), and the summary has ``rms_deviation`` (and ``rms_relative``).
     """
     from starvoronoi import grading
 
-    params = take(params, "params", ("config_file",))
-    config = grading.load_config(params.get("config_file") or "")
+    params = take(params, "params", ("config_file", "config"))
+    if ("config" in params) == ("config_file" in params):
+        raise ValueError("params: give exactly one of config (a grading configuration as a dict) or config_file")
+    config = params["config"] if "config" in params else grading.load_config(params["config_file"] or "")
     if "domain" in inputs:
         path = context.out_dir / "domain.obj"
         write_mesh(path, *_load(inputs, "domain", ("vertices", "faces")))
-        config["domain"] = {"mesh": str(path), "scale": 1.0, "translate": [0.0, 0.0, 0.0]}
+        config = {**config, "domain": {"mesh": str(path), "scale": 1.0, "translate": [0.0, 0.0, 0.0]}}
+    config = grading.load_config(config)
     if "obj" not in config["infill"]["formats"]:
         config["infill"]["formats"].append("obj")
     summary = grading.run_grading(config, context.out_dir, progress=context)
@@ -273,8 +279,78 @@ def grade(params, inputs, context):
     with np.load(summary["files"]["sites"]) as sites:
         path = context.save("infill", vertices=vertices, triangles=triangles, cells=cells, sites=sites["sites"],
                             metric_index=sites["metric_index"], energy=sites["energy"])
-    return {"files": {"infill": path, "result": summary["files"]["result"]},
-            "summary": {"name": summary["name"], **summary["counts"], "out_dir": summary["out_dir"]}}
+    files = {"infill": path, "result": summary["files"]["result"]}
+    out = {"name": summary["name"], **summary["counts"], "out_dir": summary["out_dir"]}
+    if "target" in summary:
+        files["target_plot"] = summary["files"]["target_plot"]
+        out.update(rms_deviation=summary["target"]["rms_deviation"], rms_relative=summary["target"]["rms_relative"],
+                   target_property=summary["target"]["property"])
+    return {"files": files, "summary": out}
+
+
+def _catalog(params):
+    """The :class:`~starvoronoi.catalog.Catalog` of ``params.catalog`` (an existing file: a missing one is not
+    created)."""
+    from pathlib import Path
+
+    from starvoronoi.catalog.store import Catalog
+
+    path = params.get("catalog")
+    if not isinstance(path, str) or not Path(path).is_file():
+        raise ValueError(f"params.catalog: {path!r} is not a catalog file (starvoronoi sweep writes catalog.sqlite)")
+    return Catalog(path)
+
+
+def catalog_map(params, inputs, context):
+    """The property maps of a catalog (``starvoronoi catalog plot``) and its designs, for a browser.
+
+    Params: ``catalog`` (the SQLite file). Files: ``stiffness_poisson`` and ``anisotropy_density`` (PNG).
+    Summary: ``designs``, ``entries`` (per design, oldest first: ``id``, ``name``, ``relative_density``, ``E_hill``,
+    ``E_min``, ``E_max`` (Pa), ``nu`` (mean axis Poisson's ratio), ``specific_stiffness`` (``E_hill / (rho E_s)``),
+    ``buildable`` (whether its cell has a payload spec for the Mechanics panel)).
+    """
+    from starvoronoi.catalog.plots import MAP_NAMES, map_columns, plot_maps
+    from starvoronoi.catalog.sweep import payload_cell_spec
+
+    params = take(params, "params", ("catalog",))
+    catalog = _catalog(params)
+    context.report(0.0, f"plotting {catalog.path.name}")
+    plot_maps(catalog, context.out_dir)
+    records = catalog.records()
+    columns = map_columns(records)
+    entries = [{"id": r["id"], "name": r["name"], "relative_density": r["relative_density"], "E_hill": r["E_hill"],
+                "E_min": r["E_min"], "E_max": r["E_max"], "nu": float(columns["nu"][k]),
+                "specific_stiffness": float(columns["E_hill"][k]), "buildable": payload_cell_spec(r) is not None}
+               for k, r in enumerate(records)]
+    files = {name.removesuffix(".png"): str(context.out_dir / name) for name in MAP_NAMES}
+    return {"files": files, "summary": {"designs": len(records), "entries": entries}}
+
+
+def catalog_cell(params, inputs, context):
+    """One catalog design's cell, meshed as it was evaluated, tiled ``k x k x k``.
+
+    Params: ``catalog``, ``id`` (a design's id), ``tiles`` (k, default 1). Files: ``mesh`` (as for
+    :func:`unit_cell`). Summary: as for :func:`unit_cell`, plus ``name``, ``E_hill``, ``relative_density`` and
+    ``cell`` (the payload cell spec that rebuilds it, or None: :func:`~starvoronoi.catalog.sweep.payload_cell_spec`).
+    """
+    from starvoronoi.catalog.cells import mesh_settings
+    from starvoronoi.catalog.sweep import payload_cell_spec
+
+    params = take(params, "params", ("catalog", "id", "tiles"))
+    catalog = _catalog(params)
+    k = _tiles(params)
+    found = [r for r in catalog.records("WHERE id = ?", (str(params.get("id")),))]
+    if not found:
+        raise ValueError(f"params.id: {params.get('id')!r} is no design of {catalog.path}")
+    record = found[0]
+    context.report(0.0, f"building {record['name']}")
+    cell = catalog.build(record)
+    shell = mesh_settings(record["cell"]).build(cell)
+    context.check()
+    files, summary = _cell_mesh(context, cell, shell, k)
+    summary.update(name=record["name"], E_hill=record["E_hill"], relative_density=record["relative_density"],
+                   cell=payload_cell_spec(record))
+    return {"files": files, "summary": summary}
 
 
 def optimize(params, inputs, context):

@@ -7,7 +7,7 @@ the mapping they dispatch on. :data:`JOB_KINDS` is read-only; a client with kind
 
 from types import MappingProxyType
 
-from .kinds import grade, infill, optimize, printable, profile, stretch, unit_cell
+from .kinds import catalog_cell, catalog_map, grade, infill, optimize, printable, profile, stretch, unit_cell
 
 JOB_KINDS = MappingProxyType({
     "unit_cell": unit_cell,
@@ -17,5 +17,7 @@ JOB_KINDS = MappingProxyType({
     "infill": infill,
     "grade": grade,
     "optimize": optimize,
+    "catalog_map": catalog_map,
+    "catalog_cell": catalog_cell,
 })
 """Job kind -> function (read-only)."""
