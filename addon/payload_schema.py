@@ -301,6 +301,180 @@ SCHEMA = json.loads(r"""
     }
    },
    "additionalProperties": false
+  },
+  "target": {
+   "type": "object",
+   "properties": {
+    "catalog": {
+     "type": "string",
+     "description": "the catalog file (absolute in a job payload)"
+    },
+    "property": {
+     "enum": [
+      "E_hill",
+      "E_x",
+      "E_y",
+      "E_z",
+      "nu_xy",
+      "nu_xz",
+      "nu_yx",
+      "nu_yz",
+      "nu_zx",
+      "nu_zy"
+     ],
+     "description": "Pa for the moduli"
+    },
+    "kind": {
+     "enum": [
+      "ranges",
+      "points",
+      "planes",
+      "constant",
+      "expression"
+     ]
+    },
+    "axis": {
+     "oneOf": [
+      {
+       "enum": [
+        "x",
+        "y",
+        "z"
+       ]
+      },
+      {
+       "type": "array",
+       "items": {
+        "type": "number"
+       },
+       "minItems": 3,
+       "maxItems": 3
+      }
+     ]
+    },
+    "power": {
+     "type": "number",
+     "exclusiveMinimum": 0
+    },
+    "value": {
+     "type": "number",
+     "description": "a constant target"
+    },
+    "expression": {
+     "type": "string",
+     "description": "in x, y, z (kind expression)"
+    },
+    "interpolation_steps": {
+     "type": "integer",
+     "minimum": 0,
+     "maximum": 64,
+     "default": 4,
+     "description": "blend weights in multiples of 1/steps; 0: the nearest design only"
+    },
+    "plot_axis": {
+     "oneOf": [
+      {
+       "enum": [
+        "x",
+        "y",
+        "z"
+       ]
+      },
+      {
+       "type": "array",
+       "items": {
+        "type": "number"
+       },
+       "minItems": 3,
+       "maxItems": 3
+      }
+     ]
+    },
+    "ranges": {
+     "type": "array",
+     "minItems": 1,
+     "items": {
+      "type": "object",
+      "properties": {
+       "value": {
+        "type": "number"
+       },
+       "lo": {
+        "type": "number"
+       },
+       "hi": {
+        "type": "number"
+       }
+      },
+      "required": [
+       "value"
+      ],
+      "additionalProperties": false
+     }
+    },
+    "points": {
+     "type": "array",
+     "minItems": 1,
+     "items": {
+      "type": "object",
+      "properties": {
+       "value": {
+        "type": "number"
+       },
+       "at": {
+        "type": "array",
+        "items": {
+         "type": "number"
+        },
+        "minItems": 3,
+        "maxItems": 3
+       }
+      },
+      "required": [
+       "value"
+      ],
+      "additionalProperties": false
+     }
+    },
+    "planes": {
+     "type": "array",
+     "minItems": 1,
+     "items": {
+      "type": "object",
+      "properties": {
+       "value": {
+        "type": "number"
+       },
+       "point": {
+        "type": "array",
+        "items": {
+         "type": "number"
+        },
+        "minItems": 3,
+        "maxItems": 3
+       },
+       "normal": {
+        "type": "array",
+        "items": {
+         "type": "number"
+        },
+        "minItems": 3,
+        "maxItems": 3
+       }
+      },
+      "required": [
+       "value"
+      ],
+      "additionalProperties": false
+     }
+    }
+   },
+   "required": [
+    "catalog",
+    "property",
+    "kind"
+   ],
+   "additionalProperties": false
   }
  }
 }

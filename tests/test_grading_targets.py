@@ -211,3 +211,15 @@ def test_out_of_range_says_by_how_much(catalog_path, values):
     with pytest.raises(ValueError) as error:
         choices_of(config(catalog_path, {"kind": "constant", "value": lowest - 1e6}))
     assert "by 1e+06 Pa" in str(error.value) and "E_x = " in str(error.value)
+
+
+def test_the_properties_are_the_catalog_s_and_the_schema_takes_what_the_loader_takes(catalog_path):
+    from starvoronoi.catalog.properties import AXIS_PAIRS
+    from starvoronoi.specs import json_schema
+    from starvoronoi.specs.grading import TARGET_PROPERTIES
+
+    assert TARGET_PROPERTIES == ("E_hill", "E_x", "E_y", "E_z") + tuple(f"nu_{p}" for p in AXIS_PAIRS)
+    schema = json_schema()["$defs"]["target"]
+    loaded = grading.load_config(config(catalog_path))["target"]
+    assert set(loaded) <= set(schema["properties"])
+    assert schema["properties"]["property"]["enum"] == list(TARGET_PROPERTIES)

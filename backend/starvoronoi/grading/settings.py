@@ -78,18 +78,16 @@ from pathlib import Path
 
 from starvoronoi._checks import boolean, choice, existing_file, fail, finite, table, vector
 from starvoronoi.specs import MaterialSpec, MetricSpec, read_toml
-from starvoronoi.specs.grading import FieldSpec, LayoutSpec, axis
+from starvoronoi.specs.grading import (DEFAULT_INTERPOLATION_STEPS, MAX_INTERPOLATION_STEPS, TARGET_KEYS,
+                                       TARGET_PROPERTIES, FieldSpec, LayoutSpec, axis)
 
 from .infill import EXCLUSION_MODES
 from .layouts import LATTICE_BASES
-from .targets import TARGET_PROPERTIES, check_expression
+from .targets import check_expression
 
 MESH_FORMATS = ("obj", "ply", "stl")
 
 _SECTIONS = ("name", "domain", "layout", "metrics", "field", "target", "infill", "stiffness")
-TARGET_KEYS = ("catalog", "property", "interpolation_steps", "plot_axis", "expression")
-MAX_INTERPOLATION_STEPS = 64
-"""More steps would give more distinct blends (each one homogenized) than the result gains."""
 
 
 def _axis(value, key):
@@ -159,7 +157,7 @@ def _target(spec, base, layout):
                                 "cell's axes)")
     out = {"catalog": existing_file(spec["catalog"], "target.catalog", base),
            "property": choice(spec["property"], "target.property", TARGET_PROPERTIES)}
-    steps = spec.get("interpolation_steps", 4)
+    steps = spec.get("interpolation_steps", DEFAULT_INTERPOLATION_STEPS)
     out["interpolation_steps"] = finite(steps, "target.interpolation_steps", minimum=0, integer=True)
     if out["interpolation_steps"] > MAX_INTERPOLATION_STEPS:
         fail("target.interpolation_steps", f"must be at most {MAX_INTERPOLATION_STEPS}, got {steps!r}")

@@ -26,7 +26,7 @@ homogenized tensor (the catalog design's coarse shell, linear tensor path: :func
 and that of a catalog design is its stored tensor (the same computation). The RMS deviation is the measured
 value's against the target, over the sites.
 
-**Properties** (:data:`TARGET_PROPERTIES`, of the tensor ``C`` in Pa): ``E_hill`` (Hill-average Young's modulus),
+**Properties** (:data:`~starvoronoi.specs.grading.TARGET_PROPERTIES`, of the tensor ``C`` in Pa): ``E_hill`` (Hill-average Young's modulus),
 ``E_x``, ``E_y``, ``E_z`` (directional Young's modulus ``1 / S_ii``, ``S = C^-1``) and the axis Poisson's ratios
 ``nu_xy`` ... (``- strain_j / strain_i`` under uniaxial stress along ``i``).
 """
@@ -37,16 +37,16 @@ from pathlib import Path
 import numpy as np
 
 from starvoronoi.catalog.cells import build_cell, cell_spec, evaluate_spec, mesh_settings
-from starvoronoi.catalog.properties import AXIS_PAIRS, hill_moduli, youngs_from_moduli
+from starvoronoi.catalog.properties import hill_moduli, youngs_from_moduli
 from starvoronoi.geometry.metric import Metric
 from starvoronoi.mechanics import Material, NewtonOptions
 from starvoronoi.mechanics.tensors import poisson_ratio
 from starvoronoi.periodic import UnitCell
+from starvoronoi.specs.grading import TARGET_PROPERTIES
 
 from .fields import axis_direction, plane_weights, point_weights, range_weights, ranges_array, unit_normals
 from .layouts import LATTICE_BASES
 
-TARGET_PROPERTIES = ("E_hill", "E_x", "E_y", "E_z") + tuple(f"nu_{p}" for p in AXIS_PAIRS)
 UNITS = {name: ("Pa" if name.startswith("E") else "") for name in TARGET_PROPERTIES}
 LATTICE_TOLERANCE = 1e-9
 """How far (x cell size) a catalog cell's site may be from the lattice basis offset and still count as it."""

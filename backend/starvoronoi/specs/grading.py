@@ -209,3 +209,14 @@ def axis(value, path):
     if not any(direction):
         fail(path, "must not be the zero vector")
     return direction
+
+
+TARGET_PROPERTIES = ("E_hill", "E_x", "E_y", "E_z", "nu_xy", "nu_xz", "nu_yx", "nu_yz", "nu_zx", "nu_zy")
+"""What a grading ``[target]`` may prescribe (``starvoronoi.grading.targets``): Young's moduli (Pa) and Poisson's
+ratios of the homogenized tensor."""
+TARGET_KINDS = FIELD_KINDS + ("expression",)
+TARGET_KEYS = ("catalog", "property", "interpolation_steps", "plot_axis", "expression")
+"""The keys of a ``[target]`` table besides those of its field (:data:`FIELD_KEYS`, with ``value`` for ``metric``)."""
+DEFAULT_INTERPOLATION_STEPS = 4
+MAX_INTERPOLATION_STEPS = 64
+"""More steps would give more distinct blends (each one homogenized) than the result gains."""

@@ -1,4 +1,4 @@
-"""The JSON schema of the job payloads' specs (metric, cell, material, layout), generated from the spec layer's
+"""The JSON schema of the job payloads' specs (metric, cell, material, layout, a grading target), generated from the spec layer's
 own key lists, choices and defaults, so that a client (the Blender add-on) cannot drift from what the backend
 reads.
 
@@ -12,7 +12,9 @@ import json
 from dataclasses import fields
 
 from .cell import CELL_KEYS, LATTICES, CellSpec, MeshSpec
-from .grading import LAYOUT_KEYS, LAYOUT_KINDS, LAYOUT_LATTICES, LayoutSpec
+from .grading import (AXIS_NAMES, ENTRY_KEYS, FIELD_KEYS, LAYOUT_KEYS, LAYOUT_KINDS, LAYOUT_LATTICES,
+                      MAX_INTERPOLATION_STEPS, DEFAULT_INTERPOLATION_STEPS, TARGET_KEYS, TARGET_KINDS,
+                      TARGET_PROPERTIES, LayoutSpec)
 from .material import MATERIAL_KEYS, MaterialSpec
 from .metric import METRIC_KEYS, METRIC_SHAPES, MetricSpec
 
@@ -73,6 +75,36 @@ _LAYOUT = {
 }
 
 
+_AXIS = {"oneOf": [{"enum": list(AXIS_NAMES)}, _vector()]}
+_TARGET_ENTRY = {"value": _NUMBER, "lo": _NUMBER, "hi": _NUMBER, "at": _vector(), "point": _vector(),
+                 "normal": _vector()}
+_TARGET = {
+    "catalog": {"type": "string", "description": "the catalog file (absolute in a job payload)"},
+    "property": {"enum": list(TARGET_PROPERTIES), "description": "Pa for the moduli"},
+    "kind": {"enum": list(TARGET_KINDS)},
+    "axis": _AXIS,
+    "power": _POSITIVE,
+    "value": {**_NUMBER, "description": "a constant target"},
+    "expression": {"type": "string", "description": "in x, y, z (kind expression)"},
+    "interpolation_steps": {"type": "integer", "minimum": 0, "maximum": MAX_INTERPOLATION_STEPS,
+                            "default": DEFAULT_INTERPOLATION_STEPS,
+                            "description": "blend weights in multiples of 1/steps; 0: the nearest design only"},
+    "plot_axis": _AXIS,
+    **{kind: {"type": "array", "minItems": 1, "items": {
+        "type": "object", "properties": {k: _TARGET_ENTRY[k] for k in ("value",) + ENTRY_KEYS[kind]},
+        "required": ["value"], "additionalProperties": False}} for kind in ENTRY_KEYS},
+}
+
+
+def _target():
+    """The ``[target]`` table of a grading configuration (``grade`` jobs' ``config.target``)."""
+    keys = set(TARGET_KEYS) | {"kind", "value"} | {k for kind in ENTRY_KEYS for k in FIELD_KEYS[kind]}
+    if keys != set(_TARGET):
+        raise RuntimeError(f"schema and target keys differ: {sorted(keys ^ set(_TARGET))}")
+    return {"type": "object", "properties": _TARGET, "required": ["catalog", "property", "kind"],
+            "additionalProperties": False}
+
+
 def _object(properties, keys, spec_class, skip=()):
     """An object schema with exactly ``keys``, and the defaults of ``spec_class``'s fields of the same name."""
     missing, extra = set(keys) - set(properties) - set(skip), set(properties) - set(keys)
@@ -109,6 +141,7 @@ def json_schema():
             "cell": cell,
             "material": _object(_MATERIAL, MATERIAL_KEYS, MaterialSpec),
             "layout": _object(_LAYOUT, LAYOUT_KEYS, LayoutSpec),
+            "target": _target(),
         },
     }
 
