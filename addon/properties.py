@@ -27,7 +27,7 @@ def schema_errors(value, schema, path):
         return [f"{path} must be one of {schema['enum']}, got {value!r}"]
     kind = schema.get("type")
     types = {"object": dict, "array": (list, tuple), "number": (int, float), "integer": int, "boolean": bool,
-             "null": type(None)}
+             "string": str, "null": type(None)}
     if kind and (not isinstance(value, types[kind]) or (kind in ("number", "integer") and isinstance(value, bool))):
         return [f"{path} must be of type {kind}, got {value!r}"]
     if kind == "object":
@@ -43,7 +43,7 @@ def schema_errors(value, schema, path):
             return [f"{path} has {len(value)} entries"]
         return [e for k, item in enumerate(value) for e in schema_errors(item, schema.get("items", {}), f"{path}[{k}]")]
     bounds = (("minimum", lambda v, b: v >= b), ("exclusiveMinimum", lambda v, b: v > b),
-              ("exclusiveMaximum", lambda v, b: v < b))
+              ("maximum", lambda v, b: v <= b), ("exclusiveMaximum", lambda v, b: v < b))
     return [f"{path} = {value!r} breaks {name} {schema[name]}" for name, holds in bounds
             if name in schema and not holds(value, schema[name])]
 
