@@ -26,9 +26,9 @@ homogenized tensor (the catalog design's coarse shell, linear tensor path: :func
 and that of a catalog design is its stored tensor (the same computation). The RMS deviation is the measured
 value's against the target, over the sites.
 
-**Properties** (:data:`~starvoronoi.specs.grading.TARGET_PROPERTIES`, of the tensor ``C`` in Pa): ``E_hill`` (Hill-average Young's modulus),
-``E_x``, ``E_y``, ``E_z`` (directional Young's modulus ``1 / S_ii``, ``S = C^-1``) and the axis Poisson's ratios
-``nu_xy`` ... (``- strain_j / strain_i`` under uniaxial stress along ``i``).
+**Properties** (:data:`~starvoronoi.specs.grading.TARGET_PROPERTIES`, of the tensor ``C`` in Pa): ``E_hill``
+(Hill-average Young's modulus), ``E_x``, ``E_y``, ``E_z`` (directional Young's modulus ``1 / S_ii``, ``S = C^-1``)
+and the axis Poisson's ratios ``nu_xy`` ... (``- strain_j / strain_i`` under uniaxial stress along ``i``).
 """
 
 from dataclasses import dataclass

@@ -1,6 +1,6 @@
-"""The JSON schema of the job payloads' specs (metric, cell, material, layout, a grading target), generated from the spec layer's
-own key lists, choices and defaults, so that a client (the Blender add-on) cannot drift from what the backend
-reads.
+"""The JSON schema of the job payloads' specs (metric, cell, material, layout, a grading target), generated from
+the spec layer's own key lists, choices and defaults, so that a client (the Blender add-on) cannot drift from what
+the backend reads.
 
 The add-on bundles the schema as ``addon/payload_schema.py`` (a module: the add-on's package holds only
 modules); ``tests/test_specs.py`` checks that it equals :func:`json_schema`. After changing a spec, rewrite it::
