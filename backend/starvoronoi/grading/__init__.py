@@ -16,7 +16,8 @@
 
 Modules: :mod:`.layouts` (sites filling a part), :mod:`.fields` (metric fields), :mod:`.infill` (the
 diagram, exclusion, shell), :mod:`.stiffness` (pointwise homogenized stiffness, plot), :mod:`.settings`
-(TOML configuration), :mod:`.run` (the whole run).
+(TOML configuration), :mod:`.run` (the whole run), :mod:`.targets` (grading by target property from a catalog:
+``[target]`` in a configuration).
 """
 
 from .settings import build_metric, load_config
