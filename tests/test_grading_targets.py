@@ -223,3 +223,33 @@ def test_the_properties_are_the_catalog_s_and_the_schema_takes_what_the_loader_t
     loaded = grading.load_config(config(catalog_path))["target"]
     assert set(loaded) <= set(schema["properties"])
     assert schema["properties"]["property"]["enum"] == list(TARGET_PROPERTIES)
+
+
+def test_the_command_line_names_a_target_beyond_the_catalog_on_one_line(catalog_path, tmp_path, capsys):
+    from starvoronoi import cli
+
+    path = tmp_path / "beam.toml"
+    path.write_text(f"""
+[domain]
+box = {{ lo = [-2.0, -0.5, -0.5], hi = [2.0, 0.5, 0.5] }}
+[layout]
+cell_size = 0.5
+origin = [0.25, 0.25, 0.25]
+[target]
+catalog = "{catalog_path.name}"
+property = "E_hill"
+kind = "constant"
+value = 1e9
+""")
+    (tmp_path / catalog_path.name).write_bytes(catalog_path.read_bytes())
+    assert cli.main(["grade", str(path), "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "above the largest E_hill" in error and "Traceback" not in error and len(error.splitlines()) == 1
+
+
+def test_nearest_among_chosen_records_takes_their_derived_properties(catalog_path, values):
+    catalog = Catalog(catalog_path)
+    among = [{**r, "E_x": values[r["id"]]} for r in catalog.records() if r["id"] != "random"]
+    assert catalog.nearest({"E_x": 1.2e7}, among=among)["id"] == "ico+0.2"  # 13.9 MPa, nearer than 10.0
+    with pytest.raises(ValueError, match="nearest: target needs properties"):
+        catalog.nearest({"E_x": 1.2e7})  # not a stored column
