@@ -26,8 +26,10 @@ time; a cancel request, EOF on stdin or SIGTERM makes the running job stop at it
 Job kinds (:data:`JOB_KINDS` of :mod:`.registry`, parameters on each function of :mod:`.kinds`):
 ``unit_cell`` (periodic cell shell, tiled), ``stretch`` (deformed positions per strain step), ``profile``
 (stiffness profile over directions), ``infill`` (bounded or graded diagram of a mesh domain), ``grade`` (a
-grading configuration file, :mod:`starvoronoi.grading`), ``optimize`` (a design run, :mod:`starvoronoi.design`;
-its ``cancelled`` event carries the best design so far and the run resumes with ``resume``). Progress events
+grading configuration, a file or a dict, :mod:`starvoronoi.grading`), ``optimize`` (a design run,
+:mod:`starvoronoi.design`; its ``cancelled`` event carries the best design so far and the run resumes with
+``resume``), ``catalog_map`` (a catalog's property maps and designs), ``catalog_cell`` (one catalog design's
+cell, :mod:`starvoronoi.catalog`). Progress events
 come from :class:`JobContext`, the job's :class:`starvoronoi.progress.Progress`.
 """
 

@@ -25,6 +25,10 @@ Field keys (the metrics are names of a configuration's ``[metrics]`` tables, or 
     planes = [{ point = [0, 0, 0], normal = [1, 0, 0], metric = "M1" }]
     power = 2.0                  # points / planes
     metric = "M1"                # constant
+
+A grading ``[target]`` (``starvoronoi.grading.targets``) is a field of the same kinds and keys whose entries carry a
+property ``value`` instead of a ``metric`` (``FieldSpec.from_dict(..., value_key="value")``), plus the keys of
+:data:`TARGET_KEYS` (its names and limits below; the configuration's reader is ``grading/settings.py``).
 """
 
 from dataclasses import dataclass
