@@ -13,7 +13,7 @@ from starvoronoi import grading  # noqa: E402
 from starvoronoi.catalog import Catalog  # noqa: E402
 from starvoronoi.catalog.cells import mesh_settings  # noqa: E402
 from test_addon_operators import add_cube, addon, attribute, domain_of, mesh_arrays, scene  # noqa: E402,F401
-from test_addon_ui import Layout, draw  # noqa: E402
+from test_addon_ui import Layout  # noqa: E402
 
 SAMPLE = addon_support.REPO / "sample_files" / "catalog" / "bcc_ramp.sqlite"
 
