@@ -16,6 +16,21 @@ is not on this branch: when it lands, report it next to ``rho`` in :func:`stiffn
 error against ``A h / a^3``; the terms below only need a density and its gradient, so a differentiable exact
 volume can replace :func:`shell_density` without changing them.
 
+Constraints
+-----------
+With ``constraints = "nlopt"`` (:mod:`.objectives`) the density and isotropy requirements are inequality
+constraints ``c(structure) <= 0`` (:class:`Constraint`, values in units of their tolerance), handed to nlopt's
+MMA/CCSAQ steps as such (:mod:`.steps.mma`):
+
+- density band ``|rho / rho_t - 1| <= tolerance``: ``c = [(rho / rho_t - 1) / tolerance - 1,
+  (1 - rho / rho_t) / tolerance - 1]``; upper bound ``rho <= rho_t``: ``c = (rho / rho_t - 1) / tolerance``;
+- isotropy: ``c = [(s_i - w) / w, (-s_i - w) / w]`` per sampled direction (``s_i``, ``w`` as for the band
+  below): both smooth, and ``c <= 0`` is the band ``|s_i| <= w``.
+
+Steps that cannot take nonlinear constraints (Gauss-Newton, Adam) and the acceptance test of every step see
+the squared hinges ``(weight max(0, c_j))^2`` instead (:func:`hinge`): zero where the constraint holds, so a
+feasible design is judged by the objective alone.
+
 Terms
 -----
 A term is a function of a :class:`Structure` (density, elasticity tensor, solid material) returning
@@ -28,6 +43,7 @@ Constraints are penalties (squared, so they fit the Gauss-Newton steps and every
 - isotropy ``E_min / E_max >= q`` over sampled directions ``d_i``: with ``s_i = ln E(d_i) - mean_j ln E(d_j)``
   and the half band ``w = ln(1 / q) / 2``, ``r_i = weight max(0, |s_i| - w) / w`` (a squared hinge, C^1).
   Inside the band every sampled pair satisfies ``E_i / E_j >= q``.
+- density upper bound (``density_bound = "upper"``): the squared hinge ``r = max(0, rho / rho_t - 1) / tolerance``.
 - stiffness: ``r = E_HS(rho) / E_H`` (Hill's Young's modulus over the HS upper bound at the current density;
   ``1 / r`` is the fraction of the bound reached), or ``r = rho E_s / E(d)`` along a direction (at least 1 by
   the Voigt bound ``E(d) <= rho E_s``).
@@ -123,6 +139,72 @@ def density_term(target, tolerance):
                              np.array([1.0 / (target * tolerance)]), np.zeros((1, 6, 6)))
 
     return term
+
+
+def density_upper_term(target, tolerance):
+    """``structure -> TermResiduals`` of the density upper bound's squared hinge (module notes)."""
+    return hinge(Constraint("density", density_constraint(target, tolerance, "upper")))
+
+
+@dataclass(frozen=True, eq=False)
+class Constraint:
+    """An inequality constraint ``values(structure).r <= 0`` (a :class:`TermResiduals` of constraint values).
+
+    Attributes
+    ----------
+    name : str
+        What it constrains (reported).
+    values : callable
+        ``structure -> TermResiduals`` of the constraint values ``c`` (in units of their tolerance).
+    weight : float
+        Scale of its squared hinge (:func:`hinge`) where it is a penalty.
+    """
+
+    name: str
+    values: object
+    weight: float = 1.0
+
+
+def hinge(constraint):
+    """``structure -> TermResiduals`` of ``weight max(0, c)``: the residuals of a constraint as a penalty."""
+
+    def term(s):
+        c = constraint.values(s)
+        active = (c.r > 0).astype(float) * constraint.weight
+        return TermResiduals(active * c.r, active * c.dr_drho, active[:, None, None] * c.dr_dC)
+
+    return term
+
+
+DENSITY_BOUNDS = ("band", "upper")
+"""Density requirements: ``|rho / rho_t - 1| <= tolerance``, or ``rho <= rho_t``."""
+
+
+def density_constraint(target, tolerance, bound="band"):
+    """``structure -> TermResiduals`` of the density constraint values (module notes)."""
+    sign = np.array([1.0, -1.0]) if bound == "band" else np.array([1.0])
+    offset = 1.0 if bound == "band" else 0.0
+
+    def values(s):
+        return TermResiduals(sign * (s.density / target - 1.0) / tolerance - offset,
+                             sign / (target * tolerance), np.zeros((len(sign), 6, 6)))
+
+    return values
+
+
+def isotropy_constraint(directions, ratio):
+    """``structure -> TermResiduals`` of the isotropy constraint values ``(s_i -+ w) / w`` (module notes)."""
+    half = 0.5 * np.log(1.0 / ratio)
+
+    def values(s):
+        E, dE_dC = directional_youngs_moduli(s.C, directions)
+        dlog = dE_dC / E[:, None, None]
+        spread = np.log(E) - np.mean(np.log(E))
+        dspread = dlog - dlog.mean(axis=0)
+        c = np.concatenate([spread - half, -spread - half]) / half
+        return TermResiduals(c, np.zeros(len(c)), np.concatenate([dspread, -dspread]) / half)
+
+    return values
 
 
 def hill_bound_term(s):

@@ -30,7 +30,16 @@ Stiffness per weight
 ``isotropic_stiffness`` and ``specific_stiffness`` have no stretch tests: their residuals are *terms* of the
 relative density and the homogenized elasticity tensor (:mod:`.density`: ``E_HS(rho) / E_H`` with an isotropy
 band, or ``rho E_s / E(d)``). Every objective also takes ``density`` (a target relative density in (0, 1)) and
-``density_tolerance`` (relative, default 0.01): the density penalty term is then added to its residuals.
+``density_tolerance`` (relative, default 0.01): the density penalty term is then added to its residuals;
+``density_bound = "upper"`` asks for ``rho <= density`` only (a squared hinge) instead of the band.
+
+Constraints
+-----------
+``constraints = "penalty"`` (default) makes the density and isotropy requirements residuals as above.
+``constraints = "nlopt"`` makes them inequality constraints (:class:`~.density.Constraint`, module notes of
+:mod:`.density`): the objective's own residuals are then the stiffness alone, nlopt's MMA/CCSAQ steps take the
+constraints as constraints, and the Gauss-Newton (or Adam) steps and every acceptance test see their squared
+hinges, zero on feasible designs (the reported objective is the stiffness part plus the hinges).
 
 Adding an objective
 -------------------
@@ -45,7 +54,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from starvoronoi.design.density import density_term, hill_bound_term, isotropy_term, specific_term
+from starvoronoi.design.density import (DENSITY_BOUNDS, Constraint, density_constraint, density_term,
+                                        density_upper_term, hill_bound_term, isotropy_constraint, isotropy_term,
+                                        specific_term)
 from starvoronoi.design.measure import Curve
 
 OBJECTIVES = {}
@@ -106,6 +117,8 @@ class Objective:
         The parameters it was built from (for the result file).
     terms : tuple of callable
         ``term(Structure) -> TermResiduals`` (:mod:`.density`), residuals after the stretch tests'.
+    constraints : tuple of Constraint
+        Inequality constraints (:mod:`.density`; ``constraints = "nlopt"``), their hinges after the terms.
     needs_tensor : bool
         A term reads the elasticity tensor (measured with its design derivative).
     """
@@ -119,6 +132,7 @@ class Objective:
     settings: dict = field(default_factory=dict)
     terms: tuple = ()
     needs_tensor: bool = False
+    constraints: tuple = ()
 
 
 # ------------------------------------------------------------------------------------------ scaled fits
@@ -422,7 +436,8 @@ def _tolerance(section):
 def isotropic_stiffness_objective(section):
     """Stiffest isotropic cell at a target density (module notes, :mod:`.density`): maximize Hill's Young's
     modulus relative to the Hashin-Shtrikman bound at the design's density, with ``E_min / E_max >= isotropy``
-    over the sampled directions and the density held at its target (penalties).
+    over the sampled directions and the density held at its target (penalties, or with ``constraints =
+    "nlopt"`` constraints: module notes).
 
     Keys: ``density`` (required, in (0, 1)), ``density_tolerance`` (0.01), ``isotropy`` (0.95, in (0, 1)),
     ``isotropy_weight`` (1: an excess of one half band costs 1, as one tolerance of density does),
@@ -443,10 +458,17 @@ def isotropic_stiffness_objective(section):
         raise ValueError(f"objective.directions must be from 2 to {MAX_DIRECTIONS}, got {count}")
     settings = {"density": target, "density_tolerance": tolerance, "isotropy": ratio, "isotropy_weight": weight,
                 "directions": count}
-    return Objective(name="isotropic_stiffness", curves=(), residuals=no_stretch_tests, report=lambda U, F: {},
-                     settings=settings, needs_tensor=True,
-                     terms=(hill_bound_term, isotropy_term(hemisphere_directions(count), ratio, weight),
-                            density_term(target, tolerance)))
+    directions = hemisphere_directions(count)
+    objective = Objective(name="isotropic_stiffness", curves=(), residuals=no_stretch_tests,
+                          report=lambda U, F: {}, settings=settings, needs_tensor=True)
+    if section.get("constraints", "penalty") == "nlopt":
+        objective = replace(objective, terms=(hill_bound_term,),
+                            constraints=(Constraint("isotropy", isotropy_constraint(directions, ratio), weight),))
+    else:
+        objective = replace(objective, terms=(hill_bound_term, isotropy_term(directions, ratio, weight)))
+    section["density"] = target  # (checked: the common density keys add it, as a term or a constraint)
+    section["density_tolerance"] = tolerance
+    return objective
 
 
 @register_objective("specific_stiffness")
@@ -459,16 +481,29 @@ def specific_stiffness_objective(section):
                      terms=(specific_term(direction),))
 
 
-def with_density_target(objective, section):
-    """``objective`` with the density penalty of ``section``'s ``density`` and ``density_tolerance`` keys added
-    (popped), if ``density`` is given."""
+CONSTRAINT_MODES = ("penalty", "nlopt")
+"""How density and isotropy requirements enter (module notes)."""
+
+
+def with_density_target(objective, section, mode="penalty"):
+    """``objective`` with the density requirement of ``section``'s ``density``, ``density_tolerance`` and
+    ``density_bound`` keys (popped) added, as a penalty term or (``mode = "nlopt"``) a constraint, if
+    ``density`` is given."""
     if "density" not in section:
-        if "density_tolerance" in section:
-            raise ValueError("objective.density_tolerance needs objective.density (the target relative density)")
+        for key in ("density_tolerance", "density_bound"):
+            if key in section:
+                raise ValueError(f"objective.{key} needs objective.density (the target relative density)")
         return objective
     target, tolerance = _density_target(section), _tolerance(section)
-    return replace(objective, terms=objective.terms + (density_term(target, tolerance),),
-                   settings={**objective.settings, "density": target, "density_tolerance": tolerance})
+    bound = _choice(section, "density_bound", "band", DENSITY_BOUNDS)
+    settings = {**objective.settings, "density": target, "density_tolerance": tolerance}
+    if bound != "band":
+        settings["density_bound"] = bound
+    if mode == "nlopt":
+        return replace(objective, settings=settings, constraints=objective.constraints + (
+            Constraint("density", density_constraint(target, tolerance, bound)),))
+    term = density_term(target, tolerance) if bound == "band" else density_upper_term(target, tolerance)
+    return replace(objective, terms=objective.terms + (term,), settings=settings)
 
 
 def build_objective(section):
@@ -483,7 +518,16 @@ def build_objective(section):
     kind = section.pop("type", None)
     if kind not in OBJECTIVES:
         raise ValueError(f"objective.type must be one of {sorted(OBJECTIVES)}, got {kind!r}")
-    objective = with_density_target(OBJECTIVES[kind](section), section)
+    mode = _choice(section, "constraints", "penalty", CONSTRAINT_MODES)
+    if mode == "nlopt":
+        section["constraints"] = mode  # (factories with constraints of their own read it)
+    objective = with_density_target(OBJECTIVES[kind](section), section, mode)
+    section.pop("constraints", None)
+    if mode == "nlopt":
+        if not objective.constraints:
+            raise ValueError(f'objective.constraints = "nlopt" needs a constraint (objective.density, or the '
+                             f"isotropy of isotropic_stiffness), and {kind!r} without density has none")
+        objective = replace(objective, settings={**objective.settings, "constraints": mode})
     if section:
         raise ValueError(f"unknown key objective.{sorted(section)[0]} for objective type {kind!r}")
     return objective

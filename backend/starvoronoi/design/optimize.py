@@ -94,6 +94,9 @@ class Evaluation:
         ``dr/dz``.
     data : object
         Whatever the evaluator wants to keep (e.g. the measurements).
+    constrained : ConstrainedParts or None
+        The objective without its constraints' penalties and the constraints, for steps that take
+        constraints (nlopt's MMA/CCSAQ); ``objective`` is then that part plus the penalties.
     """
 
     objective: float
@@ -101,6 +104,28 @@ class Evaluation:
     residuals: np.ndarray = None
     jacobian: np.ndarray = None
     data: object = None
+    constrained: object = None
+
+
+@dataclass(frozen=True, eq=False)
+class ConstrainedParts:
+    """An objective's part without constraint penalties and its inequality constraints ``c <= 0``.
+
+    Attributes
+    ----------
+    objective : float
+    gradient : (n,) float array
+        Its ``d/dz``.
+    values : (k,) float array
+        Constraint values ``c``.
+    jacobian : (k, n) float array
+        ``dc/dz``.
+    """
+
+    objective: float
+    gradient: np.ndarray
+    values: np.ndarray
+    jacobian: np.ndarray
 
 
 @dataclass
