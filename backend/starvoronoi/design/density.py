@@ -11,10 +11,20 @@ gradient of every triangle, ``dA/dx_0 = (x_1 - x_2) x n / 2`` (``n`` its unit no
 ``x_2``; for struts the unit strut directions), summed onto the vertices (images included) and multiplied by
 the parameter Jacobian ``dX/dp``.
 
-The exact solid volume fraction of the thickened walls (``cell_solid(h).volume`` of the thickened-solid layer)
-is not on this branch: when it lands, report it next to ``rho`` in :func:`stiffness_report` and measure its
-error against ``A h / a^3``; the terms below only need a density and its gradient, so a differentiable exact
-volume can replace :func:`shell_density` without changing them.
+The exact solid volume fraction of the thickened walls (``cell_solid(h).volume / a^3``, the solid layer) is
+reported next to it with ``output.solid_density = true`` (``run.solid_density``; about 10 s per design, so not
+in every evaluation). Most of the difference is the double-counted overlap where walls meet: the solid is the
+union of the walls' slabs, each ending at the junction line, and two half-slabs of half-thickness ``t = h/2``
+whose directions make an angle ``phi < pi`` overlap in a cross-section of area ``t^2 cot(phi / 2)``. At a
+junction of ``k`` walls at equal angles ``2 pi / k`` (``k = 3``: 120 degrees, Plateau's rule) that is
+``k cot(pi / k) h^2 / 4`` per length (``sqrt(3) h^2 / 4`` for ``k = 3``), so
+
+    rho_c = (A h - h^2 sum_e c_k(e) L_e) / a^3,   c_k = k cot(pi / k) / 4,
+
+over the junction edges ``e`` of the mesh (edges of three or more triangles, identified periodically; length
+``L_e``): :func:`corrected_density`, with its exact gradient (area and edge-length gradients). It neglects the
+angles' departure from equal and the ``O(h^3)`` corners at Voronoi vertices; its error against the exact
+solid is measured in the README. The terms below only need a density and its gradient.
 
 Constraints
 -----------
@@ -101,6 +111,48 @@ def strut_density(network, radius, jacobian=None):
     scale = np.pi * radius**2 / network.size**3
     return _with_gradient(network.relative_density(radius), scale * strut_length_gradient(network.nodes,
                                                                                           network.edges), jacobian)
+
+
+def junction_edges(shell):
+    """``(edges (m, 2), walls (m,))``: the mesh edges where three or more triangles meet, once each (identified
+    periodically: ``periodic_source`` and the relative shift), as vertex pairs of ``shell.vertices``, and how
+    many triangles meet there."""
+    t = np.asarray(shell.triangles)
+    pairs = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    source = np.asarray(shell.periodic_source)[pairs]
+    shift = np.asarray(shell.periodic_shift)
+    relative = shift[pairs[:, 1]] - shift[pairs[:, 0]]
+    swap = source[:, 0] > source[:, 1]
+    source[swap] = source[swap][:, ::-1]
+    relative[swap] *= -1
+    keys = np.column_stack([source, relative])
+    _, first, inverse, counts = np.unique(keys, axis=0, return_index=True, return_inverse=True, return_counts=True)
+    junction = counts >= 3
+    return pairs[first[junction]], counts[junction]
+
+
+def junction_coefficients(walls):
+    """``c_k = k cot(pi / k) / 4`` (module notes): overlap per length and ``h^2`` of ``k`` walls at equal angles."""
+    walls = np.asarray(walls, dtype=float)
+    return walls / np.tan(np.pi / walls) / 4.0
+
+
+def corrected_density(shell, thickness, jacobian=None):
+    """``rho_c = (A h - h^2 sum_e c_k L_e) / a^3`` (module notes) and, given ``dX/dp``, its gradient."""
+    edges, walls = junction_edges(shell)
+    c = junction_coefficients(walls)
+    delta = shell.vertices[edges[:, 1]] - shell.vertices[edges[:, 0]]
+    length = np.linalg.norm(delta, axis=1)
+    h, volume = float(thickness), shell.size**3
+    rho = (shell.area * h - h * h * float(c @ length)) / volume
+    if jacobian is None:
+        return rho, None
+    unit = c[:, None] * delta / length[:, None]
+    length_gradient = np.zeros(shell.vertices.shape)
+    np.add.at(length_gradient, edges[:, 1], unit)
+    np.add.at(length_gradient, edges[:, 0], -unit)
+    dX = (h * triangle_area_gradient(shell.vertices, shell.triangles) - h * h * length_gradient) / volume
+    return _with_gradient(rho, dX, jacobian)
 
 
 @dataclass(frozen=True)

@@ -25,15 +25,30 @@ cubic) and leaves an ``O(s^4)`` (~1e-12 relative) error in the bending part.
 
 Every measurement also holds the design's relative density and its gradient (:mod:`.density`), and with
 ``tensor=True`` the elasticity tensor ``C`` and ``dC/dp`` (the same ``dC/dX`` chained with ``dX/dp``).
+
+Thickness
+---------
+When the design has a thickness ``h`` (a design variable, :mod:`.parameters`), the last column of every
+derivative is ``d/dh``, from the energy: the membrane stiffness is ``~ h`` and the hinge stiffness ``~ h^3``,
+so ``U(q; h) = U_m(q) + U_b(q)`` at ``h`` scales as ``(h'/h) U_m + (h'/h)^3 U_b`` at ``h'``, and
+
+    h dU/dh = U_m + 3 U_b,   h dg/dh = (g(h) + g(2 h)) / 3,   h dH/dh = (H(h) + H(2 h)) / 3
+
+for its gradient ``g`` and Hessian ``H`` in ``q`` (exact: the two evaluations at ``h`` and ``2 h`` separate the
+two powers). With these, ``dU_k/dh`` is the partial at the equilibrium (envelope theorem), ``dF_k/dh`` comes
+from ``dq/dh = -H^-1 dg/dh`` (one solve per stretch test, fixed dofs held) and ``V dC_ij/dh = m_i^T (dH/dh)
+m_j`` (envelope theorem, unit-strain modes ``m``), and ``drho/dh = A / a^3``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
+from starvoronoi.mechanics.energy import ShellEnergy
 from starvoronoi.mechanics.gauge import strain_parametrization
+from starvoronoi.mechanics.solvers import Factorization
 from starvoronoi.mechanics.tensors import uniaxial_compliance
 from starvoronoi.specs import MeshSpec
 
@@ -78,6 +93,10 @@ class MeshSettings:
         """Relative density ``area h / a^3`` and, given ``dX/dp``, its gradient (:mod:`.density`)."""
         return shell_density(shell, material.thickness, jacobian)
 
+    def density_thickness_derivative(self, shell, material):
+        """``drho/dh = area / a^3`` (1/m)."""
+        return shell.area / shell.size**3
+
     def facts(self, shell, material):
         """What a design run reports about a design's shell."""
         return {"relative_density": shell.relative_density(material.thickness), "area": shell.area,
@@ -114,6 +133,10 @@ class StrutSettings:
     def density(self, network, material, jacobian=None):
         """Relative density ``pi r^2 L / a^3`` and, given ``dX/dp``, its gradient (:mod:`.density`)."""
         return strut_density(network, self.radius * network.size, jacobian)
+
+    def density_thickness_derivative(self, network, material):
+        raise ValueError("the shell thickness is no design variable of a strut frame (its radius is "
+                         "mesh.strut_radius)")
 
     def facts(self, network, material):
         """What a design run reports about a design's strut network."""
@@ -241,6 +264,49 @@ def elasticity_rest_gradient(homogenization, step=LINEAR_STEP):
     return dC.reshape(6, 6, nv, 3)
 
 
+def design_material(material, design):
+    """The material of a design: ``material`` with the design's thickness, if it has one."""
+    return material if design.thickness is None else replace(material, thickness=design.thickness)
+
+
+def doubled_energy(sim):
+    """The cell's :class:`ShellEnergy` at twice the thickness (module notes)."""
+    return ShellEnergy(sim.shell_energy.shell, replace(sim.material, thickness=2.0 * sim.material.thickness))
+
+
+def energy_thickness_derivative(sim, result):
+    """``dU/dh`` (J/m) of a converged stretch result: ``(U_m + 3 U_b) / h`` (envelope theorem)."""
+    pmat, _ = sim._state(result)
+    y, F = sim._split(result.dofs, pmat)
+    parts = sim.shell_energy.evaluate(y, F, pmat, order=0)
+    return (parts.stretch + 3.0 * parts.bend) / sim.material.thickness
+
+
+def F_thickness_derivative(sim, result, doubled):
+    """``dF/dh (3, 3)`` (1/m) of a converged stretch result: ``dq/dh = -H^-1 dg/dh`` (module notes)."""
+    pmat, fixed = sim._state(result)
+    y, F = sim._split(result.dofs, pmat)
+    h = sim.material.thickness
+    dg = (sim.shell_energy.evaluate(y, F, pmat, order=1).gradient + doubled.evaluate(y, F, pmat, order=1).gradient)
+    dg = dg / (3.0 * h)
+    dg[fixed] = 0.0
+    factorization = Factorization(sim.hessian(result))
+    if not factorization.positive_definite:
+        raise np.linalg.LinAlgError("the Hessian at the result is not positive definite")
+    dq = -np.asarray(factorization.solve(dg)).ravel()
+    return (pmat @ dq[3 * sim._nf:]).reshape(3, 3)
+
+
+def elasticity_thickness_derivative(sim, doubled):
+    """``dC/dh (6, 6)`` (Pa/m): ``m_i^T (H(h) + H(2 h)) m_j / (3 h V)`` over the unit-strain modes (module notes)."""
+    modes = np.vstack([sim.fluctuation_modes(), np.eye(6)])
+    pmat = strain_parametrization(np.eye(3))
+    F = np.eye(3)
+    hessians = [energy.evaluate(sim._rest_free, F, pmat, order=2).hessian for energy in (sim.shell_energy, doubled)]
+    dC = sum(modes.T @ (H @ modes) for H in hessians) / (3.0 * sim.material.thickness * sim.volume)
+    return 0.5 * (dC + dC.T)
+
+
 def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, needs_F=False, gradients=True,
             options=NewtonOptions(), tensor=False):
     """Energies (and deformation gradients) of a design's stretch tests, with their design derivatives.
@@ -274,6 +340,7 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
     if linear and needs_F:
         raise ValueError("the linear path gives energies only; objectives on F need the nonlinear stretch tests")
     shell = build_shell(space, design, mesh)
+    material = design_material(material, design)
     try:
         sim = mesh.homogenization(shell, material, options)
     except ValueError as error:  # struts too thin for this design's radius
@@ -290,6 +357,8 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         if tensor:
             C = sim.elasticity_tensor()
             dC_dX = elasticity_rest_gradient(sim).reshape(36, 3 * nv) if gradients else None
+        by_thickness = thickness_derivatives(sim, curves, results, linear, needs_F, tensor) \
+            if gradients and design.thickness is not None else None
     except np.linalg.LinAlgError as error:  # a mechanism at rest, or an equilibrium that is not a minimum
         raise EvaluationError(f"no stable equilibrium to differentiate: {error}") from error
     if gradients:
@@ -300,7 +369,30 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         if tensor:
             dC_dp = np.asarray((jp.T @ dC_dX.T).T).reshape(6, 6, -1)
     density, density_dp = mesh.density(shell, material, jp)
+    if by_thickness is not None:  # the last column: d/dh (module notes)
+        dU_dp = np.concatenate([dU_dp, by_thickness["U"][:, None]], axis=1)
+        if needs_F:
+            dF_dp = np.concatenate([dF_dp, by_thickness["F"][..., None]], axis=-1)
+        if tensor:
+            dC_dp = np.concatenate([dC_dp, by_thickness["C"][..., None]], axis=-1)
+        density_dp = np.append(density_dp, mesh.density_thickness_derivative(shell, material))
     return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results), density, density_dp, C, dC_dp)
+
+
+def thickness_derivatives(sim, curves, results, linear, needs_F, tensor):
+    """``{"U": (K,), "F": (K, 3, 3), "C": (6, 6)}``: derivatives with respect to the thickness (module notes;
+    only those asked for)."""
+    doubled = doubled_energy(sim)
+    out = {}
+    if linear or tensor:
+        out["C"] = elasticity_thickness_derivative(sim, doubled)
+    if linear:
+        out["U"] = _linear_energy_derivative(sim, curves, sim.elasticity_tensor(), out["C"])
+    else:
+        out["U"] = np.array([energy_thickness_derivative(sim, r) for r in results])
+    if needs_F:
+        out["F"] = np.array([F_thickness_derivative(sim, r, doubled) for r in results])
+    return out
 
 
 def _nonlinear(sim, curves, gradients):
@@ -318,17 +410,28 @@ def _nonlinear(sim, curves, gradients):
     return energies, dU_dX, F, results
 
 
-def _linear(sim, curves, gradients):
+def _curve_points(curves):
+    """``(directions (K, 3), strains (K,))`` of every stretch test of the curves, in order."""
     d = np.concatenate([np.repeat(np.asarray(c.direction, float)[None], len(c.strains), axis=0) for c in curves])
-    eps = np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
+    return d, np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
+
+
+def _linear_energy_derivative(sim, curves, C, dC):
+    """``dU_k/d. (K, ...)`` of the linear-path energies for ``dC (6, 6, ...)``: with ``U = V eps^2 / (2 b^T C^-1 b)``,
+    ``dU/dC_ij = V eps^2 E^2 g_i g_j / 2``, ``g = C^-1 b``."""
+    d, eps = _curve_points(curves)
+    dyad, compliance = uniaxial_compliance(C, d)
+    modulus = 1.0 / np.sum(dyad * compliance, axis=1)
+    g = compliance * modulus[:, None]
+    weights = 0.5 * sim.volume * eps**2
+    return weights.reshape((-1,) + (1,) * (dC.ndim - 2)) * np.einsum("ki,kj,ij...->k...", g, g, dC)
+
+
+def _linear(sim, curves, gradients):
+    d, eps = _curve_points(curves)
     C = sim.elasticity_tensor()
     dyad, compliance = uniaxial_compliance(C, d)  # (K, 6): d x d and C^-1 (d x d)
     modulus = 1.0 / np.sum(dyad * compliance, axis=1)
     energies = 0.5 * sim.volume * modulus * eps**2
-    dU_dX = None
-    if gradients:
-        # U = V eps^2 / (2 b^T C^-1 b):  dU/dC_ij = V eps^2 E^2 g_i g_j / 2 with g = C^-1 b
-        dC = elasticity_rest_gradient(sim)
-        g = compliance * modulus[:, None]
-        dU_dX = 0.5 * sim.volume * eps[:, None, None] ** 2 * np.einsum("ki,kj,ijvc->kvc", g, g, dC)
+    dU_dX = _linear_energy_derivative(sim, curves, C, elasticity_rest_gradient(sim)) if gradients else None
     return energies, dU_dX, None, []

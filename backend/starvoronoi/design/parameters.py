@@ -3,7 +3,8 @@ the metric, per-vertex metric radii.
 
 Full parameter vector ``p`` (the column layout of :meth:`ShellMesh.parameter_jacobian`)::
 
-    p = [sites (3 n: x0, y0, z0, x1, ...), euler (3 n: alpha0, beta0, gamma0, ...), radii (V_0 + V_1 + ...)]
+    p = [sites (3 n: x0, y0, z0, x1, ...), euler (3 n: alpha0, beta0, gamma0, ...), radii (V_0 + V_1 + ...),
+         thickness (h, m: only if it is a design variable)]
 
 Site ``i``'s metric is ``base_i.with_radii(radii_i).rotated(euler_i)`` (:func:`design_metrics`). Each group can
 be switched off (kept at its initial value). The optimizer sees only the free entries, each mapped affinely onto
@@ -17,6 +18,8 @@ Bounds
 - Euler angles: the initial angles ``± euler_move`` (radians).
 - radii: ``radius_bounds`` times the base metric's radii. Only ratios of radii matter (the distance is
   positively homogeneous), so one common scale of every metric is a flat direction; the bounds keep it finite.
+- thickness (optional, ``thickness_bounds`` in m): the shell thickness ``h`` of every wall. At fixed geometry
+  it sets the density (``rho = A h / a^3``) and the stiffnesses (membrane ``~ h``, bending ``~ h^3``).
 
 Symmetric designs
 -----------------
@@ -108,20 +111,27 @@ class Design:
         Per-site Euler angles of the metric, radians (``Metric.rotated``).
     radii : tuple of n (V_i,) float arrays
         Per-site metric vertex radii (``Metric.with_radii``).
+    thickness : float or None
+        Shell thickness ``h``, m, when it is a design variable (None: the material's).
     """
 
     sites: np.ndarray
     euler: np.ndarray
     radii: tuple
+    thickness: float = None
 
     @property
     def vector(self):
         """The full parameter vector ``p`` (module notes)."""
-        return np.concatenate([self.sites.ravel(), self.euler.ravel(), *self.radii])
+        extra = [] if self.thickness is None else [[self.thickness]]
+        return np.concatenate([self.sites.ravel(), self.euler.ravel(), *self.radii, *extra])
 
     def to_dict(self):
-        """JSON-ready lists."""
-        return {"sites": self.sites.tolist(), "euler": self.euler.tolist(), "radii": [r.tolist() for r in self.radii]}
+        """JSON-ready lists (and the thickness, m, if it is a design variable)."""
+        out = {"sites": self.sites.tolist(), "euler": self.euler.tolist(), "radii": [r.tolist() for r in self.radii]}
+        if self.thickness is not None:
+            out["thickness"] = float(self.thickness)
+        return out
 
 
 def random_rotations(n, rng):
@@ -190,7 +200,7 @@ def with_images(design, symmetry):
             rotation = _image_rotation(g, euler_matrix(design.euler[i]))
             euler[k * m + i] = Rotation.from_matrix(rotation).as_euler("xyz")
             radii[k * m + i] = design.radii[i].copy()
-    return Design(sites, euler, tuple(radii))
+    return Design(sites, euler, tuple(radii), design.thickness)
 
 
 def initial_design(base_metrics, size, sites=None, euler=None, radii=None, seed=0, min_separation=0.05,
@@ -285,6 +295,9 @@ class DesignSpace:
         The cell's symmetry group without the identity (:data:`SYMMETRIES`; module notes): only the generator
         sites' entries are free, ``base_metrics`` and ``initial`` must be symmetric under it
         (:func:`symmetric_bases`, ``initial_design(..., symmetry=)``).
+    thickness_bounds : (2,) float or None
+        Bounds of the shell thickness ``h`` (m) when it is a design variable (``initial.thickness`` then
+        gives its start); None: ``h`` is the material's.
     """
 
     base_metrics: tuple
@@ -295,8 +308,10 @@ class DesignSpace:
     euler_move: float = np.pi
     radius_bounds: tuple = (0.5, 2.0)
     symmetry: tuple = ()
+    thickness_bounds: tuple = None
 
     def __post_init__(self):
+        self._check_thickness()
         if set(self.free) != set(GROUPS):
             raise ValueError(f"free must name exactly the groups {GROUPS}, got {sorted(self.free)}")
         if not any(self.free.values()):
@@ -320,6 +335,19 @@ class DesignSpace:
         if not _same_design(self.initial, with_images(self.initial, self.symmetry), self.size):
             raise ValueError("the initial design is not symmetric under the design space's symmetry")
 
+    def _check_thickness(self):
+        h = self.initial.thickness
+        if self.thickness_bounds is None:
+            if h is not None:
+                raise ValueError("the initial design has a thickness but thickness_bounds are not given")
+            return
+        lo, hi = self.thickness_bounds
+        if h is None:
+            raise ValueError("thickness_bounds need the initial design's thickness (initial.thickness)")
+        if not (np.isfinite(hi) and 0 < lo <= h <= hi):
+            raise ValueError(f"thickness bounds must satisfy 0 < low <= thickness <= high (m), got "
+                             f"{list(self.thickness_bounds)} for the thickness {h:g}")
+
     @property
     def n_sites(self):
         return len(self.base_metrics)
@@ -332,18 +360,20 @@ class DesignSpace:
     def group_of(self):
         """``(len(p),)`` group name of each full-vector entry."""
         n = self.n_sites
-        return np.array(["sites"] * 3 * n + ["euler"] * 3 * n + ["radii"] * int(self.counts.sum()))
+        extra = [] if self.thickness_bounds is None else ["thickness"]
+        return np.array(["sites"] * 3 * n + ["euler"] * 3 * n + ["radii"] * int(self.counts.sum()) + extra)
 
     def site_of(self):
-        """``(len(p),)`` the site each full-vector entry belongs to."""
+        """``(len(p),)`` the site each full-vector entry belongs to (-1: the thickness, common to all)."""
         n = self.n_sites
-        return np.concatenate([np.repeat(np.arange(n), 3)] * 2 + [np.repeat(np.arange(n), self.counts)])
+        extra = [] if self.thickness_bounds is None else [[-1]]
+        return np.concatenate([np.repeat(np.arange(n), 3)] * 2 + [np.repeat(np.arange(n), self.counts)] + extra)
 
     @property
     def mask(self):
         """``(len(p),)`` bool: the free entries of the full vector (the generators' only, for a symmetry)."""
         generator = self.site_of() < self.n_sites // (len(self.symmetry) + 1)
-        return np.array([self.free[g] for g in self.group_of()]) & generator
+        return np.array([self.free.get(g, True) for g in self.group_of()]) & generator
 
     def full_bounds(self):
         """``(lo, hi)`` of the full vector."""
@@ -355,6 +385,8 @@ class DesignSpace:
         radius = groups == "radii"
         lo[radius] = self.radius_bounds[0] * base_radii
         hi[radius] = self.radius_bounds[1] * base_radii
+        if self.thickness_bounds is not None:
+            lo[-1], hi[-1] = self.thickness_bounds
         return lo, hi
 
     @property
@@ -383,7 +415,8 @@ class DesignSpace:
         n = self.n_sites
         offsets = 6 * n + np.concatenate([[0], np.cumsum(self.counts)])
         radii = tuple(p[offsets[i]:offsets[i + 1]].copy() for i in range(n))
-        return Design(p[:3 * n].reshape(n, 3).copy(), p[3 * n:6 * n].reshape(n, 3).copy(), radii)
+        thickness = None if self.thickness_bounds is None else float(p[offsets[-1]])
+        return Design(p[:3 * n].reshape(n, 3).copy(), p[3 * n:6 * n].reshape(n, 3).copy(), radii, thickness)
 
     def unit_scale(self):
         """``(n_free,)`` ``dp/dz`` of the free entries (chain rule factor from full-vector gradients to ``z``)."""

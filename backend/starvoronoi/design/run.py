@@ -52,8 +52,8 @@ import numpy as np
 from starvoronoi._folder_lock import locked_folder
 from starvoronoi.design import plots
 from starvoronoi.design.settings import DesignSettings, with_defaults
-from starvoronoi.design.density import stiffness_report
-from starvoronoi.design.measure import Curve, EvaluationError, build_shell, measure
+from starvoronoi.design.density import corrected_density, stiffness_report
+from starvoronoi.design.measure import Curve, EvaluationError, build_shell, design_material, measure
 from starvoronoi.design.objectives import PROFILE_TARGETS, STRESS_TARGETS, profile_target
 from starvoronoi.design.optimize import Evaluator, OptimizerState, Stop, optimize
 from starvoronoi.design.problem import DesignProblem
@@ -422,24 +422,31 @@ def finish(problem, config, state, out):
         files["objective_history.png"] = "objective_history.png"
     if result["status"] == "stopped":
         return result
-    result["properties"] = {label: measured_properties(problem, design) for label, design in designs.items()}
+    result["properties"] = {label: measured_properties(problem, design, output["solid_density"])
+                            for label, design in designs.items()}
     result["report"] = {label: objective_figures(problem, design) for label, design in designs.items()}
     if output["plots"]:
         files.update(objective_plots(problem, designs, result, out, output))
     return result
 
 
-def measured_properties(problem, design):
-    """Energies and Poisson's ratios of stretches along x, y, z, Young's moduli, density and mesh facts."""
+def measured_properties(problem, design, solid=False):
+    """Energies and Poisson's ratios of stretches along x, y, z, Young's moduli, density and mesh facts (with
+    ``solid``, also the exact solid volume fraction, :func:`solid_density`)."""
     shell = build_shell(problem.space, design, problem.mesh)
-    sim = problem.mesh.homogenization(shell, problem.material, problem.options)
+    material = design_material(problem.material, design)
+    sim = problem.mesh.homogenization(shell, material, problem.options)
     axes = np.eye(3)
     names = "xyz"
-    out = problem.mesh.facts(shell, problem.material)
+    out = problem.mesh.facts(shell, material)
+    if design.thickness is not None:
+        out["thickness"] = material.thickness
+    if solid:
+        out["solid_density"] = solid_density(shell, material.thickness)
     try:
         out["youngs_moduli"] = dict(zip(names, sim.youngs_modulus(axes).tolist()))
         out["stiffness_per_weight"] = stiffness_report(sim.elasticity_tensor(), out["relative_density"],
-                                                       problem.material)
+                                                       material)
     except np.linalg.LinAlgError as error:
         out["youngs_moduli"] = out["stiffness_per_weight"] = str(error)
     energies, ratios = {}, {}
@@ -453,6 +460,20 @@ def measured_properties(problem, design):
     out["energies"] = energies
     out["poisson_ratios"] = ratios
     return out
+
+
+def solid_density(shell, thickness):
+    """The exact solid volume fraction ``cell_solid(h).volume / a^3`` of a shell's thickened walls next to the
+    thin-shell estimate ``area h / a^3`` and the junction-corrected estimate (:func:`~.density.corrected_density`),
+    with their differences from it (JSON-ready), or ``{"error": ...}`` if the solid cannot be built."""
+    estimate = shell.relative_density(thickness)
+    corrected = corrected_density(shell, thickness)[0]
+    try:
+        exact = shell.cell_solid(thickness).volume / shell.size**3
+    except (ValueError, RuntimeError) as error:
+        return {"error": str(error), "thin_shell": estimate, "corrected": corrected}
+    return {"exact": exact, "thin_shell": estimate, "thin_shell_minus_exact": estimate - exact,
+            "corrected": corrected, "corrected_minus_exact": corrected - exact}
 
 
 def objective_figures(problem, design):

@@ -40,11 +40,14 @@ A configuration has these tables (every key optional but ``objective.type``; def
     site_move = 0.5             # x size
     euler_move = 3.141592653589793
     radius_bounds = [0.5, 2.0]  # x base radius
+    thickness = false           # the shell thickness h as a design variable too (shells only)
+    thickness_bounds = [0.5, 2.0]  # x material.thickness
 
     [objective]                 # type = "profile" | "stress_strain" | "auxetic_l1" | "auxetic_l2" |
-                                # "isotropic_stiffness" | "specific_stiffness" (objectives.py); every type
-                                # also takes density (a target relative density in (0, 1)) and
-                                # density_tolerance (density.py)
+                                # "isotropic_stiffness" | "specific_stiffness" (objectives.py);
+                                # every type also takes density (a target relative density in (0, 1)),
+                                # density_tolerance, density_bound ("band" or "upper") and constraints
+                                # ("penalty" or "nlopt": nlopt inequality constraints in the MMA steps)
 
     [optimizer]                 # OptimizerSettings (optimize.py), and:
     starts = 1                  # independent runs from seeds cell.seed, cell.seed + 1, ...; the best is kept (run.py)
@@ -60,13 +63,14 @@ A configuration has these tables (every key optional but ``objective.type``; def
     surface_model = ""          # "linear" or "nonlinear" profile surface in the plot; "": the objective's
     surface_resolution = 8      # polar angles on the upper hemisphere (twice as many azimuths), 2 to 32
     plots = true
+    solid_density = false       # also report the exact solid volume fraction (cell_solid(h).volume, ~10 s)
 
 Unknown tables or keys, and values of the wrong type, raise ``ValueError`` naming the key.
 """
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -101,11 +105,11 @@ DEFAULTS = {
     "mesh": {"exclude_self": True, "target_edge_length": 0.0, "merge_tolerance": 0.0, "strut_radius": 0.01},
     "material": {"youngs_modulus": 1e9, "poisson_ratio": 0.45, "thickness": 3e-4},
     "parameters": {"sites": True, "euler": True, "radii": True, "site_move": 0.5, "euler_move": math.pi,
-                   "radius_bounds": [0.5, 2.0]},
+                   "radius_bounds": [0.5, 2.0], "thickness": False, "thickness_bounds": [0.5, 2.0]},
     "optimizer": {**{name: getattr(OptimizerSettings(), name) for name in OptimizerSettings.__dataclass_fields__},
                   "starts": 1, "screen_iterations": 0, "keep": 1},
     "newton": {"tolerance": NewtonOptions().tolerance, "max_iterations": NewtonOptions().max_iterations},
-    "output": {"tiling": 2, "surface_model": "", "surface_resolution": 8, "plots": True},
+    "output": {"tiling": 2, "surface_model": "", "surface_resolution": 8, "plots": True, "solid_density": False},
 }
 """Every table's keys and default values (the objective table is checked by its factory)."""
 
@@ -287,6 +291,27 @@ def _structure_settings(kind, mesh):
                          merge_tolerance=mesh["merge_tolerance"] or None)
 
 
+def _thickness_bounds(parameters, thickness, cell):
+    """``(low, high)`` of the thickness in m (``parameters.thickness_bounds`` x ``material.thickness``), or None
+    when it is not a design variable."""
+    bounds = parameters["thickness_bounds"]
+    if not (isinstance(bounds, list) and len(bounds) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in bounds)
+            and 0 < bounds[0] <= 1 <= bounds[1]):
+        raise ValueError(f"parameters.thickness_bounds must be [low, high] with 0 < low <= 1 <= high (x "
+                         f"material.thickness), got {bounds!r}")
+    if not parameters["thickness"]:
+        return None
+    if cell.get("kind", "shell") != "shell":
+        raise ValueError('parameters.thickness = true needs cell.kind = "shell" (a strut frame\'s radius is '
+                         "mesh.strut_radius)")
+    low, high = bounds[0] * thickness, bounds[1] * thickness
+    if high >= 0.5 * cell["size"]:
+        raise ValueError(f"parameters.thickness_bounds reach {high:g} m, not below half the cell size "
+                         f"({cell['size']:g} m)")
+    return low, high
+
+
 def build(config):
     """The objects a normalized configuration describes.
 
@@ -305,10 +330,17 @@ def build(config):
     initial = initial_design(base, cell["size"], sites=sites, euler=cell["euler"] or None,
                              radii=_radii(cell, base), seed=cell["seed"], min_separation=cell["min_separation"],
                              symmetry=symmetry)
-    p = config["parameters"]
+    p = {**DEFAULTS["parameters"], **config["parameters"]}  # (stored configurations from before the thickness)
+    material = config["material"]  # (the design files' message form, "material.thickness must be ...")
+    for key, what in (("youngs_modulus", "Pa"), ("thickness", "m")):
+        if not (math.isfinite(material[key]) and material[key] > 0):
+            raise ValueError(f"material.{key} must be a positive number ({what}), got {material[key]}")
+    thickness_bounds = _thickness_bounds(p, material["thickness"], cell)
+    if thickness_bounds is not None:
+        initial = replace(initial, thickness=float(material["thickness"]))
     space = DesignSpace(base, cell["size"], initial, {g: p[g] for g in ("sites", "euler", "radii")},
                         site_move=p["site_move"], euler_move=p["euler_move"], radius_bounds=tuple(p["radius_bounds"]),
-                        symmetry=symmetry)
+                        symmetry=symmetry, thickness_bounds=thickness_bounds)
     _check_radius_bounds(space)
     try:
         space.cell(initial)  # its sites checked as every design's are (coincident ones, say)
@@ -344,10 +376,6 @@ def build(config):
     if starts > 1 and (cell["lattice"] or isinstance(cell["sites"], list)) and cell["euler"]:
         raise ValueError("optimizer.starts > 1 needs a random initial design (random sites or rotations): with "
                          "given sites and cell.euler every seed starts from the same design")
-    material = config["material"]  # (the design files' message form, "material.thickness must be ...")
-    for key, what in (("youngs_modulus", "Pa"), ("thickness", "m")):
-        if not (math.isfinite(material[key]) and material[key] > 0):
-            raise ValueError(f"material.{key} must be a positive number ({what}), got {material[key]}")
     newton = config["newton"]
     if not (0 < newton["tolerance"] < math.inf and newton["max_iterations"] >= 1):
         raise ValueError("newton.tolerance must be a positive finite number and newton.max_iterations at least 1, "
