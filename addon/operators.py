@@ -408,8 +408,9 @@ class STARVORONOI_OT_optimize(JobOperator, bpy.types.Operator):
         target = None
         if settings.optimize.replace and scene_objects.cell_spec_of(context.active_object) is not None:
             target = context.active_object
-        scene_objects.cell_object(context, f"SV {settings.optimize.name or 'design'}", arrays, s["cell"], s["tiles"],
-                                  target)
+        obj = scene_objects.cell_object(context, f"SV {settings.optimize.name or 'design'}", arrays, s["cell"],
+                                        s["tiles"], target)
+        scene_objects.set_design_report(obj, {key: s[key] for key in ("stiffness_per_weight", "thickness") if key in s})
         return (f"{what}: objective {s['objective_initial']:.4g} -> {s['objective_final']:.4g} after "
                 f"{s['iterations']} iterations ({s['stop_reason']})")
 

@@ -179,6 +179,21 @@ def draw_printable(context, box):
             box.label(text=line)
 
 
+def design_lines(report):
+    """Panel lines of an optimize job's final design (:func:`scene_objects.design_report_of`): stiffness per
+    weight ``E / (rho E_s)`` against the Hashin-Shtrikman bound at that density, and the isotropy."""
+    lines = []
+    s = report.get("stiffness_per_weight")
+    if s is not None:
+        lines.append(f"Final design: density {s['relative_density']:.4f}, E/(rho Es) {s['specific_modulus']:.3f}")
+        if s["ratio_to_hs"] is not None:
+            lines.append(f"HS bound {s['hs_specific_modulus']:.3f}: ratio {s['ratio_to_hs']:.3f}")
+        lines.append(f"E_min/E_max {s['e_min_over_e_max']:.3f}")
+    if "thickness" in report:
+        lines.append(f"Thickness {report['thickness'] * 1e3:.4g} mm")
+    return lines
+
+
 class STARVORONOI_PT_optimize(SubPanel, bpy.types.Panel):
     bl_label = "Optimize"
 
@@ -201,6 +216,11 @@ class STARVORONOI_PT_optimize(SubPanel, bpy.types.Panel):
                   "max_iterations")
         props(layout, optimize, "out_dir", "resume", "replace")
         layout.operator("starvoronoi.optimize", icon="PLAY")
+        report = scene_objects.design_report_of(context.active_object)
+        if report is not None:
+            box = layout.box()
+            for line in design_lines(report):
+                box.label(text=line)
         if operators.ACTIVE_JOBS:
             draw_jobs(layout)
 

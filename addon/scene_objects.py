@@ -120,6 +120,25 @@ def cell_object(context, name, arrays, cell_spec, tiles, target=None):
     return obj
 
 
+DESIGN_PROPERTY = "starvoronoi_design"
+"""Custom property of an optimize job's cell object: the final design's figures (JSON), shown in the Optimize
+panel."""
+
+
+def set_design_report(obj, figures):
+    """Keep an optimize job's figures on its cell object (none: remove a replaced cell's old ones)."""
+    if figures:
+        obj[DESIGN_PROPERTY] = json.dumps(figures)
+    elif DESIGN_PROPERTY in obj:
+        del obj[DESIGN_PROPERTY]
+
+
+def design_report_of(obj):
+    """The optimize figures stored on a cell object, or None."""
+    text = obj.get(DESIGN_PROPERTY) if obj is not None else None
+    return json.loads(text) if text else None
+
+
 PRINTABLE_PROPERTY = "starvoronoi_printable"
 """Custom property of a printable solid's object: its report (JSON), shown in the Mechanics panel."""
 

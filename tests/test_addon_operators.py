@@ -565,3 +565,37 @@ def test_range_list_editing(scene):
     assert len(infill.ranges) == 2 and infill.ranges[1].lo == pytest.approx(3.5) and infill.range_index == 1
     bpy.ops.starvoronoi.range_edit(action="REMOVE")
     assert len(infill.ranges) == 1 and infill.range_index == 0
+
+
+def test_optimize_reports_stiffness_per_weight_in_the_panel(scene, tmp_path):
+    """After an optimize job the cell object keeps result.json's final stiffness per weight, and the Optimize
+    panel's lines show E/(rho Es), the HS bound at that density and the ratio."""
+    import json
+
+    from addon import panels, scene_objects
+
+    config = tmp_path / "iso.toml"
+    config.write_text("""name = "iso"
+[cell]
+sites = 1
+seed = 1
+[mesh]
+exclude_self = false
+[objective]
+type = "specific_stiffness"
+[optimizer]
+max_iterations = 0
+[output]
+plots = false
+""")
+    settings = scene.starvoronoi.optimize
+    settings.source, settings.config_file, settings.out_dir, settings.name = "CONFIG", str(config), str(tmp_path / "run"), "iso"
+    scene.starvoronoi.cell.tiles = 1
+    assert bpy.ops.starvoronoi.optimize() == {"FINISHED"}
+    expected = json.loads((tmp_path / "run" / "result.json").read_text())["properties"]["final"]["stiffness_per_weight"]
+    report = scene_objects.design_report_of(bpy.context.active_object)
+    assert report["stiffness_per_weight"] == expected
+    lines = panels.design_lines(report)
+    assert f"E/(rho Es) {expected['specific_modulus']:.3f}" in lines[0]
+    assert lines[1] == f"HS bound {expected['hs_specific_modulus']:.3f}: ratio {expected['ratio_to_hs']:.3f}"
+    assert expected["ratio_to_hs"] == pytest.approx(expected["specific_modulus"] / expected["hs_specific_modulus"])

@@ -316,3 +316,25 @@ def test_job_operators_are_not_redone_through_execute(addon):
     for cls in jobs:
         options = getattr(bpy.types, cls.__name__).bl_options
         assert "REGISTER" not in options and "UNDO" in options, cls.__name__
+
+
+def test_optimize_panel_shows_the_design_figures(addon):
+    from addon import scene_objects
+
+    context = bpy.context
+    mesh = bpy.data.meshes.new("SV figures")
+    obj = bpy.data.objects.new("SV figures", mesh)
+    context.scene.collection.objects.link(obj)
+    context.view_layer.objects.active = obj
+    try:
+        scene_objects.set_design_report(obj, {"stiffness_per_weight": {
+            "relative_density": 0.1, "specific_modulus": 0.26, "hs_specific_modulus": 0.52, "ratio_to_hs": 0.5,
+            "e_min_over_e_max": 0.93}, "thickness": 2.4e-4})
+        panel = next(p for p in all_panels() if p.__name__ == "STARVORONOI_PT_optimize")
+        labels = [text for kind, text in draw(panel, context) if kind == "label"]
+        assert labels == ["Final design: density 0.1000, E/(rho Es) 0.260", "HS bound 0.520: ratio 0.500",
+                          "E_min/E_max 0.930", "Thickness 0.24 mm"]
+        scene_objects.set_design_report(obj, {})
+        assert scene_objects.design_report_of(obj) is None
+    finally:
+        bpy.data.objects.remove(obj)

@@ -286,7 +286,8 @@ def optimize(params, inputs, context):
     carries the best design so far.
 
     Files: ``mesh`` (as for :func:`unit_cell`, of the final design), ``result`` (``result.json``).
-    Summary: status, objective before and after, iterations, ``cell`` (the final design as a cell spec).
+    Summary: status, objective before and after, iterations, ``cell`` (the final design as a cell spec),
+    ``stiffness_per_weight`` (the final design's, when measured) and ``thickness`` (when a design variable).
     """
     from starvoronoi import design
 
@@ -309,9 +310,23 @@ def optimize(params, inputs, context):
     summary.update(status=result["status"], stop_reason=result["stop_reason"], iterations=result["iterations"],
                    objective_initial=result["objective"]["initial"], objective_final=result["objective"]["final"],
                    cell=spec, out_dir=str(context.out_dir))
+    summary.update(_design_figures(result))
     if result["status"] == "stopped":
         raise JobCancelled({"files": files, "summary": summary})
     return {"files": files, "summary": summary}
+
+
+def _design_figures(result):
+    """The final design's stiffness per weight (``properties.final.stiffness_per_weight`` of ``result.json``:
+    ``E_H / (rho E_s)``, the HS bound at ``rho`` and the ratio) and its thickness if it was a design variable,
+    for the summary; empty for a stopped run, which has no properties."""
+    out = {}
+    figures = result.get("properties", {}).get("final", {}).get("stiffness_per_weight")
+    if isinstance(figures, dict):
+        out["stiffness_per_weight"] = figures
+    if "thickness" in result["parameters"]["final"]:
+        out["thickness"] = result["parameters"]["final"]["thickness"]
+    return out
 
 
 def printable(params, inputs, context):
