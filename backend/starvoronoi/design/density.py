@@ -167,20 +167,25 @@ class Structure:
         Homogenized elasticity tensor, Pa (None if no term needs it).
     material : Material
         The solid (``E_s``, ``nu_s``).
+    strength : float or None
+        The strength proxy ``k`` (:mod:`.strength`), when an objective asks for it.
     """
 
     density: float
     C: np.ndarray
     material: object
+    strength: float = None
 
 
 @dataclass(frozen=True)
 class TermResiduals:
-    """Residuals ``(m,)`` of a term and their partials ``dr/drho (m,)``, ``dr/dC (m, 6, 6)``."""
+    """Residuals ``(m,)`` of a term and their partials ``dr/drho (m,)``, ``dr/dC (m, 6, 6)`` and (for terms of
+    the strength proxy) ``dr/dk (m,)``."""
 
     r: np.ndarray
     dr_drho: np.ndarray
     dr_dC: np.ndarray
+    dr_dstrength: np.ndarray = None
 
 
 def density_term(target, tolerance):
@@ -297,6 +302,12 @@ def specific_term(direction):
         return TermResiduals(np.array([r]), np.array([Es / E[0]]), (-r / E[0] * dE_dC[0])[None])
 
     return term
+
+
+def strength_term(s):
+    """``r = rho k``: the strength proxy per weight (:mod:`.strength`)."""
+    return TermResiduals(np.array([s.density * s.strength]), np.array([s.strength]), np.zeros((1, 6, 6)),
+                         np.array([s.density]))
 
 
 def stiffness_report(C, density, material):

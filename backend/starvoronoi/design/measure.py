@@ -11,33 +11,11 @@ angles, radii) and ``dU/dX``, ``dF/dX`` through equilibrium: the envelope theore
 at equilibrium for every free dof, so ``dU/dX`` is the partial derivative at fixed dofs: no solve) and the
 adjoint solves of :meth:`Homogenization.sensitivities` for ``F``.
 
-The linear path
----------------
-With ``linear=True`` the energies are the small-strain ones, ``U_k = V E(d_k) eps_k^2 / 2`` from the
-homogenized elasticity tensor ``C`` (one factorization for all directions). Their derivative needs
-``dC/dX``: with ``V C = min_y`` of the rest Hessian ``H`` over the fluctuations (a Schur complement), the
-envelope theorem gives ``V dC_ij/dX = m_i^T (dH/dX) m_j`` for the unit-strain modes ``m_j = [W e_j, e_j]``
-(``W`` the fluctuation modes). ``dH/dX`` is the total derivative of the rest Hessian (the rest configuration
-moves with ``X``), a third derivative of the energy; it is contracted with ``m_i`` by a central difference of
-the exact second derivatives along ``m_i``, Richardson-extrapolated (steps ``s`` and ``2 s``): that is exact
-to rounding for the membrane energy (a polynomial of degree 4 in the positions, so its second derivatives are
-cubic) and leaves an ``O(s^4)`` (~1e-12 relative) error in the bending part.
-
 Every measurement also holds the design's relative density and its gradient (:mod:`.density`), and with
 ``tensor=True`` the elasticity tensor ``C`` and ``dC/dp`` (the same ``dC/dX`` chained with ``dX/dp``).
 
-Thickness
----------
-When the design has a thickness ``h`` (a design variable, :mod:`.parameters`), the last column of every
-derivative is ``d/dh``, from the energy: the membrane stiffness is ``~ h`` and the hinge stiffness ``~ h^3``,
-so ``U(q; h) = U_m(q) + U_b(q)`` at ``h`` scales as ``(h'/h) U_m + (h'/h)^3 U_b`` at ``h'``, and
-
-    h dU/dh = U_m + 3 U_b,   h dg/dh = (g(h) + g(2 h)) / 3,   h dH/dh = (H(h) + H(2 h)) / 3
-
-for its gradient ``g`` and Hessian ``H`` in ``q`` (exact: the two evaluations at ``h`` and ``2 h`` separate the
-two powers). With these, ``dU_k/dh`` is the partial at the equilibrium (envelope theorem), ``dF_k/dh`` comes
-from ``dq/dh = -H^-1 dg/dh`` (one solve per stretch test, fixed dofs held) and ``V dC_ij/dh = m_i^T (dH/dh)
-m_j`` (envelope theorem, unit-strain modes ``m``), and ``drho/dh = A / a^3``.
+The derivatives of the energies, ``F`` and ``C`` with respect to the rest positions and the thickness are in
+:mod:`.rest_derivatives`.
 """
 
 from dataclasses import dataclass, replace
@@ -46,15 +24,12 @@ import numpy as np
 
 from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
-from starvoronoi.mechanics.energy import ShellEnergy
-from starvoronoi.mechanics.gauge import strain_parametrization
-from starvoronoi.mechanics.solvers import Factorization
+from starvoronoi.design.rest_derivatives import (F_thickness_derivative, doubled_energy,
+                                                 elasticity_rest_gradient, elasticity_thickness_derivative,
+                                                 energy_rest_gradient, energy_thickness_derivative)
+from starvoronoi.design.strength import strength as strength_proxy
 from starvoronoi.mechanics.tensors import uniaxial_compliance
 from starvoronoi.specs import MeshSpec
-
-LINEAR_STEP = 1e-3
-"""Strain step of the Richardson-extrapolated difference along each unit-strain mode (linear path)."""
-
 
 class EvaluationError(RuntimeError):
     """A design whose mechanics cannot be evaluated (no valid shell, a mechanism, a failed stretch test)."""
@@ -188,6 +163,10 @@ class Measurements:
         Elasticity tensor, Pa (with ``tensor=True``).
     dC_dp : (6, 6, n_p) float array or None
         ``dC/dp``, Pa per unit of each parameter (with ``tensor=True`` and gradients).
+    strength : Strength or None
+        The strength proxy (:mod:`.strength`; with ``strength``).
+    strength_dp : (n_p,) float array or None
+        ``dk/dp`` (with ``strength`` and gradients).
     """
 
     energies: np.ndarray
@@ -201,6 +180,8 @@ class Measurements:
     density_dp: np.ndarray = None
     C: np.ndarray = None
     dC_dp: np.ndarray = None
+    strength: object = None
+    strength_dp: np.ndarray = None
 
 
 def build_shell(space, design, mesh):
@@ -215,100 +196,13 @@ def build_shell(space, design, mesh):
     return shell
 
 
-def energy_rest_gradient(homogenization, result):
-    """``dU/dX (nv, 3)`` of a converged exact-constraint stretch result (envelope theorem: no solve)."""
-    energy = homogenization.shell_energy
-    top = energy.topology
-    pmat = strain_parametrization(result.basis)
-    y, F = homogenization._split(result.dofs, pmat)
-    gradient, _ = energy.rest_derivatives(y, F, pmat, top.gauge)
-    return gradient
-
-
-def elasticity_rest_gradient(homogenization, step=LINEAR_STEP):
-    """``dC/dX (6, 6, nv, 3)``, Pa/m: derivative of the elasticity tensor w.r.t. the rest positions (module notes).
-
-    Raises
-    ------
-    numpy.linalg.LinAlgError
-        If the rest Hessian is singular (a mechanism).
-    """
-    W = homogenization.fluctuation_modes()  # (3 nf, 6)
-    energy = homogenization.shell_energy
-    top = energy.topology
-    nf = energy.n_free
-    nv = homogenization.shell.rest_vertices.shape[0]
-    rest = homogenization._rest_free  # free positions (and for a frame its node rotations, zero at rest)
-    pmat = strain_parametrization(np.eye(3))
-    modes = np.vstack([W, np.eye(6)])  # (n_dofs, 6) unit-strain modes m_j
-    free_rows = (3 * top.free[:, None] + np.arange(3)).ravel()
-    t_rest = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
-
-    def contracted(q):
-        """``(3 nv, 6)``: total ``d^2 U / dX dq`` at ``rest + q`` applied to every mode."""
-        y = rest + q[:3 * nf].reshape(nf, 3)
-        F = (pmat @ (t_rest + q[3 * nf:])).reshape(3, 3)
-        _, mixed = energy.rest_derivatives(y, F, pmat, ())
-        out = mixed.T @ modes
-        hessian = energy.evaluate(y, F, pmat, order=2).hessian.tocsr()
-        out[free_rows] += (hessian @ modes)[:len(free_rows)]  # the rest positions y = X move with X
-        return out
-
-    dC = np.zeros((6, 6, 3 * nv))
-    for i in range(6):
-        m = modes[:, i]
-        first = (contracted(step * m) - contracted(-step * m)) / (2 * step)
-        second = (contracted(2 * step * m) - contracted(-2 * step * m)) / (4 * step)
-        dC[i] = ((4.0 * first - second) / 3.0).T
-    dC = 0.5 * (dC + dC.transpose(1, 0, 2)) / homogenization.volume
-    return dC.reshape(6, 6, nv, 3)
-
-
 def design_material(material, design):
     """The material of a design: ``material`` with the design's thickness, if it has one."""
     return material if design.thickness is None else replace(material, thickness=design.thickness)
 
 
-def doubled_energy(sim):
-    """The cell's :class:`ShellEnergy` at twice the thickness (module notes)."""
-    return ShellEnergy(sim.shell_energy.shell, replace(sim.material, thickness=2.0 * sim.material.thickness))
-
-
-def energy_thickness_derivative(sim, result):
-    """``dU/dh`` (J/m) of a converged stretch result: ``(U_m + 3 U_b) / h`` (envelope theorem)."""
-    pmat, _ = sim._state(result)
-    y, F = sim._split(result.dofs, pmat)
-    parts = sim.shell_energy.evaluate(y, F, pmat, order=0)
-    return (parts.stretch + 3.0 * parts.bend) / sim.material.thickness
-
-
-def F_thickness_derivative(sim, result, doubled):
-    """``dF/dh (3, 3)`` (1/m) of a converged stretch result: ``dq/dh = -H^-1 dg/dh`` (module notes)."""
-    pmat, fixed = sim._state(result)
-    y, F = sim._split(result.dofs, pmat)
-    h = sim.material.thickness
-    dg = (sim.shell_energy.evaluate(y, F, pmat, order=1).gradient + doubled.evaluate(y, F, pmat, order=1).gradient)
-    dg = dg / (3.0 * h)
-    dg[fixed] = 0.0
-    factorization = Factorization(sim.hessian(result))
-    if not factorization.positive_definite:
-        raise np.linalg.LinAlgError("the Hessian at the result is not positive definite")
-    dq = -np.asarray(factorization.solve(dg)).ravel()
-    return (pmat @ dq[3 * sim._nf:]).reshape(3, 3)
-
-
-def elasticity_thickness_derivative(sim, doubled):
-    """``dC/dh (6, 6)`` (Pa/m): ``m_i^T (H(h) + H(2 h)) m_j / (3 h V)`` over the unit-strain modes (module notes)."""
-    modes = np.vstack([sim.fluctuation_modes(), np.eye(6)])
-    pmat = strain_parametrization(np.eye(3))
-    F = np.eye(3)
-    hessians = [energy.evaluate(sim._rest_free, F, pmat, order=2).hessian for energy in (sim.shell_energy, doubled)]
-    dC = sum(modes.T @ (H @ modes) for H in hessians) / (3.0 * sim.material.thickness * sim.volume)
-    return 0.5 * (dC + dC.T)
-
-
 def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, needs_F=False, gradients=True,
-            options=NewtonOptions(), tensor=False):
+            options=NewtonOptions(), tensor=False, strength=None):
     """Energies (and deformation gradients) of a design's stretch tests, with their design derivatives.
 
     Parameters
@@ -327,6 +221,8 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
     options : NewtonOptions
     tensor : bool
         Also the elasticity tensor and (with gradients) its design derivative.
+    strength : (direction, p) or None
+        Also the strength proxy under unit stress along ``direction`` with p-norm ``p`` (:mod:`.strength`).
 
     Returns
     -------
@@ -359,6 +255,7 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
             dC_dX = elasticity_rest_gradient(sim).reshape(36, 3 * nv) if gradients else None
         by_thickness = thickness_derivatives(sim, curves, results, linear, needs_F, tensor) \
             if gradients and design.thickness is not None else None
+        proxy = None if strength is None else _strength(sim, mesh, strength, gradients, design.thickness is not None)
     except np.linalg.LinAlgError as error:  # a mechanism at rest, or an equilibrium that is not a minimum
         raise EvaluationError(f"no stable equilibrium to differentiate: {error}") from error
     if gradients:
@@ -369,6 +266,11 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         if tensor:
             dC_dp = np.asarray((jp.T @ dC_dX.T).T).reshape(6, 6, -1)
     density, density_dp = mesh.density(shell, material, jp)
+    strength_dp = None
+    if proxy is not None and gradients:
+        strength_dp = np.asarray(jp.T @ proxy.rest_gradient.ravel()).ravel()
+        if design.thickness is not None:
+            strength_dp = np.append(strength_dp, proxy.thickness_derivative)
     if by_thickness is not None:  # the last column: d/dh (module notes)
         dU_dp = np.concatenate([dU_dp, by_thickness["U"][:, None]], axis=1)
         if needs_F:
@@ -376,7 +278,16 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         if tensor:
             dC_dp = np.concatenate([dC_dp, by_thickness["C"][..., None]], axis=-1)
         density_dp = np.append(density_dp, mesh.density_thickness_derivative(shell, material))
-    return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results), density, density_dp, C, dC_dp)
+    return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results), density, density_dp, C, dC_dp,
+                        proxy, strength_dp)
+
+
+def _strength(sim, mesh, settings, gradients, thickness):
+    """The strength proxy of a shell (:mod:`.strength`)."""
+    if not isinstance(mesh, MeshSettings):
+        raise ValueError("the strength proxy needs a shell (cell.kind = \"shell\"): it reads membrane stresses")
+    direction, p = settings
+    return strength_proxy(sim, direction, p, gradients=gradients, thickness=thickness)
 
 
 def thickness_derivatives(sim, curves, results, linear, needs_F, tensor):

@@ -56,7 +56,7 @@ import numpy as np
 
 from starvoronoi.design.density import (DENSITY_BOUNDS, Constraint, density_constraint, density_term,
                                         density_upper_term, hill_bound_term, isotropy_constraint, isotropy_term,
-                                        specific_term)
+                                        specific_term, strength_term)
 from starvoronoi.design.measure import Curve
 
 OBJECTIVES = {}
@@ -119,6 +119,8 @@ class Objective:
         ``term(Structure) -> TermResiduals`` (:mod:`.density`), residuals after the stretch tests'.
     constraints : tuple of Constraint
         Inequality constraints (:mod:`.density`; ``constraints = "nlopt"``), their hinges after the terms.
+    strength : (direction, p) or None
+        Measure the strength proxy (:mod:`.strength`) under unit stress along ``direction``, p-norm ``p``.
     needs_tensor : bool
         A term reads the elasticity tensor (measured with its design derivative).
     """
@@ -133,6 +135,7 @@ class Objective:
     terms: tuple = ()
     needs_tensor: bool = False
     constraints: tuple = ()
+    strength: tuple = None
 
 
 # ------------------------------------------------------------------------------------------ scaled fits
@@ -479,6 +482,25 @@ def specific_stiffness_objective(section):
     return Objective(name="specific_stiffness", curves=(), residuals=no_stretch_tests, report=lambda U, F: {},
                      settings={"direction": direction.tolist()}, needs_tensor=True,
                      terms=(specific_term(direction),))
+
+
+@register_objective("strength")
+def strength_objective(section):
+    """Strongest per weight under uniaxial stress along a direction: minimize ``(rho k)^2``, ``k`` the p-norm of
+    the walls' von Mises membrane stresses per unit macroscopic stress (:mod:`.strength`). Keys: ``direction``
+    ([1, 0, 0]), ``p_norm`` (8, at least 2: larger is closer to the maximum and less smooth); with
+    ``density``, at that target density."""
+    direction = _take(section, "direction", [1.0, 0.0, 0.0], "vector")
+    p = _take(section, "p_norm", 8.0)
+    if not 2 <= p <= MAX_P_NORM:
+        raise ValueError(f"objective.p_norm must be from 2 to {MAX_P_NORM:g}, got {p:g}")
+    return Objective(name="strength", curves=(), residuals=no_stretch_tests, report=lambda U, F: {},
+                     settings={"direction": direction.tolist(), "p_norm": p}, strength=(direction, p),
+                     terms=(strength_term,))
+
+
+MAX_P_NORM = 64.0
+"""Largest ``objective.p_norm`` of the strength proxy (``s^p`` of stresses that differ by 10^5 stays finite)."""
 
 
 CONSTRAINT_MODES = ("penalty", "nlopt")

@@ -40,7 +40,7 @@ class DesignProblem:
         linear = objective.linear if linear is None else linear
         return measure(self.space, design, objective.curves, self.material, self.mesh, linear=linear,
                        needs_F=objective.needs_F and gradients, gradients=gradients, options=self.options,
-                       tensor=objective.needs_tensor)
+                       tensor=objective.needs_tensor, strength=objective.strength)
 
     def residual_jacobian(self, residuals, measurements):
         """``dr/dp (m, n_p)`` (chain rule through the measured energies and deformation gradients)."""
@@ -51,7 +51,8 @@ class DesignProblem:
 
     def structure(self, measurements):
         """What the terms see of the measured design (:class:`~.density.Structure`)."""
-        return Structure(measurements.density, measurements.C, self.material)
+        strength = None if measurements.strength is None else measurements.strength.value
+        return Structure(measurements.density, measurements.C, self.material, strength)
 
     @staticmethod
     def term_jacobian(term_residuals, measurements):
@@ -60,6 +61,8 @@ class DesignProblem:
         block = np.outer(term_residuals.dr_drho, m.density_dp)
         if m.dC_dp is not None:
             block = block + np.einsum("mij,ijp->mp", term_residuals.dr_dC, m.dC_dp)
+        if term_residuals.dr_dstrength is not None:
+            block = block + np.outer(term_residuals.dr_dstrength, m.strength_dp)
         return block
 
     def residuals(self, measurements, constraint_hinges=True):

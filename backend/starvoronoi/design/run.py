@@ -490,6 +490,9 @@ def objective_figures(problem, design):
     out["residuals"] = r.tolist()
     if m.C is not None:
         out["stiffness_per_weight"] = stiffness_report(m.C, m.density, problem.material)
+    if m.strength is not None:
+        out["strength"] = {"p_norm_stress": m.strength.value, "max_stress": m.strength.maximum,
+                           "specific": m.density * m.strength.value, "relative_density": m.density}
     if objective.name == "profile":
         other = problem.measure(design, gradients=False, linear=not objective.linear).energies
         nonlinear, linear = (m.energies, other) if not objective.linear else (other, m.energies)

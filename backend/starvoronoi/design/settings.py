@@ -44,7 +44,7 @@ A configuration has these tables (every key optional but ``objective.type``; def
     thickness_bounds = [0.5, 2.0]  # x material.thickness
 
     [objective]                 # type = "profile" | "stress_strain" | "auxetic_l1" | "auxetic_l2" |
-                                # "isotropic_stiffness" | "specific_stiffness" (objectives.py);
+                                # "isotropic_stiffness" | "specific_stiffness" | "strength" (objectives.py);
                                 # every type also takes density (a target relative density in (0, 1)),
                                 # density_tolerance, density_bound ("band" or "upper") and constraints
                                 # ("penalty" or "nlopt": nlopt inequality constraints in the MMA steps)
