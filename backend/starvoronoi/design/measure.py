@@ -255,7 +255,8 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
             dC_dX = elasticity_rest_gradient(sim).reshape(36, 3 * nv) if gradients else None
         by_thickness = thickness_derivatives(sim, curves, results, linear, needs_F, tensor) \
             if gradients and design.thickness is not None else None
-        proxy = None if strength is None else _strength(sim, mesh, strength, gradients, design.thickness is not None)
+        proxy = None if strength is None else strength_proxy(sim, *strength, gradients=gradients,
+                                                              thickness=design.thickness is not None)
     except np.linalg.LinAlgError as error:  # a mechanism at rest, or an equilibrium that is not a minimum
         raise EvaluationError(f"no stable equilibrium to differentiate: {error}") from error
     if gradients:
@@ -280,14 +281,6 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         density_dp = np.append(density_dp, mesh.density_thickness_derivative(shell, material))
     return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results), density, density_dp, C, dC_dp,
                         proxy, strength_dp)
-
-
-def _strength(sim, mesh, settings, gradients, thickness):
-    """The strength proxy of a shell (:mod:`.strength`)."""
-    if not isinstance(mesh, MeshSettings):
-        raise ValueError("the strength proxy needs a shell (cell.kind = \"shell\"): it reads membrane stresses")
-    direction, p = settings
-    return strength_proxy(sim, direction, p, gradients=gradients, thickness=thickness)
 
 
 def thickness_derivatives(sim, curves, results, linear, needs_F, tensor):

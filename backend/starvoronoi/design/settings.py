@@ -380,9 +380,12 @@ def build(config):
     if not (0 < newton["tolerance"] < math.inf and newton["max_iterations"] >= 1):
         raise ValueError("newton.tolerance must be a positive finite number and newton.max_iterations at least 1, "
                          f"got {newton['tolerance']} and {newton['max_iterations']}")
+    objective = build_objective(config["objective"])
+    if objective.strength is not None and not isinstance(mesh_settings, MeshSettings):
+        raise ValueError('objective "strength" needs cell.kind = "shell" (it reads the walls\' membrane stresses)')
     return {
         "space": space,
-        "objective": build_objective(config["objective"]),
+        "objective": objective,
         "material": MaterialSpec.from_dict(config["material"]).material(),
         "mesh": mesh_settings,
         "newton": NewtonOptions(tolerance=newton["tolerance"], max_iterations=newton["max_iterations"]),
