@@ -23,8 +23,9 @@ junction of ``k`` walls at equal angles ``2 pi / k`` (``k = 3``: 120 degrees, Pl
 
 over the junction edges ``e`` of the mesh (edges of three or more triangles, identified periodically; length
 ``L_e``): :func:`corrected_density`, with its exact gradient (area and edge-length gradients). It neglects the
-angles' departure from equal and the ``O(h^3)`` corners at Voronoi vertices; its error against the exact
-solid is measured in the README. The terms below only need a density and its gradient.
+angles' departure from equal, the ``O(h^3)`` corners at Voronoi vertices and two-wall folds (where
+``exclude_self`` dropped the wall between copies of one site); its error against the exact solid is measured
+in the README. The optimizer uses ``A h / a^3``; the terms below only need a density and its gradient.
 
 Constraints
 -----------
