@@ -129,3 +129,6 @@ def test_five_iterations_with_constraints_lower_the_objective(tmp_path):
     assert spw["final"]["e_min_over_e_max"] > spw["initial"]["e_min_over_e_max"] + 0.1  # towards the constraint
     assert abs(spw["final"]["relative_density"] / 0.1 - 1) <= 0.1 * 1.05  # the density band still (nearly) holds
     assert result["objective"]["constraints"] == "nlopt"
+    report = result["report"]["final"]
+    assert set(report["constraints"]) == {"isotropy", "density"}
+    assert report["constraints"]["isotropy"] < result["report"]["initial"]["constraints"]["isotropy"]

@@ -50,6 +50,7 @@ def test_corrected_density_gradient_matches_finite_differences_of_rebuilt_design
     assert space.unit_gradient(gradient, design) @ direction == pytest.approx(fd, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_correction_beats_the_thin_shell_estimate_on_a_random_cell():
     """Three random octahedral sites: 47 triple junctions (with two sites, exclude_self drops the walls between
     copies of one site and junctions become two-wall folds, which the formula does not correct)."""

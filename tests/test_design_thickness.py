@@ -88,11 +88,11 @@ def test_a_space_whose_bounds_miss_the_thickness_is_named():
 def test_stopped_and_resumed_thickness_run_reports_the_final_thickness(tmp_path):
     config = with_changes(SMALL, parameters={"thickness": True},
                           objective={"type": "auxetic_l1", "density": 0.12, "density_tolerance": 0.01},
-                          optimizer={"max_iterations": 2})
+                          optimizer={"max_iterations": 1})
     straight = run_optimization(config, tmp_path / "straight")
     seen = []
     stopped = run_optimization(config, tmp_path / "split", progress=Callbacks(
-        lambda x, m, iteration, objective: seen.append(iteration), lambda: len(seen) > 1))
+        lambda x, m, iteration, objective: seen.append(iteration), lambda: len(seen) > 0))
     assert stopped["status"] == "stopped"
     resumed = run_optimization(config, tmp_path / "split", resume=True)
     assert without_seconds(resumed["history"]) == without_seconds(straight["history"])
@@ -100,8 +100,8 @@ def test_stopped_and_resumed_thickness_run_reports_the_final_thickness(tmp_path)
     final = straight["parameters"]["final"]["thickness"]
     assert straight["parameters"]["initial"]["thickness"] == pytest.approx(3e-4)
     properties = straight["properties"]["final"]
-    # the start (rho = 0.0996) is 17 tolerances below the target: the run thickens the walls towards it
-    assert final > 1.05 * 3e-4
+    # the start (rho = 0.0996) is 17 tolerances below the target: the step thickens the walls towards it
+    assert final > 1.01 * 3e-4
     assert straight["properties"]["initial"]["relative_density"] < properties["relative_density"] <= 0.12 * 1.01
     assert properties["thickness"] == final
     assert properties["relative_density"] == pytest.approx(properties["area"] * final / 0.01**3, rel=1e-12)

@@ -11,6 +11,7 @@ The solid is ``shell.cell_solid(thickness)`` of the printable-solids layer, mesh
 """
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -70,7 +71,10 @@ def _design_cell(result):
     cell = parts["space"].cell(design.Design(np.array(final["sites"]), np.array(final["euler"]),
                                              tuple(np.array(r) for r in final["radii"])))
     shell = parts["mesh"].build(cell)
-    return cell, shell, parts["material"], {"exclude_self": config["mesh"]["exclude_self"]}
+    material = parts["material"]
+    if "thickness" in final:  # (a design variable of the run)
+        material = replace(material, thickness=final["thickness"])
+    return cell, shell, material, {"exclude_self": config["mesh"]["exclude_self"]}
 
 
 def engineering_constants(C):

@@ -490,6 +490,9 @@ def objective_figures(problem, design):
     out["residuals"] = r.tolist()
     if m.C is not None:
         out["stiffness_per_weight"] = stiffness_report(m.C, m.density, problem.material)
+    if objective.constraints:  # the largest value of each (<= 0: it holds)
+        structure = problem.structure(m)
+        out["constraints"] = {c.name: float(np.max(c.values(structure).r)) for c in objective.constraints}
     if m.strength is not None:
         out["strength"] = {"p_norm_stress": m.strength.value, "max_stress": m.strength.maximum,
                            "specific": m.density * m.strength.value, "relative_density": m.density}
