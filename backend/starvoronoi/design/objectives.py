@@ -29,7 +29,8 @@ Stiffness per weight
 --------------------
 ``isotropic_stiffness`` and ``specific_stiffness`` have no stretch tests: their residuals are *terms* of the
 relative density and the homogenized elasticity tensor (:mod:`.density`: ``E_HS(rho) / E_H`` with an isotropy
-band, or ``rho E_s / E(d)``). Every objective also takes ``density`` (a target relative density in (0, 1)) and
+band, or ``rho E_s / E(d)``); ``strength`` has the term ``rho k`` of the strength proxy ``k`` (:mod:`.strength`,
+measured when ``Objective.strength`` asks for it). Every objective also takes ``density`` (a target relative density in (0, 1)) and
 ``density_tolerance`` (relative, default 0.01): the density penalty term is then added to its residuals;
 ``density_bound = "upper"`` asks for ``rho <= density`` only (a squared hinge) instead of the band.
 
@@ -484,6 +485,10 @@ def specific_stiffness_objective(section):
                      terms=(specific_term(direction),))
 
 
+MAX_P_NORM = 64.0
+"""Largest ``objective.p_norm`` of the strength proxy (``s^p`` of stresses that differ by 10^5 stays finite)."""
+
+
 @register_objective("strength")
 def strength_objective(section):
     """Strongest per weight under uniaxial stress along a direction: minimize ``(rho k)^2``, ``k`` the p-norm of
@@ -497,10 +502,6 @@ def strength_objective(section):
     return Objective(name="strength", curves=(), residuals=no_stretch_tests, report=lambda U, F: {},
                      settings={"direction": direction.tolist(), "p_norm": p}, strength=(direction, p),
                      terms=(strength_term,))
-
-
-MAX_P_NORM = 64.0
-"""Largest ``objective.p_norm`` of the strength proxy (``s^p`` of stresses that differ by 10^5 stays finite)."""
 
 
 CONSTRAINT_MODES = ("penalty", "nlopt")

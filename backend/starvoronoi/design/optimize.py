@@ -6,7 +6,9 @@ The steps are a *step rule* (:mod:`starvoronoi.design.steps`), picked by ``setti
 Levenberg-Marquardt, i.e. damped Gauss-Newton, steps, each inside its trust box) or
 :class:`~starvoronoi.design.steps.adam.Adam`. One *iteration* is one call of the rule, or a hop
 (:mod:`starvoronoi.design.steps.hops`: basin hopping from the best design when the rule stalls, ``hops`` times
-at most). Evaluations that fail (no valid shell, a mechanism, a stretch test that does not converge, see
+at most). An objective with inequality constraints (``Evaluation.constrained``) gives them to the MMA/CCSAQ
+steps (:mod:`starvoronoi.design.steps.mma`); its ``objective`` includes their squared hinges, which is what every
+step compares. Evaluations that fail (no valid shell, a mechanism, a stretch test that does not converge, see
 :class:`EvaluationError`) count as rejected points. The best design (``state.best_z``) is kept throughout.
 
 Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
