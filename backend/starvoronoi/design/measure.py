@@ -11,35 +11,25 @@ angles, radii) and ``dU/dX``, ``dF/dX`` through equilibrium: the envelope theore
 at equilibrium for every free dof, so ``dU/dX`` is the partial derivative at fixed dofs: no solve) and the
 adjoint solves of :meth:`Homogenization.sensitivities` for ``F``.
 
-The linear path
----------------
-With ``linear=True`` the energies are the small-strain ones, ``U_k = V E(d_k) eps_k^2 / 2`` from the
-homogenized elasticity tensor ``C`` (one factorization for all directions). Their derivative needs
-``dC/dX``: with ``V C = min_y`` of the rest Hessian ``H`` over the fluctuations (a Schur complement), the
-envelope theorem gives ``V dC_ij/dX = m_i^T (dH/dX) m_j`` for the unit-strain modes ``m_j = [W e_j, e_j]``
-(``W`` the fluctuation modes). ``dH/dX`` is the total derivative of the rest Hessian (the rest configuration
-moves with ``X``), a third derivative of the energy; it is contracted with ``m_i`` by a central difference of
-the exact second derivatives along ``m_i``, Richardson-extrapolated (steps ``s`` and ``2 s``): that is exact
-to rounding for the membrane energy (a polynomial of degree 4 in the positions, so its second derivatives are
-cubic) and leaves an ``O(s^4)`` (~1e-12 relative) error in the bending part.
-
 Every measurement also holds the design's relative density and its gradient (:mod:`.density`), and with
 ``tensor=True`` the elasticity tensor ``C`` and ``dC/dp`` (the same ``dC/dX`` chained with ``dX/dp``).
+
+The derivatives of the energies, ``F`` and ``C`` with respect to the rest positions and the thickness are in
+:mod:`.rest_derivatives`.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from starvoronoi.design.density import shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
-from starvoronoi.mechanics.gauge import strain_parametrization
+from starvoronoi.design.rest_derivatives import (F_thickness_derivative, doubled_energy,
+                                                 elasticity_rest_gradient, elasticity_thickness_derivative,
+                                                 energy_rest_gradient, energy_thickness_derivative)
+from starvoronoi.design.strength import strength as strength_proxy
 from starvoronoi.mechanics.tensors import uniaxial_compliance
 from starvoronoi.specs import MeshSpec
-
-LINEAR_STEP = 1e-3
-"""Strain step of the Richardson-extrapolated difference along each unit-strain mode (linear path)."""
-
 
 class EvaluationError(RuntimeError):
     """A design whose mechanics cannot be evaluated (no valid shell, a mechanism, a failed stretch test)."""
@@ -78,6 +68,10 @@ class MeshSettings:
         """Relative density ``area h / a^3`` and, given ``dX/dp``, its gradient (:mod:`.density`)."""
         return shell_density(shell, material.thickness, jacobian)
 
+    def density_thickness_derivative(self, shell, material):
+        """``drho/dh = area / a^3`` (1/m)."""
+        return shell.area / shell.size**3
+
     def facts(self, shell, material):
         """What a design run reports about a design's shell."""
         return {"relative_density": shell.relative_density(material.thickness), "area": shell.area,
@@ -114,6 +108,10 @@ class StrutSettings:
     def density(self, network, material, jacobian=None):
         """Relative density ``pi r^2 L / a^3`` and, given ``dX/dp``, its gradient (:mod:`.density`)."""
         return strut_density(network, self.radius * network.size, jacobian)
+
+    def density_thickness_derivative(self, network, material):
+        raise ValueError("the shell thickness is no design variable of a strut frame (its radius is "
+                         "mesh.strut_radius)")
 
     def facts(self, network, material):
         """What a design run reports about a design's strut network."""
@@ -165,6 +163,10 @@ class Measurements:
         Elasticity tensor, Pa (with ``tensor=True``).
     dC_dp : (6, 6, n_p) float array or None
         ``dC/dp``, Pa per unit of each parameter (with ``tensor=True`` and gradients).
+    strength : Strength or None
+        The strength proxy (:mod:`.strength`; with ``strength``).
+    strength_dp : (n_p,) float array or None
+        ``dk/dp`` (with ``strength`` and gradients).
     """
 
     energies: np.ndarray
@@ -178,6 +180,8 @@ class Measurements:
     density_dp: np.ndarray = None
     C: np.ndarray = None
     dC_dp: np.ndarray = None
+    strength: object = None
+    strength_dp: np.ndarray = None
 
 
 def build_shell(space, design, mesh):
@@ -192,57 +196,13 @@ def build_shell(space, design, mesh):
     return shell
 
 
-def energy_rest_gradient(homogenization, result):
-    """``dU/dX (nv, 3)`` of a converged exact-constraint stretch result (envelope theorem: no solve)."""
-    energy = homogenization.shell_energy
-    top = energy.topology
-    pmat = strain_parametrization(result.basis)
-    y, F = homogenization._split(result.dofs, pmat)
-    gradient, _ = energy.rest_derivatives(y, F, pmat, top.gauge)
-    return gradient
-
-
-def elasticity_rest_gradient(homogenization, step=LINEAR_STEP):
-    """``dC/dX (6, 6, nv, 3)``, Pa/m: derivative of the elasticity tensor w.r.t. the rest positions (module notes).
-
-    Raises
-    ------
-    numpy.linalg.LinAlgError
-        If the rest Hessian is singular (a mechanism).
-    """
-    W = homogenization.fluctuation_modes()  # (3 nf, 6)
-    energy = homogenization.shell_energy
-    top = energy.topology
-    nf = energy.n_free
-    nv = homogenization.shell.rest_vertices.shape[0]
-    rest = homogenization._rest_free  # free positions (and for a frame its node rotations, zero at rest)
-    pmat = strain_parametrization(np.eye(3))
-    modes = np.vstack([W, np.eye(6)])  # (n_dofs, 6) unit-strain modes m_j
-    free_rows = (3 * top.free[:, None] + np.arange(3)).ravel()
-    t_rest = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
-
-    def contracted(q):
-        """``(3 nv, 6)``: total ``d^2 U / dX dq`` at ``rest + q`` applied to every mode."""
-        y = rest + q[:3 * nf].reshape(nf, 3)
-        F = (pmat @ (t_rest + q[3 * nf:])).reshape(3, 3)
-        _, mixed = energy.rest_derivatives(y, F, pmat, ())
-        out = mixed.T @ modes
-        hessian = energy.evaluate(y, F, pmat, order=2).hessian.tocsr()
-        out[free_rows] += (hessian @ modes)[:len(free_rows)]  # the rest positions y = X move with X
-        return out
-
-    dC = np.zeros((6, 6, 3 * nv))
-    for i in range(6):
-        m = modes[:, i]
-        first = (contracted(step * m) - contracted(-step * m)) / (2 * step)
-        second = (contracted(2 * step * m) - contracted(-2 * step * m)) / (4 * step)
-        dC[i] = ((4.0 * first - second) / 3.0).T
-    dC = 0.5 * (dC + dC.transpose(1, 0, 2)) / homogenization.volume
-    return dC.reshape(6, 6, nv, 3)
+def design_material(material, design):
+    """The material of a design: ``material`` with the design's thickness, if it has one."""
+    return material if design.thickness is None else replace(material, thickness=design.thickness)
 
 
 def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, needs_F=False, gradients=True,
-            options=NewtonOptions(), tensor=False):
+            options=NewtonOptions(), tensor=False, strength=None):
     """Energies (and deformation gradients) of a design's stretch tests, with their design derivatives.
 
     Parameters
@@ -261,6 +221,8 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
     options : NewtonOptions
     tensor : bool
         Also the elasticity tensor and (with gradients) its design derivative.
+    strength : (direction, p) or None
+        Also the strength proxy under unit stress along ``direction`` with p-norm ``p`` (:mod:`.strength`).
 
     Returns
     -------
@@ -274,6 +236,7 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
     if linear and needs_F:
         raise ValueError("the linear path gives energies only; objectives on F need the nonlinear stretch tests")
     shell = build_shell(space, design, mesh)
+    material = design_material(material, design)
     try:
         sim = mesh.homogenization(shell, material, options)
     except ValueError as error:  # struts too thin for this design's radius
@@ -290,6 +253,10 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         if tensor:
             C = sim.elasticity_tensor()
             dC_dX = elasticity_rest_gradient(sim).reshape(36, 3 * nv) if gradients else None
+        by_thickness = thickness_derivatives(sim, curves, results, linear, needs_F, tensor) \
+            if gradients and design.thickness is not None else None
+        proxy = None if strength is None else strength_proxy(sim, *strength, gradients=gradients,
+                                                              thickness=design.thickness is not None)
     except np.linalg.LinAlgError as error:  # a mechanism at rest, or an equilibrium that is not a minimum
         raise EvaluationError(f"no stable equilibrium to differentiate: {error}") from error
     if gradients:
@@ -300,7 +267,36 @@ def measure(space, design, curves, material, mesh=MeshSettings(), linear=False, 
         if tensor:
             dC_dp = np.asarray((jp.T @ dC_dX.T).T).reshape(6, 6, -1)
     density, density_dp = mesh.density(shell, material, jp)
-    return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results), density, density_dp, C, dC_dp)
+    strength_dp = None
+    if proxy is not None and gradients:
+        strength_dp = np.asarray(jp.T @ proxy.rest_gradient.ravel()).ravel()
+        if design.thickness is not None:
+            strength_dp = np.append(strength_dp, proxy.thickness_derivative)
+    if by_thickness is not None:  # the last column: d/dh (module notes)
+        dU_dp = np.concatenate([dU_dp, by_thickness["U"][:, None]], axis=1)
+        if needs_F:
+            dF_dp = np.concatenate([dF_dp, by_thickness["F"][..., None]], axis=-1)
+        if tensor:
+            dC_dp = np.concatenate([dC_dp, by_thickness["C"][..., None]], axis=-1)
+        density_dp = np.append(density_dp, mesh.density_thickness_derivative(shell, material))
+    return Measurements(energies, F, dU_dp, dF_dp, shell, sim, tuple(results), density, density_dp, C, dC_dp,
+                        proxy, strength_dp)
+
+
+def thickness_derivatives(sim, curves, results, linear, needs_F, tensor):
+    """``{"U": (K,), "F": (K, 3, 3), "C": (6, 6)}``: derivatives with respect to the thickness (module notes;
+    only those asked for)."""
+    doubled = doubled_energy(sim)
+    out = {}
+    if linear or tensor:
+        out["C"] = elasticity_thickness_derivative(sim, doubled)
+    if linear:
+        out["U"] = _linear_energy_derivative(sim, curves, sim.elasticity_tensor(), out["C"])
+    else:
+        out["U"] = np.array([energy_thickness_derivative(sim, r) for r in results])
+    if needs_F:
+        out["F"] = np.array([F_thickness_derivative(sim, r, doubled) for r in results])
+    return out
 
 
 def _nonlinear(sim, curves, gradients):
@@ -318,17 +314,28 @@ def _nonlinear(sim, curves, gradients):
     return energies, dU_dX, F, results
 
 
-def _linear(sim, curves, gradients):
+def _curve_points(curves):
+    """``(directions (K, 3), strains (K,))`` of every stretch test of the curves, in order."""
     d = np.concatenate([np.repeat(np.asarray(c.direction, float)[None], len(c.strains), axis=0) for c in curves])
-    eps = np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
+    return d, np.concatenate([np.asarray(c.strains, dtype=float) for c in curves])
+
+
+def _linear_energy_derivative(sim, curves, C, dC):
+    """``dU_k/d. (K, ...)`` of the linear-path energies for ``dC (6, 6, ...)``: with ``U = V eps^2 / (2 b^T C^-1 b)``,
+    ``dU/dC_ij = V eps^2 E^2 g_i g_j / 2``, ``g = C^-1 b``."""
+    d, eps = _curve_points(curves)
+    dyad, compliance = uniaxial_compliance(C, d)
+    modulus = 1.0 / np.sum(dyad * compliance, axis=1)
+    g = compliance * modulus[:, None]
+    weights = 0.5 * sim.volume * eps**2
+    return weights.reshape((-1,) + (1,) * (dC.ndim - 2)) * np.einsum("ki,kj,ij...->k...", g, g, dC)
+
+
+def _linear(sim, curves, gradients):
+    d, eps = _curve_points(curves)
     C = sim.elasticity_tensor()
     dyad, compliance = uniaxial_compliance(C, d)  # (K, 6): d x d and C^-1 (d x d)
     modulus = 1.0 / np.sum(dyad * compliance, axis=1)
     energies = 0.5 * sim.volume * modulus * eps**2
-    dU_dX = None
-    if gradients:
-        # U = V eps^2 / (2 b^T C^-1 b):  dU/dC_ij = V eps^2 E^2 g_i g_j / 2 with g = C^-1 b
-        dC = elasticity_rest_gradient(sim)
-        g = compliance * modulus[:, None]
-        dU_dX = 0.5 * sim.volume * eps[:, None, None] ** 2 * np.einsum("ki,kj,ijvc->kvc", g, g, dC)
+    dU_dX = _linear_energy_derivative(sim, curves, C, elasticity_rest_gradient(sim)) if gradients else None
     return energies, dU_dX, None, []

@@ -6,7 +6,9 @@ The steps are a *step rule* (:mod:`starvoronoi.design.steps`), picked by ``setti
 Levenberg-Marquardt, i.e. damped Gauss-Newton, steps, each inside its trust box) or
 :class:`~starvoronoi.design.steps.adam.Adam`. One *iteration* is one call of the rule, or a hop
 (:mod:`starvoronoi.design.steps.hops`: basin hopping from the best design when the rule stalls, ``hops`` times
-at most). Evaluations that fail (no valid shell, a mechanism, a stretch test that does not converge, see
+at most). An objective with inequality constraints (``Evaluation.constrained``) gives them to the MMA/CCSAQ
+steps (:mod:`starvoronoi.design.steps.mma`); its ``objective`` includes their squared hinges, which is what every
+step compares. Evaluations that fail (no valid shell, a mechanism, a stretch test that does not converge, see
 :class:`EvaluationError`) count as rejected points. The best design (``state.best_z``) is kept throughout.
 
 Stopping rules (``state.stop_reason``): ``max_iterations``; ``objective_tolerance`` (objective at most that);
@@ -94,6 +96,9 @@ class Evaluation:
         ``dr/dz``.
     data : object
         Whatever the evaluator wants to keep (e.g. the measurements).
+    constrained : ConstrainedParts or None
+        The objective without its constraints' penalties and the constraints, for steps that take
+        constraints (nlopt's MMA/CCSAQ); ``objective`` is then that part plus the penalties.
     """
 
     objective: float
@@ -101,6 +106,28 @@ class Evaluation:
     residuals: np.ndarray = None
     jacobian: np.ndarray = None
     data: object = None
+    constrained: object = None
+
+
+@dataclass(frozen=True, eq=False)
+class ConstrainedParts:
+    """An objective's part without constraint penalties and its inequality constraints ``c <= 0``.
+
+    Attributes
+    ----------
+    objective : float
+    gradient : (n,) float array
+        Its ``d/dz``.
+    values : (k,) float array
+        Constraint values ``c``.
+    jacobian : (k, n) float array
+        ``dc/dz``.
+    """
+
+    objective: float
+    gradient: np.ndarray
+    values: np.ndarray
+    jacobian: np.ndarray
 
 
 @dataclass
