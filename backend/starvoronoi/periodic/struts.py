@@ -160,6 +160,27 @@ class StrutNetwork:
         lines += [f"l {u + 1} {w + 1}" for u, w in edges.tolist()]
         path.write_text("\n".join(lines) + "\n")
 
+    # ------------------------------------------------------------------ printable solids
+
+    def cell_solid(self, radius):
+        """The printable solid of this cell's struts (radius in m, one or per strut), cut to
+        ``[-a/2, a/2]^3`` with the struts of neighbouring copies that reach into it; its cut faces on
+        opposite sides are identical after translation by ``a``, so copies tile
+        (:func:`starvoronoi.solid.struts.cell_solid`)."""
+        from starvoronoi.solid.struts import cell_solid, strut_radii
+
+        r = strut_radii(radius, len(self.edges))
+        return cell_solid(self.nodes, self.edges, self.periodic_source, self.size, r, self.relative_density(r))
+
+    def solid(self, radius, k=1):
+        """The ``k x k x k`` block (placed as :meth:`tiled` places it: the base cell at the low corner, the
+        block cut to ``[-a/2, (k - 1/2) a]^3``) as one printable :class:`~starvoronoi.solid.Solid`: ``k^3``
+        glued copies of :meth:`cell_solid`."""
+        from starvoronoi.solid import block_solid
+
+        k = positive_integer(k, "k")
+        return block_solid(self.cell_solid(radius), k)
+
     # ------------------------------------------------------------------ derivatives
 
     def jacobian(self):
