@@ -167,6 +167,13 @@ class GradedInfill:
         return part_solid(d.vertices, d.interfaces[~self.excluded], part_vertices, part_faces, thickness,
                           d.boundary if skin else None, skin_thickness, progress)
 
+    def struts(self):
+        """The infill's strut network: the Voronoi edges of the diagram inside the part, where three or
+        more kept cells meet (:class:`starvoronoi.grading.struts.InfillStruts`; ``.solid(radius, skin=True)``)."""
+        from .struts import infill_struts
+
+        return infill_struts(self)
+
     def save_cells(self, path):
         """Every cell's closed surface, one labelled part per cell (:meth:`Diagram.save`)."""
         self.diagram.save(path)

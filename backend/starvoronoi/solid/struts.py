@@ -89,11 +89,14 @@ def node_radii(edges, radii, n_nodes):
     return largest
 
 
-def check_open(nodes, edges, radius, low, high):
+def check_open(nodes, edges, radius, low, high, walls=None):
     """``ValueError`` if struts of that (largest) radius fill a pore or a channel reaching the box
     ``[low, high]`` (the shells' grid test, :func:`.pores.check_pores`, on the struts as segments: the
-    pore space is where the distance to every axis exceeds ``r``)."""
+    pore space is where the distance to every axis, and to the ``walls`` triangles of ``nodes`` (a
+    part's boundary, so the space outside it is no pore), exceeds ``r``)."""
     segments = np.column_stack([edges, edges[:, 1]])  # degenerate triangles: sampled along the strut
+    if walls is not None:
+        segments = np.vstack([segments, walls])
     try:
         pores.check_pores(nodes, segments, low, high, 2 * radius)
     except ValueError as problem:
@@ -167,7 +170,8 @@ def part_solid(nodes, edges, radius, part_vertices, part_faces, skin_triangles=N
     if 2 * r.max() >= float(np.min(hi - lo)):
         raise ValueError(f"strut radius {r.max() * 1e3:.4g} mm is not below half the part's smallest extent "
                          f"{np.min(hi - lo) * 1e3:.4g} mm: the struts would fill the part")
-    check_open(nodes, edges, float(r.max()), lo, hi)
+    offset = len(nodes)
+    check_open(np.vstack([nodes, part_vertices]), edges, float(r.max()), lo, hi, part_faces + offset)
     pieces = [rod(nodes[u], nodes[w], ru) for (u, w), ru in zip(edges, r)]
     at_node = node_radii(edges, r, len(nodes))
     pieces += [ball(p, rv) for p, rv in zip(nodes, at_node) if rv > 0]
@@ -176,8 +180,8 @@ def part_solid(nodes, edges, radius, part_vertices, part_faces, skin_triangles=N
         s = 2 * float(r.max()) if skin_thickness is None else float(real_array(skin_thickness, "skin thickness (m)",
                                                                                  "a number"))
         if not (np.isfinite(s) and 0 < s < float(np.min(hi - lo)) / 2):
-            raise ValueError(f"skin thickness must be positive and below half the part's smallest extent, "
-                             f"got {skin_thickness!r} (m)")
+            raise ValueError(f"skin thickness {s:.4g} m (by default the strut diameter) must be positive and "
+                             f"below half the part's smallest extent {np.min(hi - lo):.4g} m")
         body = body + thicken(part_vertices, skin_triangles, 2 * s)
     part = to_manifold(part_vertices, part_faces)
     v, t = checked(*from_manifold(body ^ part))
