@@ -179,6 +179,13 @@ def _active_cell(context):
     return obj, spec
 
 
+def _shell_only(obj, what):
+    """``ValueError`` for a strut cell: ``what`` runs on shells only."""
+    if scene_objects.structure_of(obj):
+        raise ValueError(f"{what} runs on shell cells; {obj.name} shows struts (the strut solid is printable "
+                         "as it is: File > Export). Build the cell with Structure 'Shell'")
+
+
 class CellOperator(JobOperator):
     """A job on the active unit cell: clickable only when there is one."""
 
@@ -202,7 +209,8 @@ class STARVORONOI_OT_unit_cell(JobOperator, bpy.types.Operator):
     def prepare(self, context):
         settings = context.scene.starvoronoi.cell
         self._spec, self._tiles = properties.tidy(settings.spec()), settings.tiles
-        return "unit_cell", {"cell": self._spec, "tiles": self._tiles}, {}
+        self._structure = settings.structure_params()
+        return "unit_cell", {"cell": self._spec, "tiles": self._tiles, **self._structure}, {}
 
     def apply(self, context, result):
         settings = context.scene.starvoronoi.cell
@@ -210,10 +218,13 @@ class STARVORONOI_OT_unit_cell(JobOperator, bpy.types.Operator):
         target = None
         if self.replace and scene_objects.cell_spec_of(context.active_object) is not None:
             target = context.active_object
-        name = f"SV cell {settings.lattice} {settings.metric.shape}"
-        scene_objects.cell_object(context, name, arrays, self._spec, self._tiles, target)
+        kind = "struts" if self._structure else "cell"
+        name = f"SV {kind} {settings.lattice} {settings.metric.shape}"
+        scene_objects.cell_object(context, name, arrays, self._spec, self._tiles, target, self._structure)
         s = result["summary"]
-        return f"{s['vertices']} vertices, {s['triangles']} triangles ({s['sites']} sites); {s['connectivity']}"
+        struts = f", {s['struts']} struts, relative density {s['relative_density']:.4f}" if self._structure else ""
+        return (f"{s['vertices']} vertices, {s['triangles']} triangles ({s['sites']} sites{struts}); "
+                f"{s['connectivity']}")
 
 
 class STARVORONOI_OT_infill(JobOperator, bpy.types.Operator):
@@ -295,7 +306,8 @@ class STARVORONOI_OT_stretch_test(CellOperator, bpy.types.Operator):
         obj, spec = _active_cell(context)
         self._object_name = obj.name
         tiles = int(obj.get(scene_objects.TILES_PROPERTY, 1))
-        return "stretch", properties.stretch_params(context.scene.starvoronoi.mechanics, spec, tiles), {}
+        params = properties.stretch_params(context.scene.starvoronoi.mechanics, spec, tiles)
+        return "stretch", {**params, **scene_objects.structure_of(obj)}, {}
 
     def apply(self, context, result):
         obj = bpy.data.objects.get(self._object_name)
@@ -331,6 +343,7 @@ class STARVORONOI_OT_stiffness_profile(CellOperator, bpy.types.Operator):
 
     def prepare(self, context):
         obj, spec = _active_cell(context)
+        _shell_only(obj, "the stiffness profile")
         self._object_name = obj.name
         self._location = tuple(obj.matrix_world.translation)
         self._offset = max(obj.dimensions) if obj.dimensions.length > 0 else 0.0
@@ -362,6 +375,7 @@ class STARVORONOI_OT_make_printable(CellOperator, bpy.types.Operator):
 
     def prepare(self, context):
         obj, spec = _active_cell(context)
+        _shell_only(obj, "Make printable")
         self._object_name = obj.name
         self._tiles = int(obj.get(scene_objects.TILES_PROPERTY, 1))
         thickness = self.thickness or context.scene.starvoronoi.mechanics.material.thickness

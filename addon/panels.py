@@ -65,6 +65,9 @@ class STARVORONOI_PT_unit_cell(SubPanel, bpy.types.Panel):
         sub.active = cell.refine
         sub.prop(cell, "edge_length")
         layout.prop(cell, "tiles")
+        layout.prop(cell, "structure", expand=True)
+        if cell.structure == "struts":
+            layout.prop(cell, "strut_radius")
         row = layout.row(align=True)
         row.operator("starvoronoi.unit_cell", icon="MESH_ICOSPHERE")
         if scene_objects.cell_spec_of(context.active_object) is not None:
@@ -113,6 +116,10 @@ class STARVORONOI_PT_infill(SubPanel, bpy.types.Panel):
                 row.prop(control, "radius_min")
                 row.prop(control, "radius_max")
                 box.prop(control, "seed")
+        if infill.source == "PANEL":
+            layout.prop(infill, "structure", expand=True)
+            if infill.structure == "struts":
+                layout.prop(infill, "strut_radius")
         part = operators.part_to_fill(context)
         layout.label(text=f"Part: {part.name}" if part is not None else "Part: select a closed mesh")
         layout.operator("starvoronoi.infill", icon="MOD_REMESH")

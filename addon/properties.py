@@ -180,6 +180,10 @@ class MaterialSettings(bpy.types.PropertyGroup):
                 "thickness": self.thickness}
 
 
+STRUCTURES = [("shell", "Shell", "The walls between the cells (interfaces)"),
+              ("struts", "Struts", "The Voronoi edges as cylinders of a radius, joined at the nodes")]
+
+
 class CellSettings(bpy.types.PropertyGroup):
     lattice: EnumProperty(name="Lattice", items=LATTICES, default="bcc",
                           description="Where the sites of the periodic cell are")
@@ -197,6 +201,16 @@ class CellSettings(bpy.types.PropertyGroup):
                                description="Longest edge after refinement, in percent of the cell size "
                                            "(refinements of more than 300,000 triangles are refused)")
     tiles: IntProperty(name="Tiling k", default=2, min=1, max=6, description="Show a k x k x k block of cells")
+    structure: EnumProperty(name="Structure", items=STRUCTURES, default="shell",
+                            description="Show the cell's walls or its Voronoi edges as struts")
+    strut_radius: FloatProperty(name="Strut radius", default=3.0, min=0.1, max=25.0, subtype="PERCENTAGE",
+                                description="Radius of the struts, in percent of the cell size")
+
+    def structure_params(self):
+        """The ``structure`` / ``strut_radius`` (m) job parameters (none for shells)."""
+        if self.structure == "shell":
+            return {}
+        return {"structure": "struts", "strut_radius": self.strut_radius / 100.0 * self.size}
 
     def spec(self):
         """The cell spec of ``starvoronoi.jobs``."""
@@ -269,6 +283,10 @@ class InfillSettings(bpy.types.PropertyGroup):
     exclusion: EnumProperty(name="Exclusion", items=EXCLUSIONS, default="same_metric",
                             description="Which faces between cells are dropped")
     skin: BoolProperty(name="Skin", default=True, description="Keep the part's boundary")
+    structure: EnumProperty(name="Structure", items=STRUCTURES, default="shell",
+                            description="Bake the infill's walls or its Voronoi edges as struts")
+    strut_radius: FloatProperty(name="Strut radius", default=0.01, min=1e-6, subtype="DISTANCE", unit="LENGTH",
+                                description="Radius of the struts (the skin is as thick as their diameter)")
 
 
 class MechanicsSettings(bpy.types.PropertyGroup):
@@ -418,9 +436,10 @@ def infill_params(scene):
         layout = {"kind": "lattice", "lattice": s.lattice, "cell_size": s.cell_size, "seed": s.seed,
                   "origin": [0.5 * s.cell_size] * 3}
     checked(layout, "layout")
+    structure = {} if s.structure == "shell" else {"structure": "struts", "strut_radius": s.strut_radius}
     if s.mode == "BOUNDED":
         return {"layout": layout, "field": {"kind": "constant", "metric": s.metric.spec()},
-                "exclusion": "none", "skin": True}
+                "exclusion": "none", "skin": True, **structure}
     if s.field == "RANGES":
         if not s.ranges:
             raise ValueError("add at least one range to the graded field")
@@ -441,7 +460,7 @@ def infill_params(scene):
                                  (control.radius_min, control.radius_max) if control.random_radii else None)
             points.append({"at": list(empty.matrix_world.translation), "metric": metric})
         field = {"kind": "points", "power": s.power, "points": points}
-    return {"layout": layout, "field": field, "exclusion": s.exclusion, "skin": s.skin}
+    return {"layout": layout, "field": field, "exclusion": s.exclusion, "skin": s.skin, **structure}
 
 
 def profile_params(mechanics, cell_spec):

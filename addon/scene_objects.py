@@ -13,6 +13,7 @@ MATERIAL_NAME = "starvoronoi colours"
 CELL_PROPERTY = "starvoronoi_cell"  # JSON cell spec on unit-cell objects, read by the Mechanics operators
 TILES_PROPERTY = "starvoronoi_tiles"
 DOMAIN_PROPERTY = "starvoronoi_domain"  # on infill results: the name of the part they fill
+STRUCTURE_PROPERTY = "starvoronoi_structure"  # JSON job parameters of a strut cell ({} or absent: a shell)
 
 
 def fill_mesh(mesh, vertices, triangles, flat=True):
@@ -104,7 +105,7 @@ def replace_mesh(obj, mesh):
     return obj
 
 
-def cell_object(context, name, arrays, cell_spec, tiles, target=None):
+def cell_object(context, name, arrays, cell_spec, tiles, target=None, structure=None):
     """The object of a ``unit_cell`` result (``mesh`` archive arrays): new, or ``target``'s mesh replaced.
 
     At real size (metres, object scale 1). Faces carry ``sv_site`` (the lower site they separate) and
@@ -117,7 +118,14 @@ def cell_object(context, name, arrays, cell_spec, tiles, target=None):
     obj = new_object(context, name, mesh) if target is None else replace_mesh(target, mesh)
     obj[CELL_PROPERTY] = json.dumps(cell_spec)
     obj[TILES_PROPERTY] = int(tiles)
+    obj[STRUCTURE_PROPERTY] = json.dumps(structure or {})
     return obj
+
+
+def structure_of(obj):
+    """The ``structure`` / ``strut_radius`` job parameters stored on a unit-cell object ({} for a shell)."""
+    text = obj.get(STRUCTURE_PROPERTY) if obj is not None else None
+    return json.loads(text) if text else {}
 
 
 PRINTABLE_PROPERTY = "starvoronoi_printable"

@@ -13,8 +13,12 @@ import numpy as np
 from starvoronoi.geometry.domain import Domain
 from starvoronoi.geometry.orientation import orient_pieces, outward_hull
 from starvoronoi.io import read_mesh, write_mesh
-from starvoronoi.mechanics import Homogenization, sphere_directions
+from scipy.spatial import cKDTree
+
+from starvoronoi.mechanics import FrameHomogenization, Homogenization, sphere_directions
 from starvoronoi.periodic.tiling import tiling
+from starvoronoi.solid.struts import follow_struts
+from starvoronoi.specs.cell import CellSpec
 from starvoronoi.specs import MetricSpec, built_metrics, flag, material_from_spec, number, shell_from_spec, take, vector
 from starvoronoi.specs.grading import FieldSpec, LayoutSpec
 
@@ -40,18 +44,77 @@ def _cell_mesh(context, cell, shell, k):
         "slivers": quality["slivers"]}
 
 
-def unit_cell(params, inputs, context):
-    """A periodic unit cell's shell, tiled ``k x k x k``.
+STRUCTURES = ("shell", "struts")
+"""What a cell or infill is shown as: its walls (the shell) or its Voronoi edges as struts of a radius."""
 
-    Params: ``cell`` (cell spec), ``tiles`` (k, default 1).
+
+def _structure(params):
+    """``(structure, strut radius in m or None)`` of ``params`` (keys ``structure``, ``strut_radius``)."""
+    structure = params.get("structure", "shell")
+    if structure not in STRUCTURES:
+        raise ValueError(f"params.structure must be one of {STRUCTURES}, got {structure!r}")
+    if structure == "shell":
+        return structure, None
+    return structure, number(params, "strut_radius", None, "params", positive=True)
+
+
+def _strut_network(cell_spec):
+    """``(cell, network)`` of a cell spec: its strut network with the spec's interface exclusion and merging."""
+    spec = CellSpec.from_dict(cell_spec)
+    cell = spec.cell()
+    return cell, cell.strut_network(exclude_self=spec.mesh.exclude_self, merge_tolerance=spec.mesh.merge_tolerance)
+
+
+def _strut_tiling(network, k):
+    """``(nodes, edges, sources, shifts)`` of the ``k x k x k`` block of a strut network: per block node its
+    free node and lattice shift (``nodes = network.nodes[sources] + size * shifts``)."""
+    nodes, edges = network.tiled(k)
+    a = network.size
+    free = np.flatnonzero(network.periodic_source == np.arange(len(network.nodes)))
+    tree = cKDTree(np.mod(network.nodes[free] / a, 1.0) % 1.0, boxsize=1.0)
+    _, nearest = tree.query(np.mod(nodes / a, 1.0) % 1.0)
+    sources = free[nearest]
+    shifts = np.rint((nodes - network.nodes[sources]) / a).astype(np.int64)
+    return nodes, edges, sources, shifts
+
+
+def _strut_cell_mesh(context, cell, network, k, radius):
+    """``(files, summary)`` of a cell's ``k x k x k`` strut solid, the ``mesh`` file of :func:`unit_cell`."""
+    solid = network.solid(radius, k)
+    centroids = solid.vertices[solid.triangles].mean(axis=1)
+    block = np.clip(np.floor(centroids / cell.size + 0.5).astype(np.int64), 0, k - 1)
+    cells = (block[:, 0] * k + block[:, 1]) * k + block[:, 2]
+    mesh = context.save("mesh", vertices=solid.vertices, triangles=solid.triangles,
+                        labels=np.zeros(len(solid.triangles), dtype=np.int64), cells=cells, sites=cell.sites)
+    return {"mesh": mesh}, {
+        "sites": len(cell.sites), "size": cell.size, "tiles": k, "structure": "struts", "strut_radius": radius,
+        "vertices": len(solid.vertices), "triangles": len(solid.triangles), "struts": len(network.edges),
+        "relative_density": solid.relative_density, "connectivity": network.connectivity["message"],
+        "spanning": True}
+
+
+def unit_cell(params, inputs, context):
+    """A periodic unit cell's shell (or strut solid), tiled ``k x k x k``.
+
+    Params: ``cell`` (cell spec), ``tiles`` (k, default 1), ``structure`` (``"shell"``, default, or
+    ``"struts"``: the printable strut solid ``network.solid(strut_radius, k)``, one closed mesh, its
+    ``cells`` the block cell of each triangle, ``labels`` 0), ``strut_radius`` (m, struts only).
 
     Files: ``mesh``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (wound consistently per piece),
     ``labels (nt,)`` (lower site of each triangle), ``cells (nt,)`` (the block's cell each triangle bounds),
     ``sources (nv,)``, ``shifts (nv, 3)`` (see :func:`~starvoronoi.periodic.tiling.tiling`), ``sites (n, 3)`` m.
     A refinement past :data:`~starvoronoi.specs.MAX_TRIANGLES` in the block is refused.
     """
-    params = take(params, "params", ("cell", "tiles"))
+    params = take(params, "params", ("cell", "tiles", "structure", "strut_radius"))
     k = _tiles(params)
+    structure, radius = _structure(params)
+    if structure == "struts":
+        context.report(0.0, "building the periodic diagram and its struts")
+        cell, network = _strut_network(params.get("cell"))
+        context.check()
+        context.report(0.3, f"joining the struts of {k}x{k}x{k} cells")
+        files, summary = _strut_cell_mesh(context, cell, network, k, radius)
+        return {"files": files, "summary": summary}
     context.report(0.0, "building the periodic diagram and its shell")
     cell, shell = shell_from_spec(params.get("cell"), tiles=k)
     context.check()
@@ -78,21 +141,40 @@ def stretch(params, inputs, context):
     """Stretch test of a cell over increasing strains (continuation from the previous equilibrium).
 
     Params: ``cell``, ``material``, ``direction`` (3 numbers, default x), ``strains`` or ``max_strain``
-    and ``steps``, ``tiles``. Stops at the first step that does not converge (the summary says where).
+    and ``steps``, ``tiles``, ``structure`` and ``strut_radius`` (as for :func:`unit_cell`: with struts, the
+    frame model, and the strut solid's vertices carried along by the struts' chords, for display). Stops at
+    the first step that does not converge (the summary says where).
 
     Files: ``deformation``: ``rest (nv, 3)``, ``positions (s, nv, 3)`` of the tiled block (m) for the
     converged steps, ``strains (s,)``, ``energy (s,)`` J, ``stress (s,)`` Pa, ``F (s, 3, 3)``.
     """
     params = take(params, "params", ("cell", "material", "direction", "strains", "max_strain", "steps",
-                                      "tiles"))
+                                      "tiles", "structure", "strut_radius"))
     direction = vector(params.get("direction", [1.0, 0.0, 0.0]), 3, "params.direction")
     strains = _strains(params)
     k = _tiles(params)
     material = material_from_spec(params.get("material"))
+    structure, radius = _structure(params)
     context.report(0.0, "building the cell")
-    cell, shell = shell_from_spec(params.get("cell"), tiles=k)
-    simulation = Homogenization(shell, material)
-    rest, _, sources, shifts, _, _ = tiling(shell, k)
+    if structure == "struts":
+        _, network = _strut_network(params.get("cell"))
+        simulation = FrameHomogenization(network, material, radius=radius)
+        nodes, edges, sources, shifts = _strut_tiling(network, k)
+        rest = network.solid(radius, k).vertices
+        size = network.size
+
+        def block_positions(result):
+            moved = result.x[sources] + size * shifts @ result.F.T
+            return follow_struts(rest, nodes[edges[:, 0]], nodes[edges[:, 1]], moved[edges[:, 0]],
+                                 moved[edges[:, 1]], result.F)
+    else:
+        cell, shell = shell_from_spec(params.get("cell"), tiles=k)
+        simulation = Homogenization(shell, material)
+        rest, _, sources, shifts, _, _ = tiling(shell, k)
+        size = shell.size
+
+        def block_positions(result):
+            return result.x[sources] + size * shifts @ result.F.T
     results, positions, previous = [], [], None
     message = "all steps converged"
     for step, strain in enumerate(strains):
@@ -104,7 +186,7 @@ def stretch(params, inputs, context):
             message = f"stopped at strain {strain:.4g}: {result.message}"
             break
         results.append(result)
-        positions.append(result.x[sources] + shell.size * shifts @ result.F.T)
+        positions.append(block_positions(result))
         previous = result
     if not results:
         raise ValueError(f"the stretch test did not converge at the first strain {strains[0]:.4g}: {message}")
@@ -222,13 +304,17 @@ def infill(params, inputs, context):
     :mod:`starvoronoi.grading.infill`), ``skin`` (keep the domain boundary, default true). With no exclusion
     and the skin the result is every cell's closed surface: the plain bounded diagram.
 
+    ``structure`` and ``strut_radius``: with ``"struts"``, the infill's strut solid
+    (``infill.struts().solid(strut_radius, skin=skin)``, one closed mesh, ``cells`` 0) instead of its shell.
+
     Files: ``infill``: ``vertices (V, 3)``, ``triangles (T, 3)`` (wound consistently per piece),
     ``cells (T,)`` (the first cell of each triangle), ``sites (n, 3)``, ``metric_index (n,)`` (distinct-metric
     group of each site).
     """
     from starvoronoi import grading
 
-    params = take(params, "params", ("layout", "field", "exclusion", "skin"))
+    params = take(params, "params", ("layout", "field", "exclusion", "skin", "structure", "strut_radius"))
+    structure, radius = _structure(params)
     vertices, faces = _load(inputs, "domain", ("vertices", "faces"))
     domain = Domain(vertices, faces)
     context.report(0.0, "placing the sites")
@@ -238,7 +324,18 @@ def infill(params, inputs, context):
     context.report(0.1, f"building the diagram of {len(layout)} cells")
     result = grading.graded_infill(domain, layout, field, params.get("exclusion", "none"))
     context.check()
-    shell = result.shell(skin=flag(params, "skin", True, "params"))
+    skin = flag(params, "skin", True, "params")
+    if structure == "struts":
+        context.report(0.5, "joining the struts")
+        solid = result.struts().solid(radius, skin=skin)
+        path = context.save("infill", vertices=solid.vertices, triangles=solid.triangles,
+                            cells=np.zeros(len(solid.triangles), dtype=np.int64), sites=result.sites,
+                            metric_index=result.metric_index)
+        return {"files": {"infill": path}, "summary": {
+            "sites": len(layout), "distinct_metrics": len(result.distinct), "vertices": len(solid.vertices),
+            "triangles": len(solid.triangles), "excluded": int(result.excluded.sum()), "structure": "struts",
+            "relative_density": solid.relative_density}}
+    shell = result.shell(skin=skin)
     triangles = orient_pieces(shell.vertices, shell.triangles)
     path = context.save("infill", vertices=shell.vertices, triangles=triangles,
                         cells=shell.triangle_cells[:, 0], sites=result.sites, metric_index=result.metric_index)

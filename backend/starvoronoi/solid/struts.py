@@ -186,3 +186,33 @@ def part_solid(nodes, edges, radius, part_vertices, part_faces, skin_triangles=N
     part = to_manifold(part_vertices, part_faces)
     v, t = checked(*from_manifold(body ^ part))
     return Solid(v, t, None, 2 * float(r.max()), 0.0, float(part.volume()), density_estimate, bounds=(lo, hi))
+
+
+def nearest_struts(points, p0, p1, chunk=256):
+    """For each point, the nearest segment ``p0[s] -> p1[s]`` and the parameter ``t`` in ``[0, 1]`` of the
+    point's foot on it: ``(s (n,) int, t (n,) float)``."""
+    d = p1 - p0
+    dd = np.einsum("si,si->s", d, d)
+    best = np.full(len(points), np.inf)
+    which = np.zeros(len(points), dtype=np.int64)
+    where = np.zeros(len(points))
+    for start in range(0, len(points), chunk):
+        rel = points[start:start + chunk, None, :] - p0[None]
+        t = np.clip(np.einsum("nsi,si->ns", rel, d) / dd, 0, 1)
+        gap = np.sum((rel - t[..., None] * d[None]) ** 2, axis=2)
+        k = np.argmin(gap, axis=1)
+        rows = np.arange(len(k))
+        best[start:start + chunk], which[start:start + chunk] = gap[rows, k], k
+        where[start:start + chunk] = t[rows, k]
+    return which, where
+
+
+def follow_struts(vertices, p0, p1, q0, q1, F):
+    """A strut solid's ``vertices`` carried along by its struts moving from ``p0 -> p1`` to ``q0 -> q1``
+    under the mean deformation ``F`` (for display): each vertex keeps its foot's place on the nearest
+    strut's chord and its offset from the axis, turned by ``F`` (the beams' bending between the nodes is
+    not drawn)."""
+    s, t = nearest_struts(vertices, p0, p1)
+    foot = p0[s] + t[:, None] * (p1[s] - p0[s])
+    moved = q0[s] + t[:, None] * (q1[s] - q0[s])
+    return moved + (vertices - foot) @ np.asarray(F).T
