@@ -182,3 +182,19 @@ def test_pieces_that_do_not_span_are_dropped():
     assert np.linalg.eigvalsh(C).min() > 0
     ring = np.array([[0, 1, 0, 0, 0], [1, 2, 0, 0, 0], [0, 2, 0, 0, 0], [3, 3, 1, 0, 0]])
     assert np.array_equal(lattice_ranks(4, ring)[1], [0, 1])
+
+
+def test_merges_that_add_wall_pieces_keep_their_site_copies():
+    # the merge appends new triangle groups (two walls joined into one piece): the strut classification read
+    # the clipped diagram's groups and failed with an IndexError on these cells (design runs died on them)
+    rng = np.random.default_rng(1)
+    metrics = [M.icosahedron().rotated(rng.uniform(0, 6, 3)) for _ in range(8)]
+    cell = UnitCell(sv.periodic.random_sites(8, 1.0, seed=1), metrics, 1.0)
+    merged = cell.strut_network()
+    exact = cell.strut_network(merge_tolerance=0.0)
+    assert merged.shell._group_copies.shape[0] > len(merged.shell._clipped.groups)  # the case in question
+    assert np.allclose(merged.nodes, merged.nodes[merged.periodic_source] + merged.periodic_shift, atol=1e-14)
+    for bases in _nearest_copies(cell, _midpoints(exact)):
+        assert len(bases) >= 3
+    # merging removes struts shorter than 0.01 a and moves nodes by as much: the length barely changes
+    assert merged.total_length == pytest.approx(exact.total_length, rel=0.02)

@@ -103,13 +103,15 @@ class ShellMesh:
         The ``δ`` it was built with (relative to ``size``; module notes).
     """
 
-    def __init__(self, cell, mesh, clipped, groups_base, exclude_self, merge_tolerance):
+    def __init__(self, cell, mesh, clipped, groups_base, exclude_self, merge_tolerance, group_copies=None):
         self.cell = cell
         self.size = cell.size
         self.exclude_self = exclude_self
         self.merge_tolerance = merge_tolerance
         self._mesh = mesh
         self._clipped = clipped
+        # the site copies on both sides of each triangle group (merges append groups to the clipped ones)
+        self._group_copies = clipped.groups[:, :2] if group_copies is None else group_copies
         nc = len(mesh.position)
         # vertices: every class once (free, shift 0), then the images the triangles use
         corner_keys = np.concatenate([mesh.tri_class.reshape(-1, 1), mesh.tri_shift.reshape(-1, 3)], axis=1)
@@ -443,7 +445,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
         mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
     mesh = _quotient.keep_triangles(mesh, np.ones(len(mesh.tri_class), dtype=bool))
     _check_closed(mesh)
-    return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance))
+    return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance), group_sites)
 
 
 def _merged(mesh, group_sites, same_site, tol, merge, overlay):

@@ -204,7 +204,7 @@ class StrutNetwork:
         return ShellMesh.parameter_jacobian(self, base_metrics, euler, radii)
 
 
-def _strut_edges(mesh, clipped, copies):
+def _strut_edges(mesh, group_copies, copies):
     """The mesh's edges where at least three site copies meet (module notes, step 1).
 
     Returns
@@ -222,7 +222,7 @@ def _strut_edges(mesh, clipped, copies):
     corner = np.tile(np.arange(3), nt)
     low = np.where(a_low.ravel(), corner, (corner + 1) % 3)
     low_shift = mesh.tri_shift[tri, low]  # (3 nt, 3): the frame that puts the edge's low end canonical
-    pair = clipped.groups[mesh.tri_group[tri], :2]  # copies on both sides
+    pair = group_copies[mesh.tri_group[tri]]  # copies on both sides
     rows = []
     for side in range(2):
         c = pair[:, side]
@@ -323,7 +323,7 @@ def build_struts(cell, exclude_self=True, merge_tolerance=None):
         raise ValueError(f"exclude_self must be True or False, got {exclude_self!r}")
     shell = cell.shell_mesh(exclude_self=False, merge_tolerance=merge_tolerance)
     mesh = shell._mesh
-    keys, distinct = _strut_edges(mesh, shell._clipped, cell.copies)
+    keys, distinct = _strut_edges(mesh, shell._group_copies, cell.copies)
     if exclude_self:
         keys = keys[distinct]
     if len(keys) == 0:
