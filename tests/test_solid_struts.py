@@ -199,3 +199,24 @@ def test_radius_that_swallows_the_channels_is_named():
 def test_bad_k_is_named():
     with pytest.raises(ValueError, match="k"):
         sc_network().solid(1e-4, k=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("make, r_over_a, modulus", [(sc_network, 0.05, "C11"), (kelvin_network, 0.05, "E100")])
+def test_solid_fe_is_the_frame_stiffened_at_its_nodes(make, r_over_a, modulus):
+    """The solid is stiffer than the frame (the joints' material), by less than if the struts were rigid over
+    a ball radius (1.083 r) at both ends: axial (SC) compliance over L - 2.17 r, bending (Kelvin) over
+    (L - 2.17 r)^3. Benchmark and table: benchmarks/strut_solid_fe.py, README "Struts"."""
+    net = make()
+    r = r_over_a * A
+    material = sv.Material(1e9, 0.3)
+    C = sv.SolidHomogenization(net.cell_solid(r), material).elasticity_tensor()
+    Cf = sv.FrameHomogenization(net, material, radius=r).elasticity_tensor()
+    rigid = 1 - 2 * 1.083 * r / net.lengths.min()
+    if modulus == "C11":
+        ratio, bound = C[0, 0] / Cf[0, 0], 1 / rigid
+    else:
+        S, Sf = np.linalg.inv(C), np.linalg.inv(Cf)
+        ratio, bound = Sf[0, 0] / S[0, 0], 1 / rigid**3
+        assert -S[0, 1] / S[0, 0] == pytest.approx(-Sf[0, 1] / Sf[0, 0], abs=0.05)
+    assert 1 < ratio < bound
