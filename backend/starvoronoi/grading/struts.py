@@ -61,7 +61,9 @@ class InfillStruts:
 
     def relative_density(self, radius):
         """``pi r^2 L / V_part`` (the slender-strut estimate; radius one or per strut)."""
-        r = np.broadcast_to(np.asarray(radius, dtype=float), (len(self.edges),))
+        from starvoronoi.solid.struts import strut_radii
+
+        r = strut_radii(radius, len(self.edges))
         return float(np.sum(np.pi * r**2 * self.lengths) / self.part_volume)
 
     def solid(self, radius, skin=True, skin_thickness=None):
