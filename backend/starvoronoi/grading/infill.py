@@ -172,7 +172,8 @@ class GradedInfill:
         more kept cells meet (:class:`starvoronoi.grading.struts.InfillStruts`; ``.solid(radius, skin=True)``)."""
         from .struts import infill_struts
 
-        return infill_struts(self)
+        d = self.diagram
+        return infill_struts(d, ~self.excluded, *compact_mesh(d.vertices, d.boundary))
 
     def save_cells(self, path):
         """Every cell's closed surface, one labelled part per cell (:meth:`Diagram.save`)."""

@@ -21,8 +21,6 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .infill import compact_mesh
-
 STRAIGHT = 1e-9
 """Radians: two segments at a degree-2 node closer than this to 180 degrees are one strut."""
 
@@ -131,13 +129,12 @@ def join_straight(segments, positions):
     return struts
 
 
-def infill_struts(infill):
-    """:meth:`GradedInfill.struts` (module notes)."""
-    d = infill.diagram
-    segments = voronoi_edges(d.interfaces, d.interface_sites, ~infill.excluded)
+def infill_struts(diagram, kept, part_vertices, part_faces):
+    """:meth:`GradedInfill.struts` (module notes): the struts of a bounded ``diagram`` whose interface
+    triangles ``kept`` are kept, in the part ``(part_vertices, part_faces)``."""
+    segments = voronoi_edges(diagram.interfaces, diagram.interface_sites, kept)
     if len(segments) == 0:
         raise ValueError("the infill has no Voronoi edges inside the part (no point where three kept cells meet)")
-    struts = join_straight(segments, d.vertices)
+    struts = join_straight(segments, diagram.vertices)
     used, inverse = np.unique(struts, return_inverse=True)
-    part_vertices, part_faces = compact_mesh(d.vertices, d.boundary)
-    return InfillStruts(d.vertices[used], inverse.reshape(-1, 2), part_vertices, part_faces)
+    return InfillStruts(diagram.vertices[used], inverse.reshape(-1, 2), part_vertices, part_faces)
