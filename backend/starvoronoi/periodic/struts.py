@@ -160,6 +160,27 @@ class StrutNetwork:
         lines += [f"l {u + 1} {w + 1}" for u, w in edges.tolist()]
         path.write_text("\n".join(lines) + "\n")
 
+    # ------------------------------------------------------------------ printable solids
+
+    def cell_solid(self, radius):
+        """The printable solid of this cell's struts (radius in m, one or per strut), cut to
+        ``[-a/2, a/2]^3`` with the struts of neighbouring copies that reach into it; its cut faces on
+        opposite sides are identical after translation by ``a``, so copies tile
+        (:func:`starvoronoi.solid.struts.cell_solid`)."""
+        from starvoronoi.solid.struts import cell_solid, strut_radii
+
+        r = strut_radii(radius, len(self.edges))
+        return cell_solid(self.nodes, self.edges, self.periodic_source, self.size, r, self.relative_density(r))
+
+    def solid(self, radius, k=1):
+        """The ``k x k x k`` block (placed as :meth:`tiled` places it: the base cell at the low corner, the
+        block cut to ``[-a/2, (k - 1/2) a]^3``) as one printable :class:`~starvoronoi.solid.Solid`: ``k^3``
+        glued copies of :meth:`cell_solid`."""
+        from starvoronoi.solid import block_solid
+
+        k = positive_integer(k, "k")
+        return block_solid(self.cell_solid(radius), k)
+
     # ------------------------------------------------------------------ derivatives
 
     def jacobian(self):
@@ -183,7 +204,7 @@ class StrutNetwork:
         return ShellMesh.parameter_jacobian(self, base_metrics, euler, radii)
 
 
-def _strut_edges(mesh, clipped, copies):
+def _strut_edges(mesh, group_copies, copies):
     """The mesh's edges where at least three site copies meet (module notes, step 1).
 
     Returns
@@ -201,7 +222,7 @@ def _strut_edges(mesh, clipped, copies):
     corner = np.tile(np.arange(3), nt)
     low = np.where(a_low.ravel(), corner, (corner + 1) % 3)
     low_shift = mesh.tri_shift[tri, low]  # (3 nt, 3): the frame that puts the edge's low end canonical
-    pair = clipped.groups[mesh.tri_group[tri], :2]  # copies on both sides
+    pair = group_copies[mesh.tri_group[tri]]  # copies on both sides
     rows = []
     for side in range(2):
         c = pair[:, side]
@@ -302,7 +323,7 @@ def build_struts(cell, exclude_self=True, merge_tolerance=None):
         raise ValueError(f"exclude_self must be True or False, got {exclude_self!r}")
     shell = cell.shell_mesh(exclude_self=False, merge_tolerance=merge_tolerance)
     mesh = shell._mesh
-    keys, distinct = _strut_edges(mesh, shell._clipped, cell.copies)
+    keys, distinct = _strut_edges(mesh, shell._group_copies, cell.copies)
     if exclude_self:
         keys = keys[distinct]
     if len(keys) == 0:
