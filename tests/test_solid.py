@@ -104,16 +104,16 @@ def check_cell_solid(shell, solid, h, seed=0):
     assert signed_volume(v2, t2) == pytest.approx(8 * solid.volume, rel=1e-9)
 
 
-RANDOM_CELLS = [("icosahedron", 0, 3, 3e-4, 0.0), ("nonconvex", 1, 2, 4e-4, 1e-4)]
+RANDOM_CELLS = [("icosahedron", 0, 3, 3e-4, 0.0), ("nonconvex", 1, 2, 4e-4, 1e-4),
+                # welding the cut-face vertices of a thin fin near y = -a/2 folds it into two opposite
+                # triangles (a non-manifold edge until they were dropped)
+                ("nonconvex", 2, 3, 3e-4, 0.0)]
 RANDOM_STUDY = [("icosahedron", 1, 3, 2e-4, 0.0), ("icosahedron", 2, 3, 6e-4, 2e-4), ("tetrahedron", 0, 4, 3e-4, 0.0),
                 ("tetrahedron", 1, 4, 3e-4, 1e-4), ("tetrahedron", 3, 4, 5e-4, 0.0), ("nonconvex", 4, 2, 8e-4, 3e-4)]
-KNOWN_DEFECT = ("nonconvex", 2, 3, 3e-4, 0.0)
-"""The cut-face matching leaves one non-manifold edge here (a named RuntimeError, no file): not solved yet."""
 
 
 @pytest.mark.parametrize("kind, seed, n, h, chamfer", RANDOM_CELLS + [
-    pytest.param(*case, marks=pytest.mark.slow) for case in RANDOM_STUDY] + [
-    pytest.param(*KNOWN_DEFECT, marks=[pytest.mark.slow, pytest.mark.xfail(raises=RuntimeError, strict=True)])])
+    pytest.param(*case, marks=pytest.mark.slow) for case in RANDOM_STUDY])
 def test_random_cell_solids_pass_every_oracle(kind, seed, n, h, chamfer):
     shell = random_shell(kind, seed, n)
     solid = shell.cell_solid(h, chamfer=chamfer)

@@ -153,14 +153,15 @@ def _lift_contacts(vertices, triangles, a):
 
 def _weld_on_planes(vertices, triangles, a, tol):
     """Join cut-face vertices closer than ``tol`` (the Boolean leaves a few such pairs; a side could not
-    be matched one to one with them); the triangles this collapses are dropped."""
+    be matched one to one with them); the triangles this collapses are dropped, and so are pairs of
+    opposite triangles it makes (a fin thinner than ``tol`` folded flat: it bounds nothing)."""
     on = np.flatnonzero(np.any(np.abs(np.abs(vertices) - a / 2) == 0, axis=1))
     pairs = on[cKDTree(vertices[on]).query_pairs(tol, output_type="ndarray")]
     if len(pairs) == 0:
         return vertices, triangles
     triangles = _representatives(len(vertices), pairs)[triangles]
     keep = (triangles[:, 0] != triangles[:, 1]) & (triangles[:, 1] != triangles[:, 2]) & (triangles[:, 0] != triangles[:, 2])
-    used, inverse = np.unique(triangles[keep], return_inverse=True)
+    used, inverse = np.unique(_drop_opposite_pairs(triangles[keep]), return_inverse=True)
     return vertices[used], inverse.reshape(-1, 3)
 
 
