@@ -289,3 +289,24 @@ def test_graded_infill_with_skin_passes_every_oracle():
     assert np.all(winding_numbers(solid.vertices, solid.triangles, in_skin) > 0.5)
     far = (wall_samples.query(q)[0] > 2.1 * h) & (skin_samples.query(q)[0] > 2.1 * h)
     assert np.count_nonzero(far) > 100 and np.all(w[far] < 0.5)
+    # the skin is rounded inside the part's concave edge by a circumscribed polygon: nowhere thinner
+    # than built (an inscribed one left it cos 22.5 deg = 0.924 h there, and the report said 9.25 mm)
+    assert solid.report()["thinnest_wall"] == pytest.approx(h, rel=1e-6)
+
+
+def test_openings_are_rounded_by_a_circumscribed_polygon():
+    """Two square walls bent 90 degrees along the z axis leave a 90 degree opening outside the bend
+    (x, y < 0): every point within h/2 of the edge there is solid, nothing beyond the polygon's corners
+    (two 45 degree steps: h / (2 cos 22.5 deg) = 0.541 h) is."""
+    from starvoronoi.solid.mesh import checked, from_manifold
+    from starvoronoi.solid.thicken import thicken
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1], [0, 1, 0], [0, 1, 1]], dtype=float)
+    t = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 5], [0, 5, 4]])
+    h = 0.1
+    sv_, st = checked(*from_manifold(thicken(v, t, h)))
+    rng = np.random.default_rng(6)
+    phi, z = rng.uniform(np.pi, 1.5 * np.pi, 300), rng.uniform(0.2, 0.8, 300)
+    for radius, inside in ((0.499 * h, True), (0.545 * h, False)):
+        points = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
+        assert np.all((winding_numbers(sv_, st, points) > 0.5) == inside)

@@ -5,13 +5,18 @@ The solid is the union of
 * a *prism* per triangle: the triangle moved by ``±h/2`` along its normal, so every wall is exactly ``h``
   thick and centred on its interface;
 * a *junction piece* per edge that is not flat (three or more walls, a bend, or a free edge): the convex
-  hull of the edge's two end points offset by ``h/2`` times the unit vectors of :data:`BALL_DIRECTIONS`
-  and by ``±h/2`` times the normals of the edge's triangles. It fills the wedges the prisms leave on the
-  outer side of a bend and at junctions and rounds free edges; both end points' hulls make the
-  vertices filled. Every point of every piece is within ``h/2`` of the mid-surface (the pieces are
-  inside the Minkowski sum of the surface with the ball of radius ``h/2``), and the pieces contain the
-  Minkowski sum with the polytope of :data:`BALL_DIRECTIONS`, whose inradius is
-  :data:`BALL_INRADIUS` ``= 0.842``: every point within ``0.42 h`` of the mid-surface is solid;
+  hull of the edge's two end points offset by ``±h/2`` times the normals of the edge's triangles and,
+  where the walls leave an *opening* (more than 180 + 60 degrees between consecutive walls: a free
+  edge, a sharp bend, the skin's inner side at a part's concave edge), by the corners of a polygon
+  *circumscribed* about the circle of radius ``h/2`` around the edge (:data:`ARC_STEP`). It fills the
+  wedges the prisms leave on the outer side of a bend and at junctions and rounds openings; a piece at
+  each vertex of such an edge (the vertex offset along its triangles' normals and edges and, at an
+  opening, by the polytope of :data:`BALL_DIRECTIONS` scaled to inradius ``h/2``) fills the vertices.
+  Every point of every piece is within ``0.6 h`` of the mid-surface, and every point within
+  ``cos 30° h/2 = 0.433 h`` of it is solid (the chord that closes a bend of at most 60 degrees on its
+  outer side; elsewhere ``h/2``). Rounding with circumscribed polygons keeps openings at least ``h``
+  thick: with inscribed ones, the skin at an L-shaped part's concave edge was ``cos 22.5° = 0.924`` of
+  its thickness, which the report's thinnest wall showed;
 * with ``chamfer = c > 0``, a *chamfer piece* in each corner between two consecutive walls at a
   junction edge meeting at less than 180 degrees: the triangle with legs ``c`` along both wall surfaces
   from the corner where they meet, swept along the edge (flat, so its volume is exact).
@@ -50,20 +55,21 @@ def _ball_directions():
 
 
 BALL_DIRECTIONS = _ball_directions()
-"""Directions of the polytope that rounds junctions and free edges: 32 points, 60 facets. Chosen by
+"""Directions of the polytope that rounds vertices at openings: 32 points, 60 facets. Chosen by
 measurement among the icosahedron (inradius 0.795), octahedron + cube (0.807), icosahedron + dodecahedron
-(0.842) and the once-subdivided icosahedron (0.934, 42 points, 80 facets): the smallest whose inradius
-leaves every point within 0.4 h of the mid-surface solid with a margin."""
+(0.842) and the once-subdivided icosahedron (0.934, 42 points, 80 facets): scaled to inradius ``h/2``,
+its corners stay within ``0.6 h`` of the vertex (the icosahedron's: 0.63 h) with few facets."""
 
 ARC_STEP = np.pi / 3
-"""Largest angle between neighbouring points of a junction piece's cross-section on the circle of radius
-``h/2`` where walls leave an opening: the chord is then at least ``cos 30° h/2 = 0.433 h`` from the edge."""
+"""Largest angle between the tangent points of neighbouring sides of the polygon circumscribed about the
+circle of radius ``h/2`` that rounds an opening: its corners are then at most ``h / (2 cos 30°) = 0.577 h``
+from the edge."""
 
 MIN_CHAMFER_ANGLE = 1e-3
 """Corners between walls within this (radians) of 0 or 180 degrees get no chamfer (nothing to fill)."""
 
 BALL_INRADIUS = 0.8421
-"""Inradius of the polytope of :data:`BALL_DIRECTIONS` (its circumradius is 1)."""
+"""Inradius of the polytope of :data:`BALL_DIRECTIONS` (its circumradius is 1), rounded down (0.84213)."""
 
 
 def triangle_normals(vertices, triangles):
@@ -191,8 +197,9 @@ def _gaps(angles):
 def _section(normals, directions, angles, w1, w2, h):
     """Cross-section points of a junction piece (offsets from the edge): ``±h/2`` times the wall normals,
     ``h/2`` into each wall (so that the piece is never flat, even where the walls are nearly so) and,
-    where walls leave more than 180 degrees between them, points on the circle of radius ``h/2`` at most
-    :data:`ARC_STEP` apart (module notes). Also whether such an opening exists."""
+    where the arc between a wall's normal and the next wall's exceeds :data:`ARC_STEP`, the corners of
+    the polygon circumscribed about the circle of radius ``h/2`` that touches it at both normals and at
+    points at most :data:`ARC_STEP` apart in between (module notes). Also whether such an opening exists."""
     points = [0.5 * h * normals, -0.5 * h * normals, 0.5 * h * directions]
     order, _, gap = _gaps(angles)
     opening = False
@@ -202,8 +209,10 @@ def _section(normals, directions, angles, w1, w2, h):
             continue
         opening = True
         steps = int(np.ceil(arc / ARC_STEP))
-        phi = angles[i] + np.pi / 2 + arc * np.arange(1, steps) / steps
-        points.append(0.5 * h * (np.cos(phi)[:, None] * w1 + np.sin(phi)[:, None] * w2))
+        step = arc / steps  # corners halfway between the tangent points, at h/2 / cos(step/2)
+        phi = angles[i] + np.pi / 2 + step * (np.arange(steps) + 0.5)
+        radius = 0.5 * h / np.cos(step / 2)
+        points.append(radius * (np.cos(phi)[:, None] * w1 + np.sin(phi)[:, None] * w2))
     return np.vstack(points), opening
 
 
@@ -263,8 +272,8 @@ def _junction_pieces(vertices, triangles, normals, h, chamfer, edges, walls, fla
 def _vertex_pieces(vertices, triangles, normals, edges, corners, rounded, h):
     """At each vertex of a non-flat edge: the hull of the vertex offset by ``±h/2`` times its triangles'
     normals and by ``h/2`` along its edges (which fills the pocket that plates bent around a vertex
-    leave, down to the vertex), and, at the vertices in ``rounded``, by ``h/2`` times
-    :data:`BALL_DIRECTIONS`."""
+    leave, down to the vertex), and, at the vertices in ``rounded``, by :data:`BALL_DIRECTIONS` scaled
+    to the inradius ``h/2``."""
     corner_tri = np.repeat(np.arange(len(triangles)), 3)
     flat_corners = triangles.ravel()
     order = np.argsort(flat_corners, kind="stable")
@@ -272,7 +281,7 @@ def _vertex_pieces(vertices, triangles, normals, edges, corners, rounded, h):
     ends = np.concatenate([edges, edges[:, ::-1]])
     ends = ends[np.argsort(ends[:, 0], kind="stable")]
     edge_starts = np.searchsorted(ends[:, 0], np.arange(len(vertices) + 1))
-    ball = 0.5 * h * BALL_DIRECTIONS
+    ball = 0.5 * h / BALL_INRADIUS * BALL_DIRECTIONS
     pieces = []
     for v in corners:
         n = normals[corner_tri[order[starts[v]:starts[v + 1]]]]
