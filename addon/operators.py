@@ -350,7 +350,8 @@ class STARVORONOI_OT_stiffness_profile(CellOperator, bpy.types.Operator):
 
 
 class STARVORONOI_OT_make_printable(CellOperator, bpy.types.Operator):
-    """Thicken the active unit cell or tiling into one watertight printable solid, a new object beside it"""
+    """Thicken the active unit cell, tiling or infill (with its part's skin) into one watertight printable
+    solid, a new object beside it"""
 
     bl_idname = "starvoronoi.make_printable"
     bl_label = "Make printable"
@@ -360,13 +361,38 @@ class STARVORONOI_OT_make_printable(CellOperator, bpy.types.Operator):
     chamfer: FloatProperty(name="Chamfer", default=0.0, min=0.0, subtype="DISTANCE", unit="LENGTH",
                            description="Chamfer leg at the junctions (m); 0: sharp")
 
+    @classmethod
+    def poll(cls, context):
+        if scene_objects.infill_domain_of(context.active_object) is not None:
+            return True
+        if scene_objects.cell_spec_of(context.active_object) is None:
+            cls.poll_message_set("Make a StarVoronoi unit cell, or an infill baked from a part in the scene, the "
+                                 "active object")
+            return False
+        return True
+
     def prepare(self, context):
-        obj, spec = _active_cell(context)
-        self._object_name = obj.name
-        self._tiles = int(obj.get(scene_objects.TILES_PROPERTY, 1))
         thickness = self.thickness or context.scene.starvoronoi.mechanics.material.thickness
+        part = scene_objects.infill_domain_of(context.active_object)
+        if part is not None:
+            return self._prepare_infill(context, context.active_object, part, thickness)
+        obj, spec = _active_cell(context)
+        self._object_name, self._in_world = obj.name, False
+        self._tiles = int(obj.get(scene_objects.TILES_PROPERTY, 1))
         return "printable", {"cell": spec, "tiles": self._tiles, "thickness": thickness,
                              "chamfer": self.chamfer}, {}
+
+    def _prepare_infill(self, context, obj, part, thickness):
+        """The job of an infill object: its world-space mesh and its part's (the skin is the part's)."""
+        if self.chamfer:
+            raise ValueError("the chamfer is for unit cells; an infill's junctions stay sharp")
+        self._object_name, self._in_world = obj.name, True
+        inputs = {"infill": str(self._work / "infill.npz"), "domain": str(self._work / "domain.npz")}
+        vertices, triangles = scene_objects.domain_arrays(context, obj)
+        np.savez(inputs["infill"], vertices=vertices, triangles=triangles)
+        vertices, triangles = scene_objects.domain_arrays(context, part)
+        np.savez(inputs["domain"], vertices=vertices, faces=triangles)
+        return "printable", {"thickness": thickness}, inputs
 
     def apply(self, context, result):
         source = bpy.data.objects.get(self._object_name)
@@ -374,7 +400,7 @@ class STARVORONOI_OT_make_printable(CellOperator, bpy.types.Operator):
             raise ValueError(f"the object {self._object_name!r} is gone")
         arrays = scene_objects.load_arrays(result["files"]["solid"])
         obj = scene_objects.printable_object(context, f"{source.name} printable", arrays, source,
-                                             result["summary"])
+                                             result["summary"], in_world=self._in_world)
         s = result["summary"]
         return (f"{obj.name}: {s['triangles']} triangles, relative density {s['relative_density']:.4f}, "
                 f"{s['bodies']} bod{'y' if s['bodies'] == 1 else 'ies'}, {s['trapped_voids']} trapped voids")

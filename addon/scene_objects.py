@@ -124,13 +124,15 @@ PRINTABLE_PROPERTY = "starvoronoi_printable"
 """Custom property of a printable solid's object: its report (JSON), shown in the Mechanics panel."""
 
 
-def printable_object(context, name, arrays, source, report):
+def printable_object(context, name, arrays, source, report, in_world=False):
     """A new object of a ``printable`` result beside ``source`` (same transform, moved along its x axis
-    by 1.2 times its width), keeping the report."""
+    by 1.2 times its width; ``in_world``: the result is in world coordinates, moved along the world's x
+    axis), keeping the report."""
     mesh = fill_mesh(bpy.data.meshes.new(name), arrays["vertices"], arrays["triangles"])
     obj = new_object(context, name, mesh)
     width = float(np.ptp(arrays["vertices"][:, 0]))
-    obj.matrix_world = source.matrix_world @ Matrix.Translation((1.2 * width, 0.0, 0.0))
+    shift = Matrix.Translation((1.2 * width, 0.0, 0.0))
+    obj.matrix_world = shift if in_world else source.matrix_world @ shift
     obj[PRINTABLE_PROPERTY] = json.dumps(report)
     return obj
 

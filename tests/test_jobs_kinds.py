@@ -304,3 +304,28 @@ def test_optimize_progress_fraction_spans_every_start(tmp_path):
     assert [e["iteration"] for e in progress] == [0, 1, 2] * 3
     assert [e["fraction"] for e in progress] == pytest.approx([(2 * k + i) / 6 for k in range(3) for i in range(3)])
     assert [e["message"][:len("start 2/3")] for e in progress[3:6]] == ["start 2/3"] * 3
+
+
+def test_printable_infill_is_its_walls_and_its_parts_skin_and_stops_when_asked(tmp_path):
+    """The ``printable`` job of an infill mesh (walls and skin triangles, as the add-on's object holds them)
+    and its part: the backend's infill solid (skin from the diagram's boundary, not the part's faces)."""
+    domain = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    sites = grading.random_layout(domain, 6, 2).sites
+    d = sv.voronoi(sites, sv.Metric.octahedron(), domain)
+    inputs = {"infill": str(tmp_path / "infill.npz"), "domain": str(tmp_path / "domain.npz")}
+    np.savez(inputs["infill"], vertices=d.vertices, triangles=np.vstack([d.interfaces, d.boundary]))
+    np.savez(inputs["domain"], vertices=domain.vertices, faces=domain.faces)
+    done = outcome("printable", {"thickness": 0.04}, inputs=inputs)
+    expected = grading.graded_infill(domain, sites, sv.Metric.octahedron(), exclusion="none").solid(0.04)
+    assert done["summary"]["volume"] == pytest.approx(expected.volume, rel=1e-9)
+    assert done["summary"]["bodies"] == 1
+    stop = threading.Event()
+
+    def on_event(event):
+        if event["event"] == "progress":
+            stop.set()
+
+    stopped = run_job("printable", {"thickness": 0.04}, inputs=inputs, stop=stop, on_event=on_event)[-1]
+    assert stopped["event"] == "cancelled"
+    bad = run_job("printable", {"thickness": 0.04, "chamfer": 0.01}, inputs=inputs)[-1]
+    assert bad["event"] == "error" and "an infill is one part" in bad["message"]

@@ -316,23 +316,45 @@ def optimize(params, inputs, context):
 
 def printable(params, inputs, context):
     """A cell's ``k x k x k`` block thickened into a printable solid (``shell.solid``), placed as the
-    ``unit_cell`` job's tiling is.
+    ``unit_cell`` job's tiling is; or, given the input ``infill``, an infill's walls and its part's skin
+    as one body (:func:`starvoronoi.solid.infill_mesh_solid`).
 
-    Params: ``cell``, ``tiles`` (k, default 1), ``thickness`` (m), ``chamfer`` (m, default 0). Cancelling
-    stops it between its steps.
+    Params: ``cell``, ``tiles`` (k, default 1), ``thickness`` (m), ``chamfer`` (m, default 0); for an
+    infill ``skin`` (default true) and ``skin_thickness`` (m, default the walls'). Inputs (infill only):
+    ``infill`` (``vertices``, ``triangles``: the infill's mesh, its skin triangles may be among them) and
+    ``domain`` (``vertices``, ``faces``: the part). Cancelling stops it between its steps.
 
     Files: ``solid``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (one closed, outward-oriented
     2-manifold). Summary: the solid's report (:meth:`starvoronoi.solid.Solid.report`, with ``message``).
     """
-    params = take(params, "params", ("cell", "tiles", "thickness", "chamfer"))
-    k = _tiles(params)
+    params = take(params, "params", ("cell", "tiles", "thickness", "chamfer", "skin", "skin_thickness"))
     thickness = number(params, "thickness", None, "params", positive=True)
-    chamfer = number(params, "chamfer", 0.0, "params")
-    context.report(0.0, "building the cell")
-    _, shell = shell_from_spec(params.get("cell"), tiles=k)
-    solid = shell.solid(thickness, k=k, chamfer=chamfer, progress=context)
+    if "infill" in inputs:
+        solid = _infill_solid(params, inputs, thickness, context)
+    else:
+        k = _tiles(params)
+        chamfer = number(params, "chamfer", 0.0, "params")
+        context.report(0.0, "building the cell")
+        _, shell = shell_from_spec(params.get("cell"), tiles=k)
+        solid = shell.solid(thickness, k=k, chamfer=chamfer, progress=context)
     context.report(0.95, "measuring the report")
     report = solid.report()
     path = context.save("solid", vertices=solid.vertices, triangles=solid.triangles)
     return {"files": {"solid": path}, "summary": report}
+
+
+def _infill_solid(params, inputs, thickness, context):
+    """The ``printable`` job's infill case (its notes)."""
+    from starvoronoi.solid import infill_mesh_solid
+
+    if "cell" in params or "tiles" in params or params.get("chamfer"):
+        raise ValueError("params: cell, tiles and chamfer are for cells; an infill is one part")
+    vertices, triangles = _load(inputs, "infill", ("vertices", "triangles"))
+    part_vertices, part_faces = _load(inputs, "domain", ("vertices", "faces"))
+    skin_thickness = None
+    if "skin_thickness" in params:
+        skin_thickness = number(params, "skin_thickness", None, "params", positive=True)
+    context.report(0.0, f"thickening {len(triangles)} triangles")
+    return infill_mesh_solid(vertices, triangles, part_vertices, part_faces, thickness,
+                             flag(params, "skin", True, "params"), skin_thickness, progress=context)
 

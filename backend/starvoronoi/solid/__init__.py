@@ -16,7 +16,7 @@ left out: their rays run along the wall); the smallest channel the shortest outw
 turned towards it, so corners between walls do not count as channels.
 """
 
-from .build import block_solid, cell_solid, part_solid
+from .build import block_solid, cell_solid, infill_mesh_solid, part_solid
 from .solid import Solid
 
-__all__ = ["Solid", "block_solid", "cell_solid", "part_solid"]
+__all__ = ["Solid", "block_solid", "cell_solid", "infill_mesh_solid", "part_solid"]

@@ -116,6 +116,34 @@ def part_solid(vertices, triangles, part_vertices, part_faces, thickness, skin_t
     return Solid(v, t, None, h, 0.0, volume, shell_volume / volume, bounds=(lo, hi))
 
 
+ON_PART_TOLERANCE = 1e-6
+"""A triangle of an infill mesh whose centroid is closer than this (x the part's size) to the part's
+boundary is part of its skin (float32 coordinates, as Blender keeps them, are good to about 1e-7)."""
+
+
+def infill_mesh_solid(vertices, triangles, part_vertices, part_faces, thickness, skin=True, skin_thickness=None,
+                      progress=None):
+    """The solid of an infill given as one mesh and its part (an add-on's infill object: its walls, and
+    the part's skin triangles if it was baked with them): the triangles on the part's boundary are left
+    out of the walls and, with ``skin``, the part's own faces are thickened into the skin
+    (:func:`part_solid`). ``ValueError`` if the part is not a closed mesh or no wall is left."""
+    from starvoronoi.geometry.domain import Domain
+
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    part = Domain(part_vertices, part_faces)
+    size = float(np.linalg.norm(np.ptp(part.vertices, axis=0)))
+    on_part = part.distance_to_boundary(vertices[triangles].mean(axis=1)) <= ON_PART_TOLERANCE * size
+    walls = triangles[~on_part]
+    if len(walls) == 0:
+        raise ValueError("the infill has no walls inside its part (every triangle lies on the part's boundary)")
+    walls_vertices, walls = compact(vertices, walls)
+    part_v, part_f = np.asarray(part.vertices, dtype=np.float64), np.asarray(part.faces, dtype=np.int64)
+    all_vertices = np.vstack([walls_vertices, part_v])
+    return part_solid(all_vertices, walls, part_v, part_f, thickness,
+                      part_f + len(walls_vertices) if skin else None, skin_thickness, progress)
+
+
 def _area(vertices, triangles):
     t = vertices[triangles]
     return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())

@@ -238,7 +238,8 @@ def _insert_missing(vertex_list, triangles, axis, sign, a, tol, limit):
     if len(source) == 0:
         return vertex_list, triangles, False
     for v in source:
-        triangles, point = _split_edge_at(vertices, triangles, target, vertices[v] - shift, limit)
+        edge = _partner_edge(vertices, triangles, v, _side(vertices, axis, sign * a / 2), target, shift, tol)
+        triangles, point = _split_edge_at(vertices, triangles, target, vertices[v] - shift, limit, edge)
         point[axis] = -sign * a / 2
         vertices = np.vstack([vertices, point])
         vertices[v] = point + shift
@@ -247,17 +248,56 @@ def _insert_missing(vertex_list, triangles, axis, sign, a, tol, limit):
     return list(vertices), triangles, True
 
 
-def _split_edge_at(vertices, triangles, side, point, limit):
-    """Split the outline edge (between two vertices of ``side``) nearest to ``point`` at the point of it
-    nearest to ``point`` (new vertex ``len(vertices)``), if that is within ``limit``.
+def _outline(triangles, side, n):
+    """Undirected outline edges ``{(u, w), u < w}`` of the cut face whose vertices are ``side``: edges
+    of exactly one triangle with all three vertices on the side (never an edge inside the face)."""
+    on_side = np.zeros(n, dtype=bool)
+    on_side[side] = True
+    in_face = np.all(on_side[triangles], axis=1)
+    face_edges = np.sort(np.concatenate([triangles[in_face][:, [k, (k + 1) % 3]] for k in range(3)]), axis=1)
+    keys, counts = np.unique(face_edges, axis=0, return_counts=True)
+    return {tuple(e) for e in keys[counts == 1].tolist()}, on_side, in_face
+
+
+def _partner_edge(vertices, triangles, v, side, target, shift, tol):
+    """The outline edge of the other side between the partners of ``v``'s two outline neighbours, if
+    both have partners and they are joined there (where ``v`` belongs, even if another edge is nearer
+    to its image); else None."""
+    outline, _, _ = _outline(triangles, side, len(vertices))
+    neighbours = [w if u == v else u for u, w in outline if v in (u, w)]
+    if len(neighbours) != 2 or len(target) == 0:
+        return None
+    distance, nearest = cKDTree(vertices[target]).query(vertices[neighbours] - shift)
+    if np.any(distance > tol):
+        return None
+    edge = tuple(sorted(target[nearest].tolist()))
+    return edge if edge in _outline(triangles, target, len(vertices))[0] else None
+
+
+PARTNER_SPLIT_MARGIN = 1e-3
+"""Where a vertex goes on its partner edge (:func:`_partner_edge`) when its image lies beyond an end: this
+fraction of the edge away from that end (the outlines differ there by a notch of about the weld size)."""
+
+
+def _split_edge_at(vertices, triangles, side, point, limit, edge=None):
+    """Split the outline edge (between two vertices of ``side``, with a triangle of the cut face on one
+    side only: never an edge inside the face, where the vertex would not reach the outline) nearest to
+    ``point``, or ``edge`` if given, at the point of it nearest to ``point`` (new vertex
+    ``len(vertices)``), if that is within ``limit``.
 
     Returns ``(triangles, the new vertex's position)``."""
-    on_side = np.zeros(len(vertices), dtype=bool)
-    on_side[side] = True
+    outline, on_side, in_face = _outline(triangles, side, len(vertices))
+    if edge is not None:
+        p, q = vertices[edge[0]], vertices[edge[1]]
+        t = np.clip(np.dot(point - p, q - p) / np.dot(q - p, q - p), PARTNER_SPLIT_MARGIN, 1 - PARTNER_SPLIT_MARGIN)
+        foot = p + t * (q - p)
+        if np.linalg.norm(foot - point) <= limit:
+            return _split(triangles, edge[0], edge[1], len(vertices)), foot
     best = (np.inf, None, None, None)
     for k in range(3):
         u, w = triangles[:, k], triangles[:, (k + 1) % 3]
-        candidates = np.flatnonzero(on_side[u] & on_side[w])
+        candidates = np.flatnonzero(on_side[u] & on_side[w] & in_face)
+        candidates = candidates[[(min(x, y), max(x, y)) in outline for x, y in zip(u[candidates], w[candidates])]]
         p, q = vertices[u[candidates]], vertices[w[candidates]]
         d = q - p
         t = np.clip(np.einsum("ij,ij->i", point - p, d) / np.einsum("ij,ij->i", d, d), 0, 1)
