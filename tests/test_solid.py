@@ -310,3 +310,13 @@ def test_openings_are_rounded_by_a_circumscribed_polygon():
     for radius, inside in ((0.499 * h, True), (0.545 * h, False)):
         points = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
         assert np.all((winding_numbers(sv_, st, points) > 0.5) == inside)
+
+
+@pytest.mark.parametrize("skin_thickness", [0.0, -0.1, np.nan, 0.6])
+def test_bad_skin_thickness_is_named(skin_thickness):
+    from starvoronoi import grading
+
+    domain = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    infill = grading.graded_infill(domain, grading.random_layout(domain, 4, 0).sites, sv.Metric.octahedron())
+    with pytest.raises(ValueError, match="skin thickness"):
+        infill.solid(0.05, skin_thickness=skin_thickness)

@@ -16,13 +16,14 @@ from .solid import Solid
 from .thicken import pieces, thicken, union
 
 
-def check_thickness(thickness, size):
-    """``thickness`` as a float in ``(0, size)``; ``ValueError`` otherwise (NaN, <= 0, >= size)."""
-    h = real_number(thickness, "thickness (m)")
+def check_thickness(thickness, size, name="thickness"):
+    """``thickness`` as a float in ``(0, size)``; ``ValueError`` naming it ``name`` otherwise (NaN, <= 0,
+    >= size)."""
+    h = real_number(thickness, f"{name} (m)")
     if not h > 0:
-        raise ValueError(f"thickness must be positive, got {thickness!r}")
+        raise ValueError(f"{name} must be positive, got {thickness!r}")
     if h >= size:
-        raise ValueError(f"thickness {h * 1e3:.4g} mm is not below the cell size {size * 1e3:.4g} mm: "
+        raise ValueError(f"{name} {h * 1e3:.4g} mm is not below the cell size {size * 1e3:.4g} mm: "
                          "the walls would fill the cell")
     return h
 
@@ -98,14 +99,16 @@ def part_solid(vertices, triangles, part_vertices, part_faces, thickness, skin_t
     """
     lo, hi = part_vertices.min(axis=0), part_vertices.max(axis=0)
     h = check_thickness(thickness, float(np.min(hi - lo)))
-    pores.check_pores(vertices, triangles, lo, hi, h)
     skin = skin_triangles is not None and len(skin_triangles) > 0
+    if skin:
+        s = check_thickness(skin_thickness if skin_thickness is not None else h, float(np.min(hi - lo)) / 2,
+                            "skin thickness")
+    pores.check_pores(vertices, triangles, lo, hi, h)
     steps = 3 if skin else 2
     _step(progress, 0, steps, "thickening the walls")
     walls = thicken(vertices, triangles, h)
     shell_volume = _area(vertices, triangles) * h
     if skin:
-        s = check_thickness(skin_thickness if skin_thickness is not None else h, float(np.min(hi - lo)) / 2)
         _step(progress, 1, steps, "thickening the skin")
         walls = walls + thicken(vertices, skin_triangles, 2 * s)
         shell_volume += _area(vertices, skin_triangles) * s
