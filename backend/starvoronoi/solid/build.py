@@ -60,8 +60,11 @@ def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, pro
     half = size / 2
     pores.check_pores(vertices, triangles, -half, half, h)
     _step(progress, 0, 2, "thickening the walls")
-    parts = periodic.parts_in_cell(pieces(vertices, triangles, h, c, periodic.owned(size))[0], size)
+    # the owned pieces joined first, then cut: the cuts and the second union see a few big parts, not
+    # ~2000 small ones (measured on the paper's cell: 1.7 s against 2.2 s CPU for both unions)
+    owned_union = union(pieces(vertices, triangles, h, c, periodic.owned(size))[0])
     _step(progress, 1, 2, "joining the pieces")
+    parts = periodic.parts_in_cell([owned_union], size)
     # as_original + simplify: the union keeps the outlines of every part's cut polygon inside the cut
     # faces (different on the two sides); one relation lets manifold3d merge the coplanar faces
     v, t = from_manifold(union(parts).as_original().simplify())

@@ -1,11 +1,11 @@
 """A periodic cell's solid cut to its cube, with matching cut faces, and blocks glued from its copies.
 
 The solid of the infinite periodic surface inside the cube ``C = [-a/2, a/2]^3`` is built from one
-copy of every piece (:func:`owned`: the piece whose reference point lies in the half-open cube), each
-cut at the lattice planes ``(j + 1/2) a`` it crosses and its parts moved into ``C`` by lattice vectors
-(:func:`parts_in_cell`); the union of the parts is the cell solid. A cut splits one piece into two
-parts with the same cut vertices (one manifold3d split), one of which lands on the ``-`` side of ``C``
-and the other on the ``+`` side: the two cut faces are made of the same polygons by construction.
+copy of every piece (:func:`owned`: the piece whose reference point lies in the half-open cube): their
+union is cut at the lattice planes ``(j + 1/2) a`` it crosses and its parts moved into ``C`` by lattice
+vectors (:func:`parts_in_cell`); the union of the parts is the cell solid. A cut splits the solid into
+two parts with the same cut vertices (one manifold3d split), one of which lands on the ``-`` side of
+``C`` and the other on the ``+`` side: the two cut faces are made of the same polygons by construction.
 The union may still triangulate them differently and round their vertices differently (~1e-16 a):
 :func:`match_cut_faces` welds each ``+`` side vertex to its ``-`` side partner plus ``a`` (a vertex one
 side lacks, on a straight stretch of the outline, is added on the other's outline edge) and gives the
