@@ -104,16 +104,16 @@ def check_cell_solid(shell, solid, h, seed=0):
     assert signed_volume(v2, t2) == pytest.approx(8 * solid.volume, rel=1e-9)
 
 
-RANDOM_CELLS = [("icosahedron", 0, 3, 3e-4, 0.0), ("nonconvex", 1, 2, 4e-4, 1e-4)]
+RANDOM_CELLS = [("icosahedron", 0, 3, 3e-4, 0.0), ("nonconvex", 1, 2, 4e-4, 1e-4),
+                # welding the cut-face vertices of a thin fin near y = -a/2 folds it into two opposite
+                # triangles (a non-manifold edge until they were dropped)
+                ("nonconvex", 2, 3, 3e-4, 0.0)]
 RANDOM_STUDY = [("icosahedron", 1, 3, 2e-4, 0.0), ("icosahedron", 2, 3, 6e-4, 2e-4), ("tetrahedron", 0, 4, 3e-4, 0.0),
                 ("tetrahedron", 1, 4, 3e-4, 1e-4), ("tetrahedron", 3, 4, 5e-4, 0.0), ("nonconvex", 4, 2, 8e-4, 3e-4)]
-KNOWN_DEFECT = ("nonconvex", 2, 3, 3e-4, 0.0)
-"""The cut-face matching leaves one non-manifold edge here (a named RuntimeError, no file): not solved yet."""
 
 
 @pytest.mark.parametrize("kind, seed, n, h, chamfer", RANDOM_CELLS + [
-    pytest.param(*case, marks=pytest.mark.slow) for case in RANDOM_STUDY] + [
-    pytest.param(*KNOWN_DEFECT, marks=[pytest.mark.slow, pytest.mark.xfail(raises=RuntimeError, strict=True)])])
+    pytest.param(*case, marks=pytest.mark.slow) for case in RANDOM_STUDY])
 def test_random_cell_solids_pass_every_oracle(kind, seed, n, h, chamfer):
     shell = random_shell(kind, seed, n)
     solid = shell.cell_solid(h, chamfer=chamfer)
@@ -289,3 +289,34 @@ def test_graded_infill_with_skin_passes_every_oracle():
     assert np.all(winding_numbers(solid.vertices, solid.triangles, in_skin) > 0.5)
     far = (wall_samples.query(q)[0] > 2.1 * h) & (skin_samples.query(q)[0] > 2.1 * h)
     assert np.count_nonzero(far) > 100 and np.all(w[far] < 0.5)
+    # the skin is rounded inside the part's concave edge by a circumscribed polygon: nowhere thinner
+    # than built (an inscribed one left it cos 22.5 deg = 0.924 h there, and the report said 9.25 mm)
+    assert solid.report()["thinnest_wall"] == pytest.approx(h, rel=1e-6)
+
+
+def test_openings_are_rounded_by_a_circumscribed_polygon():
+    """Two square walls bent 90 degrees along the z axis leave a 90 degree opening outside the bend
+    (x, y < 0): every point within h/2 of the edge there is solid, nothing beyond the polygon's corners
+    (two 45 degree steps: h / (2 cos 22.5 deg) = 0.541 h) is."""
+    from starvoronoi.solid.mesh import checked, from_manifold
+    from starvoronoi.solid.thicken import thicken
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1], [0, 1, 0], [0, 1, 1]], dtype=float)
+    t = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 5], [0, 5, 4]])
+    h = 0.1
+    sv_, st = checked(*from_manifold(thicken(v, t, h)))
+    rng = np.random.default_rng(6)
+    phi, z = rng.uniform(np.pi, 1.5 * np.pi, 300), rng.uniform(0.2, 0.8, 300)
+    for radius, inside in ((0.499 * h, True), (0.545 * h, False)):
+        points = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), z])
+        assert np.all((winding_numbers(sv_, st, points) > 0.5) == inside)
+
+
+@pytest.mark.parametrize("skin_thickness", [0.0, -0.1, np.nan, 0.6])
+def test_bad_skin_thickness_is_named(skin_thickness):
+    from starvoronoi import grading
+
+    domain = sv.Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+    infill = grading.graded_infill(domain, grading.random_layout(domain, 4, 0).sites, sv.Metric.octahedron())
+    with pytest.raises(ValueError, match="skin thickness"):
+        infill.solid(0.05, skin_thickness=skin_thickness)

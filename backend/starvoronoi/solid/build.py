@@ -16,13 +16,14 @@ from .solid import Solid
 from .thicken import pieces, thicken, union
 
 
-def check_thickness(thickness, size):
-    """``thickness`` as a float in ``(0, size)``; ``ValueError`` otherwise (NaN, <= 0, >= size)."""
-    h = real_number(thickness, "thickness (m)")
+def check_thickness(thickness, size, name="thickness"):
+    """``thickness`` as a float in ``(0, size)``; ``ValueError`` naming it ``name`` otherwise (NaN, <= 0,
+    >= size)."""
+    h = real_number(thickness, f"{name} (m)")
     if not h > 0:
-        raise ValueError(f"thickness must be positive, got {thickness!r}")
+        raise ValueError(f"{name} must be positive, got {thickness!r}")
     if h >= size:
-        raise ValueError(f"thickness {h * 1e3:.4g} mm is not below the cell size {size * 1e3:.4g} mm: "
+        raise ValueError(f"{name} {h * 1e3:.4g} mm is not below the cell size {size * 1e3:.4g} mm: "
                          "the walls would fill the cell")
     return h
 
@@ -59,8 +60,11 @@ def cell_solid(vertices, triangles, size, thickness, chamfer=0.0, area=None, pro
     half = size / 2
     pores.check_pores(vertices, triangles, -half, half, h)
     _step(progress, 0, 2, "thickening the walls")
-    parts = periodic.parts_in_cell(pieces(vertices, triangles, h, c, periodic.owned(size))[0], size)
+    # the owned pieces joined first, then cut: the cuts and the second union see a few big parts, not
+    # ~2000 small ones (measured on the paper's cell: 1.7 s against 2.2 s CPU for both unions)
+    owned_union = union(pieces(vertices, triangles, h, c, periodic.owned(size))[0])
     _step(progress, 1, 2, "joining the pieces")
+    parts = periodic.parts_in_cell([owned_union], size)
     # as_original + simplify: the union keeps the outlines of every part's cut polygon inside the cut
     # faces (different on the two sides); one relation lets manifold3d merge the coplanar faces
     v, t = from_manifold(union(parts).as_original().simplify())
@@ -98,14 +102,16 @@ def part_solid(vertices, triangles, part_vertices, part_faces, thickness, skin_t
     """
     lo, hi = part_vertices.min(axis=0), part_vertices.max(axis=0)
     h = check_thickness(thickness, float(np.min(hi - lo)))
-    pores.check_pores(vertices, triangles, lo, hi, h)
     skin = skin_triangles is not None and len(skin_triangles) > 0
+    if skin:
+        s = check_thickness(skin_thickness if skin_thickness is not None else h, float(np.min(hi - lo)) / 2,
+                            "skin thickness")
+    pores.check_pores(vertices, triangles, lo, hi, h)
     steps = 3 if skin else 2
     _step(progress, 0, steps, "thickening the walls")
     walls = thicken(vertices, triangles, h)
     shell_volume = _area(vertices, triangles) * h
     if skin:
-        s = check_thickness(skin_thickness if skin_thickness is not None else h, float(np.min(hi - lo)) / 2)
         _step(progress, 1, steps, "thickening the skin")
         walls = walls + thicken(vertices, skin_triangles, 2 * s)
         shell_volume += _area(vertices, skin_triangles) * s
@@ -114,6 +120,34 @@ def part_solid(vertices, triangles, part_vertices, part_faces, thickness, skin_t
     v, t = checked(*from_manifold(walls ^ part))
     volume = float(part.volume())
     return Solid(v, t, None, h, 0.0, volume, shell_volume / volume, bounds=(lo, hi))
+
+
+ON_PART_TOLERANCE = 1e-6
+"""A triangle of an infill mesh whose centroid is closer than this (x the part's size) to the part's
+boundary is part of its skin (float32 coordinates, as Blender keeps them, are good to about 1e-7)."""
+
+
+def infill_mesh_solid(vertices, triangles, part_vertices, part_faces, thickness, skin=True, skin_thickness=None,
+                      progress=None):
+    """The solid of an infill given as one mesh and its part (an add-on's infill object: its walls, and
+    the part's skin triangles if it was baked with them): the triangles on the part's boundary are left
+    out of the walls and, with ``skin``, the part's own faces are thickened into the skin
+    (:func:`part_solid`). ``ValueError`` if the part is not a closed mesh or no wall is left."""
+    from starvoronoi.geometry.domain import Domain
+
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    part = Domain(part_vertices, part_faces)
+    size = float(np.linalg.norm(np.ptp(part.vertices, axis=0)))
+    on_part = part.distance_to_boundary(vertices[triangles].mean(axis=1)) <= ON_PART_TOLERANCE * size
+    walls = triangles[~on_part]
+    if len(walls) == 0:
+        raise ValueError("the infill has no walls inside its part (every triangle lies on the part's boundary)")
+    walls_vertices, walls = compact(vertices, walls)
+    part_v, part_f = np.asarray(part.vertices, dtype=np.float64), np.asarray(part.faces, dtype=np.int64)
+    all_vertices = np.vstack([walls_vertices, part_v])
+    return part_solid(all_vertices, walls, part_v, part_f, thickness,
+                      part_f + len(walls_vertices) if skin else None, skin_thickness, progress)
 
 
 def _area(vertices, triangles):

@@ -1,11 +1,11 @@
 """A periodic cell's solid cut to its cube, with matching cut faces, and blocks glued from its copies.
 
 The solid of the infinite periodic surface inside the cube ``C = [-a/2, a/2]^3`` is built from one
-copy of every piece (:func:`owned`: the piece whose reference point lies in the half-open cube), each
-cut at the lattice planes ``(j + 1/2) a`` it crosses and its parts moved into ``C`` by lattice vectors
-(:func:`parts_in_cell`); the union of the parts is the cell solid. A cut splits one piece into two
-parts with the same cut vertices (one manifold3d split), one of which lands on the ``-`` side of ``C``
-and the other on the ``+`` side: the two cut faces are made of the same polygons by construction.
+copy of every piece (:func:`owned`: the piece whose reference point lies in the half-open cube): their
+union is cut at the lattice planes ``(j + 1/2) a`` it crosses and its parts moved into ``C`` by lattice
+vectors (:func:`parts_in_cell`); the union of the parts is the cell solid. A cut splits the solid into
+two parts with the same cut vertices (one manifold3d split), one of which lands on the ``-`` side of
+``C`` and the other on the ``+`` side: the two cut faces are made of the same polygons by construction.
 The union may still triangulate them differently and round their vertices differently (~1e-16 a):
 :func:`match_cut_faces` welds each ``+`` side vertex to its ``-`` side partner plus ``a`` (a vertex one
 side lacks, on a straight stretch of the outline, is added on the other's outline edge) and gives the
@@ -153,14 +153,15 @@ def _lift_contacts(vertices, triangles, a):
 
 def _weld_on_planes(vertices, triangles, a, tol):
     """Join cut-face vertices closer than ``tol`` (the Boolean leaves a few such pairs; a side could not
-    be matched one to one with them); the triangles this collapses are dropped."""
+    be matched one to one with them); the triangles this collapses are dropped, and so are pairs of
+    opposite triangles it makes (a fin thinner than ``tol`` folded flat: it bounds nothing)."""
     on = np.flatnonzero(np.any(np.abs(np.abs(vertices) - a / 2) == 0, axis=1))
     pairs = on[cKDTree(vertices[on]).query_pairs(tol, output_type="ndarray")]
     if len(pairs) == 0:
         return vertices, triangles
     triangles = _representatives(len(vertices), pairs)[triangles]
     keep = (triangles[:, 0] != triangles[:, 1]) & (triangles[:, 1] != triangles[:, 2]) & (triangles[:, 0] != triangles[:, 2])
-    used, inverse = np.unique(triangles[keep], return_inverse=True)
+    used, inverse = np.unique(_drop_opposite_pairs(triangles[keep]), return_inverse=True)
     return vertices[used], inverse.reshape(-1, 3)
 
 
@@ -237,7 +238,8 @@ def _insert_missing(vertex_list, triangles, axis, sign, a, tol, limit):
     if len(source) == 0:
         return vertex_list, triangles, False
     for v in source:
-        triangles, point = _split_edge_at(vertices, triangles, target, vertices[v] - shift, limit)
+        edge = _partner_edge(vertices, triangles, v, _side(vertices, axis, sign * a / 2), target, shift, tol)
+        triangles, point = _split_edge_at(vertices, triangles, target, vertices[v] - shift, limit, edge)
         point[axis] = -sign * a / 2
         vertices = np.vstack([vertices, point])
         vertices[v] = point + shift
@@ -246,17 +248,56 @@ def _insert_missing(vertex_list, triangles, axis, sign, a, tol, limit):
     return list(vertices), triangles, True
 
 
-def _split_edge_at(vertices, triangles, side, point, limit):
-    """Split the outline edge (between two vertices of ``side``) nearest to ``point`` at the point of it
-    nearest to ``point`` (new vertex ``len(vertices)``), if that is within ``limit``.
+def _outline(triangles, side, n):
+    """Undirected outline edges ``{(u, w), u < w}`` of the cut face whose vertices are ``side``: edges
+    of exactly one triangle with all three vertices on the side (never an edge inside the face)."""
+    on_side = np.zeros(n, dtype=bool)
+    on_side[side] = True
+    in_face = np.all(on_side[triangles], axis=1)
+    face_edges = np.sort(np.concatenate([triangles[in_face][:, [k, (k + 1) % 3]] for k in range(3)]), axis=1)
+    keys, counts = np.unique(face_edges, axis=0, return_counts=True)
+    return {tuple(e) for e in keys[counts == 1].tolist()}, on_side, in_face
+
+
+def _partner_edge(vertices, triangles, v, side, target, shift, tol):
+    """The outline edge of the other side between the partners of ``v``'s two outline neighbours, if
+    both have partners and they are joined there (where ``v`` belongs, even if another edge is nearer
+    to its image); else None."""
+    outline, _, _ = _outline(triangles, side, len(vertices))
+    neighbours = [w if u == v else u for u, w in outline if v in (u, w)]
+    if len(neighbours) != 2 or len(target) == 0:
+        return None
+    distance, nearest = cKDTree(vertices[target]).query(vertices[neighbours] - shift)
+    if np.any(distance > tol):
+        return None
+    edge = tuple(sorted(target[nearest].tolist()))
+    return edge if edge in _outline(triangles, target, len(vertices))[0] else None
+
+
+PARTNER_SPLIT_MARGIN = 1e-3
+"""Where a vertex goes on its partner edge (:func:`_partner_edge`) when its image lies beyond an end: this
+fraction of the edge away from that end (the outlines differ there by a notch of about the weld size)."""
+
+
+def _split_edge_at(vertices, triangles, side, point, limit, edge=None):
+    """Split the outline edge (between two vertices of ``side``, with a triangle of the cut face on one
+    side only: never an edge inside the face, where the vertex would not reach the outline) nearest to
+    ``point``, or ``edge`` if given, at the point of it nearest to ``point`` (new vertex
+    ``len(vertices)``), if that is within ``limit``.
 
     Returns ``(triangles, the new vertex's position)``."""
-    on_side = np.zeros(len(vertices), dtype=bool)
-    on_side[side] = True
+    outline, on_side, in_face = _outline(triangles, side, len(vertices))
+    if edge is not None:
+        p, q = vertices[edge[0]], vertices[edge[1]]
+        t = np.clip(np.dot(point - p, q - p) / np.dot(q - p, q - p), PARTNER_SPLIT_MARGIN, 1 - PARTNER_SPLIT_MARGIN)
+        foot = p + t * (q - p)
+        if np.linalg.norm(foot - point) <= limit:
+            return _split(triangles, edge[0], edge[1], len(vertices)), foot
     best = (np.inf, None, None, None)
     for k in range(3):
         u, w = triangles[:, k], triangles[:, (k + 1) % 3]
-        candidates = np.flatnonzero(on_side[u] & on_side[w])
+        candidates = np.flatnonzero(on_side[u] & on_side[w] & in_face)
+        candidates = candidates[[(min(x, y), max(x, y)) in outline for x, y in zip(u[candidates], w[candidates])]]
         p, q = vertices[u[candidates]], vertices[w[candidates]]
         d = q - p
         t = np.clip(np.einsum("ij,ij->i", point - p, d) / np.einsum("ij,ij->i", d, d), 0, 1)
