@@ -13,7 +13,7 @@ icosahedral cell, one stretch test of it and its sensitivities. Reported: wall s
 and the process's CPU seconds (the machine is shared: repeat and read the spread). ``--warmup`` also
 times ``starvoronoi warmup`` on a new empty cache and then the stages in a fresh process, as a user
 sees them after installing. ``--profile`` lists, for the cold run, the compile CPU time per kernel
-module and of the costliest kernels (Numba's compile events, each kernel's own share) and the number of
+family and module and of the costliest kernels (Numba's compile events, each kernel's own share) and the number of
 compiled specializations of every dispatcher that has more than one; ``--save`` writes that profile and the
 stage times as JSON, and ``--before`` (such a file of an earlier checkout) puts its numbers beside them.
 """
@@ -158,6 +158,31 @@ def _per_module(prof):
     return per_module
 
 
+# The README's rows: kernel families by module prefix (the first that matches).
+FAMILIES = (("mechanics kernels", "starvoronoi.mechanics."), ("diagram kernels", "starvoronoi.diagram."),
+            ("periodic kernels", "starvoronoi.periodic."), ("other starvoronoi kernels", "starvoronoi."),
+            ("Numba's own (arrays, sorting, typed containers, strings)", "numba."))
+
+
+def _per_family(prof):
+    per_family = {}
+    for module, s in _per_module(prof).items():
+        family = next((name for name, prefix in FAMILIES if module.startswith(prefix)), "other")
+        per_family[family] = per_family.get(family, 0.0) + s
+    return per_family
+
+
+def _family_table(prof, before=None):
+    """Compile CPU seconds per kernel family (and of an earlier profile ``before``)."""
+    after = _per_family(prof)
+    earlier = _per_family(before) if before else {}
+    print("cold compile CPU seconds per kernel family" + (", before -> after:" if before else ":"))
+    for family in [name for name, _ in FAMILIES] + ["other"]:
+        if family in after or family in earlier:
+            was = f"{earlier.get(family, 0.0):8.1f} ->" if before else ""
+            print(f"  {family:<58}{was}{after.get(family, 0.0):6.1f}")
+
+
 def _module_table(prof, before=None):
     """Compile CPU seconds per module (and of an earlier profile ``before``, if given), largest first."""
     after = _per_module(prof)
@@ -214,6 +239,7 @@ def main():
         if args.before:
             with open(args.before) as f:
                 before = json.load(f)
+        _family_table(prof, before and before["profile"])
         _module_table(prof, before and before["profile"])
         if before:
             print("cold stage CPU seconds, before -> after:")

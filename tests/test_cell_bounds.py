@@ -8,6 +8,7 @@ import pytest
 import starvoronoi as sv
 from starvoronoi import config
 from starvoronoi.diagram import _bounds, _cells
+from starvoronoi.diagram._polytope import polytope_at
 from starvoronoi.diagram._status import CellStatus
 from starvoronoi.diagram.cells import certificate_grid, site_grid
 from starvoronoi.diagram.cones import cone_tables
@@ -99,11 +100,12 @@ def test_a_cap_below_the_cell_is_reported():
             cones.site_rmax, float(cones.site_rmax.max()), *grid, np.zeros(3), np.ones(3),
             np.arange(6, dtype=np.int64), 6, ids.n_separators, ids.n_cones, 20, 1e-11, 200_000)
     caps = _caps(0, sites, cones, grid, upper, nearest)
-    pieces, piece_cone, status = _cells.cell_pieces(*args, caps)
+    pieces, n_pieces, status = _cells.cell_pieces(*args, caps)
     assert status == CellStatus.DONE
     top = np.zeros(20)
-    for poly, f in zip(pieces, piece_cone):
-        top[f] = max(top[f], np.max((poly[0] - sites[0]) @ cones.grad[f]))
+    for p in range(n_pieces):
+        pos, f = polytope_at(pieces, p)[0], pieces[6][p, 0]
+        top[f] = max(top[f], np.max((pos - sites[0]) @ cones.grad[f]))
     reached = int(np.argmax(top))
     tight = caps.copy()
     tight[reached] = 0.5 * top[reached]

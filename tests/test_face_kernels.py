@@ -3,10 +3,9 @@ each vertex's defining planes, against independent constructions."""
 
 import numpy as np
 import pytest
-from numba.typed import List
 
 from starvoronoi.diagram._faces import covered_faces, piece_faces, select_faces
-from starvoronoi.diagram._polytope import box_polytope, clip, clip_workspace
+from starvoronoi.diagram._polytope import box_polytope, clip, clip_workspace, polytope_stack, push_polytope
 from starvoronoi.diagram._status import ClipStatus
 
 from naive import clip_polygon
@@ -25,13 +24,10 @@ def _cut(poly, normal, offset, plane_id):
 
 
 def _records(pieces):
-    typed = List()
-    for p in pieces:
-        typed.append(p)
-    cones = List()
-    for _ in pieces:
-        cones.append(0)
-    return piece_faces(typed, cones, TOL)
+    stack = polytope_stack(1)  # (grown by the pushes)
+    for n, p in enumerate(pieces):
+        stack = push_polytope(stack, n, p, 0, 0, 0)
+    return piece_faces(stack, len(pieces), TOL)
 
 
 def _covered_planes(pieces):

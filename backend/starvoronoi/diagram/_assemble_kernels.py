@@ -1,12 +1,9 @@
 """Numba kernels of the face assembly: edge splitting, loop chaining, loop simplification."""
 
 import numpy as np
-from numba import njit, types
-from numba.typed import List
+from numba import njit
 
 from ._definitions import members_by_vertex
-
-_TRIANGLE = types.UniTuple(types.int64, 3)
 
 # Upper bound on the cells of the vertex grid used to find vertices on edges (a dense table of starts).
 MAX_GRID_CELLS = 1 << 22
@@ -596,12 +593,13 @@ def _in_triangle(pos, p, a, b, c, normal, g):
 
 
 @njit(cache=True)
-def _clip_ears(pos, ring, normal, tris, tri_group, g, tol):
+def _clip_ears(pos, ring, normal, tris, tri_group, n_tris, g, tol):
     """Ear-clip one simple counter-clockwise loop (collinear vertices allowed); fattest ear first.
 
     An ear is a strictly convex corner whose triangle holds no other loop vertex, not even on its edges,
-    so no triangle has zero area and the diagonals never pass through a vertex. Returns False (nothing
-    appended) if the loop cannot be finished that way.
+    so no triangle has zero area and the diagonals never pass through a vertex. The loop's triangles
+    (group ``g``) go to rows ``n_tris, n_tris + 1, ...`` of ``tris``; returns the new count of rows, or
+    ``n_tris`` (the rows written are left to be overwritten) if the loop cannot be finished that way.
     """
     m = ring.shape[0]
     prev = np.empty(m, dtype=np.int64)
@@ -610,7 +608,7 @@ def _clip_ears(pos, ring, normal, tris, tri_group, g, tol):
         prev[k] = (k - 1) % m
         nxt[k] = (k + 1) % m
     alive = np.ones(m, dtype=np.bool_)
-    start = len(tris)
+    n = n_tris
     for _ in range(m - 2):
         best = -1
         best_quality = 0.0
@@ -637,17 +635,15 @@ def _clip_ears(pos, ring, normal, tris, tri_group, g, tol):
                 best_quality = quality
                 best = k
         if best < 0:
-            while len(tris) > start:
-                tris.pop()
-                tri_group.pop()
-            return False
-        tris.append((ring[prev[best]], ring[best], ring[nxt[best]]))
-        tri_group.append(g)
+            return n_tris
+        tris[n, 0], tris[n, 1], tris[n, 2] = ring[prev[best]], ring[best], ring[nxt[best]]
+        tri_group[n] = g
+        n += 1
         p, q = prev[best], nxt[best]
         nxt[p] = q
         prev[q] = p
         alive[best] = False
-    return True
+    return n
 
 
 @njit(cache=True)
@@ -659,10 +655,12 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
     """
     handled = np.ones(n_groups, dtype=np.bool_)
     present = np.zeros(n_groups, dtype=np.bool_)
+    n_rows = np.int64(0)  # a loop of m vertices gives m - 2 triangles
     for loop in range(loops_start.shape[0] - 1):
         s, e = loops_start[loop], loops_start[loop + 1]
         if e - s < 3:
             continue
+        n_rows += e - s - 2
         g = loops_group[loop]
         present[g] = True
         # twice the loop's area along the normal: the sum of its corners' turns about its first vertex
@@ -671,22 +669,24 @@ def triangulate_loops(pos, loops_start, loops_vertex, loops_group, group_normal,
             twice_area += _turn(pos, loops_vertex[s], loops_vertex[k], loops_vertex[k + 1], group_normal, g)
         if twice_area <= 0.0:
             handled[g] = False  # a hole
-    tris = List.empty_list(_TRIANGLE)
-    tri_group = List.empty_list(types.int64)
+    out = np.empty((n_rows, 3), dtype=np.int64)
+    out_group = np.empty(n_rows, dtype=np.int64)
+    n_tris = np.int64(0)
     for loop in range(loops_start.shape[0] - 1):
         s, e = loops_start[loop], loops_start[loop + 1]
         g = loops_group[loop]
         if e - s < 3 or not handled[g]:
             continue
-        if not _clip_ears(pos, loops_vertex[s:e], group_normal, tris, tri_group, g, tol):
+        n = _clip_ears(pos, loops_vertex[s:e], group_normal, out, out_group, n_tris, g, tol)
+        if n == n_tris:
             handled[g] = False
-    out = np.empty((len(tris), 3), dtype=np.int64)
-    out_group = np.empty(len(tris), dtype=np.int64)
+        n_tris = n
+    # drop the triangles of groups that a later loop left unhandled (rows kept in order)
     m = 0
-    for t in range(len(tris)):
-        if handled[tri_group[t]]:
-            out[m, 0], out[m, 1], out[m, 2] = tris[t]
-            out_group[m] = tri_group[t]
+    for t in range(n_tris):
+        if handled[out_group[t]]:
+            out[m, 0], out[m, 1], out[m, 2] = out[t, 0], out[t, 1], out[t, 2]
+            out_group[m] = out_group[t]
             m += 1
     return out[:m], out_group[:m], handled & present
 

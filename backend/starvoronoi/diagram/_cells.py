@@ -14,13 +14,13 @@ Plane ids (one integer per closed-form plane, see ``voronoi.PlaneIds``):
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 from starvoronoi.diagram._status import (CELL_CAP_TOUCHED, CELL_DONE, CELL_INCONSISTENT, CELL_TOO_MANY_PIECES,
                                         CLIP_EMPTY, CLIP_INCONSISTENT)
 
 from ._bounds import CAP_PLANE
-from ._polytope import box_polytope, clip, clip_workspace
+from ._polytope import (box_polytope, clip, clip_workspace, last_polytope, polytope_at, polytope_stack,
+                        push_polytope)
 
 @njit(cache=True)
 def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol, workspace):
@@ -91,14 +91,15 @@ def cut_workspace(rows):
 
 
 @njit(cache=True)
-def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, workspace, cut):
+def _subtract(poly, f, n, tol, resume_q, resume_h, out, n_out, workspace, cut):
     """Remove from a piece the convex region ``R = {normals[s] . x + offsets[s] >= 0 for s < n}`` (the
     first ``n`` rows of ``cut``, see :func:`cut_workspace`).
 
     What remains is cut into convex parts, one per face of ``R`` that lies inside the piece (faces of
-    ``R`` that do not bound it inside the piece would only add cuts). The parts are appended to ``out``
-    with the given resume point. Returns 0 if ``R`` misses the piece, 1 if something was removed, -1 on
-    a numerically inconsistent clip. A single plane (``n == 1``) must have vertices of the piece farther
+    ``R`` that do not bound it inside the piece would only add cuts). The parts are pushed on the polytope
+    stack ``out`` (``n_out`` entries), tagged ``(f, resume_q, resume_h)``. Returns ``(status, out, n_out)``,
+    the status 0 if ``R`` misses the piece, 1 if something was removed, -1 on a numerically inconsistent
+    clip. A single plane (``n == 1``) must have vertices of the piece farther
     than ``tol`` beyond it on both sides.
     """
     normals, offsets, plane_ids, inward, outside, order, bounding = cut
@@ -130,9 +131,9 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
             # tag R's planes with negative ids to recognise them among the region's faces
             st, region = clip(region, inward[c], -offsets[c], -(c + 2), tol, workspace)
             if st == CLIP_EMPTY:
-                return 0
+                return 0, out, n_out
             if st == CLIP_INCONSISTENT:
-                return -1
+                return -1, out, n_out
         for face_plane in region[2]:
             if face_plane <= -2:
                 bounding[-face_plane - 2] = True
@@ -146,20 +147,18 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, out_cone, out_q, out_h, 
             continue
         st, part = clip(rest, normals[c], offsets[c], plane_ids[c], tol, workspace)
         if st == CLIP_INCONSISTENT:
-            return -1
+            return -1, out, n_out
         if st != CLIP_EMPTY:
-            out.append(part)
-            out_cone.append(f)
-            out_q.append(resume_q)
-            out_h.append(resume_h)
+            out = push_polytope(out, n_out, part, f, resume_q, resume_h)
+            n_out += 1
         if c == last:
             break  # what is left is R's part of the piece: removed
         st, rest = clip(rest, inward[c], -offsets[c], plane_ids[c], tol, workspace)
         if st == CLIP_INCONSISTENT:
-            return -1
+            return -1, out, n_out
         if st == CLIP_EMPTY:
             break
-    return 1
+    return 1, out, n_out
 
 
 @njit(cache=True)
@@ -206,8 +205,8 @@ def _i_wins_somewhere(pos, normals, row, offset, length, tol):
 
 @njit(cache=True)
 def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset, cone_grad,
-                        cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, out_cone,
-                        out_q, out_h, workspace, cut):
+                        cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones, tol, out, n_out,
+                        workspace, cut):
     """Cut a piece of cell ``i`` (cone ``f``) where neighbour ``k`` (at list position ``q``) wins.
 
     For a convex metric, ``k`` wins exactly on the convex set ``{d_i^f > d_k^h for every h}`` (its distance
@@ -216,8 +215,8 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
     of ``k`` (from ``h_start``) is tried: ``k`` wins on the convex part of the cone beyond the bisector; the
     parts left after removing it still have ``k``'s later cones to meet.
 
-    Returns 0 if ``k`` wins nowhere in the piece, 1 if it cut (remaining parts appended to ``out``),
-    -1 on a numerically inconsistent clip.
+    Returns ``(status, out, n_out)`` as :func:`_subtract`: 0 if ``k`` wins nowhere in the piece, 1 if it
+    cut (remaining parts pushed on ``out``), -1 on a numerically inconsistent clip.
     """
     pos = poly[0]
     h0 = cone_offset[k]
@@ -228,7 +227,7 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
         for c in range(m):
             offset, length = _bisector(sites, i, f, k, h0 + c, cone_grad, normals, n)
             if not _k_wins_somewhere(pos, normals, n, offset, length, k, i, tol):
-                return 0  # the piece lies where i beats this cone function, hence k
+                return 0, out, n_out  # the piece lies where i beats this cone function, hence k
             if length <= 1e-12 or not _i_wins_somewhere(pos, normals, n, offset, length, tol):
                 continue  # k beats this cone function on the whole piece: no constraint here
             if _outside_cone(pos, sites, k, cone_sep_normal, h0 + c, tol):
@@ -239,8 +238,8 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
             ids[n] = bisector_base + min(f, h0 + c) * n_cones + max(f, h0 + c)
             n += 1
         if n == 0:
-            return 1  # k wins in the whole piece
-        return _subtract(poly, f, n, tol, q + 1, np.int64(0), out, out_cone, out_q, out_h, workspace, cut)
+            return 1, out, n_out  # k wins in the whole piece
+        return _subtract(poly, f, n, tol, q + 1, np.int64(0), out, n_out, workspace, cut)
     for h in range(h0 + h_start, h0 + m):
         # the bisector goes to row 3, after R's three cone separators
         offset, length = _bisector(sites, i, f, k, h, cone_grad, normals, np.int64(3))
@@ -261,10 +260,10 @@ def _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offs
             offsets[3] = offset / length
             ids[3] = bisector_base + min(f, h) * n_cones + max(f, h)
             n = 4
-        status = _subtract(poly, f, n, tol, q, h - h0 + 1, out, out_cone, out_q, out_h, workspace, cut)
+        status, out, n_out = _subtract(poly, f, n, tol, q, h - h0 + 1, out, n_out, workspace, cut)
         if status != 0:
-            return status
-    return 0
+            return status, out, n_out
+    return 0, out, n_out
 
 
 @njit(cache=True)
@@ -321,19 +320,21 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     a list grown shell by shell of the site grid. A piece is done once the next neighbour is too far to win
     anywhere in it: ``d_k(p) >= |p - c_k| / R_k``, and ``i``'s distance in the piece is at most ``dmax``.
 
-    Returns ``(pieces, cones, status)``: the pieces, the cone of ``i`` each lies in, and a
-    ``_status.CellStatus``: done, inconsistent (a clip was), too many pieces (more than ``max_pieces``), or
-    cap touched.
+    Returns ``(pieces, n_pieces, status)``: the pieces as a polytope stack (``_polytope``), each tagged
+    with the cone of ``i`` it lies in, and a ``_status.CellStatus``: done, inconsistent (a clip was), too
+    many pieces (more than ``max_pieces``), or cap touched.
+
+    Pieces still to cut wait on a second stack, tagged ``(cone, neighbour position, first cone of that
+    neighbour)`` to resume from.
     """
     site = sites[i]
     workspace = clip_workspace(np.int64(256))
     cut = cut_workspace(max(4, max_cones))
-    pieces = List()
-    piece_cone = List()
-    work = List()
-    work_cone = List()
-    work_q = List()
-    work_h = List()
+    pieces = polytope_stack(np.int64(64))
+    n_pieces = np.int64(0)
+    work = polytope_stack(np.int64(64))
+    n_work = np.int64(0)
+    zero = np.int64(0)  # (not a literal: Numba would compile push_polytope once more for it)
     for f in range(cone_offset[i], cone_offset[i + 1]):
         poly = box_polytope(bbox_lo, bbox_hi, bbox_ids)
         empty = False
@@ -344,7 +345,7 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
                 empty = True
                 break
             if status == CLIP_INCONSISTENT:
-                return pieces, piece_cone, CELL_INCONSISTENT
+                return pieces, n_pieces, CELL_INCONSISTENT
         cap = caps[f - cone_offset[i]]
         if not empty and cap < np.inf:
             grad = cone_grad[f].copy()
@@ -352,12 +353,10 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
                                 np.int64(CAP_PLANE), tol, workspace)
             empty = status == CLIP_EMPTY
             if status == CLIP_INCONSISTENT:
-                return pieces, piece_cone, CELL_INCONSISTENT
+                return pieces, n_pieces, CELL_INCONSISTENT
         if not empty:
-            work.append(poly)
-            work_cone.append(f)
-            work_q.append(0)
-            work_h.append(0)
+            work = push_polytope(work, n_work, poly, f, zero, zero)
+            n_work += 1
 
     bisector_base = n_boundary + n_separators
     centre_cell = np.empty(3, dtype=np.int64)
@@ -371,13 +370,11 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     shell = -1
     complete_radius = 0.0
     n_sorted = np.int64(0)
-    while len(work) > 0:
-        if len(work) + len(pieces) > max_pieces:
-            return pieces, piece_cone, CELL_TOO_MANY_PIECES
-        poly = work.pop()
-        f = work_cone.pop()
-        q = work_q.pop()
-        h_start = work_h.pop()
+    while n_work > 0:
+        if n_work + n_pieces > max_pieces:
+            return pieces, n_pieces, CELL_TOO_MANY_PIECES
+        poly, f, q, h_start = last_polytope(work, n_work)
+        n_work -= 1
         dmax, cx, cy, cz, radius = _piece_extent(poly[0], site, cone_grad[f])
         offset = np.sqrt((cx - site[0]) ** 2 + (cy - site[1]) ** 2 + (cz - site[2]) ** 2)
         # no site farther than this from the site can win in the piece
@@ -401,38 +398,42 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
             k = nb[q]
             reach = np.sqrt((sites[k, 0] - cx) ** 2 + (sites[k, 1] - cy) ** 2 + (sites[k, 2] - cz) ** 2) - radius
             if reach <= site_rmax[k] * dmax * (1.0 + 1e-9) + tol:
-                status = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex, cone_offset,
-                                             cone_grad,
-                                             cone_sep_normal, cone_sep_id, n_boundary, bisector_base, n_cones,
-                                             tol, work, work_cone, work_q, work_h, workspace, cut)
+                status, work, n_work = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex,
+                                                           cone_offset, cone_grad, cone_sep_normal, cone_sep_id,
+                                                           n_boundary, bisector_base, n_cones, tol, work, n_work,
+                                                           workspace, cut)
                 if status < 0:
-                    return pieces, piece_cone, CELL_INCONSISTENT
+                    return pieces, n_pieces, CELL_INCONSISTENT
                 if status == 1:
                     consumed = True
                     break
             q += 1
             h_start = 0
         if not consumed:
-            pieces.append(poly)
-            piece_cone.append(f)
-    for poly in pieces:
-        for plane in poly[2]:
-            if plane == CAP_PLANE:
-                return pieces, piece_cone, CELL_CAP_TOUCHED
-        for plane in poly[1].ravel():
-            if plane == CAP_PLANE:
-                return pieces, piece_cone, CELL_CAP_TOUCHED
-    return pieces, piece_cone, CELL_DONE
+            pieces = push_polytope(pieces, n_pieces, poly, f, zero, zero)
+            n_pieces += 1
+    # (the planes of all pieces' faces and vertices, end to end in the stack's arrays)
+    face_plane, vertex_planes, start = pieces[2], pieces[1], pieces[5]
+    for r in range(start[n_pieces, 1]):
+        if face_plane[r] == CAP_PLANE:
+            return pieces, n_pieces, CELL_CAP_TOUCHED
+    for r in range(start[n_pieces, 0]):
+        for d in range(3):
+            if vertex_planes[r, d] == CAP_PLANE:
+                return pieces, n_pieces, CELL_CAP_TOUCHED
+    return pieces, n_pieces, CELL_DONE
 
 
 @njit(cache=True, nogil=True)
-def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, leaf_id, leaf_lo, leaf_hi, tol):
-    """Intersect every piece with every convex leaf of the domain it overlaps."""
-    out = List()
-    out_cone = List()
+def clip_to_leaves(pieces, n_pieces, leaf_start, leaf_normal, leaf_offset, leaf_id, leaf_lo, leaf_hi, tol):
+    """Intersect every piece (of a polytope stack, tagged by cone) with every convex leaf of the domain it
+    overlaps; returns the parts as a new stack and their count."""
+    out = polytope_stack(np.int64(2 * n_pieces + 1))
+    n_out = np.int64(0)
+    zero = np.int64(0)
     workspace = clip_workspace(np.int64(256))
-    for p in range(len(pieces)):
-        poly = pieces[p]
+    for p in range(n_pieces):
+        poly = polytope_at(pieces, p)
         pos = poly[0]
         lo = np.empty(3)
         hi = np.empty(3)
@@ -450,6 +451,6 @@ def clip_to_leaves(pieces, piece_cone, leaf_start, leaf_normal, leaf_offset, lea
                     alive = False
                     break
             if alive:
-                out.append(part)
-                out_cone.append(piece_cone[p])
-    return out, out_cone
+                out = push_polytope(out, n_out, part, pieces[6][p, 0], zero, zero)
+                n_out += 1
+    return out, n_out

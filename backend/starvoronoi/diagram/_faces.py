@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ._planes import plane_of
-from ._polytope import face_normal
+from ._polytope import face_normal, polytope_at
 
 KIND_INTERFACE = 0
 KIND_BOUNDARY = 1
@@ -33,24 +33,20 @@ def _face_records(n_rows, n_faces):
 
 
 @njit(cache=True, nogil=True)
-def piece_faces(pieces, piece_cone, tol):
-    """Every face of every piece as a face record.
+def piece_faces(pieces, n_pieces, tol):
+    """Every face of every piece (a polytope stack, see ``_polytope``, tagged by cone) as a face record.
 
     Returns ``(start, pts, vpl, epl, face_plane, face_cone, normal)``: faces ``start[k]:start[k+1]`` rows
     of ``pts``/``vpl``/``epl``; ``normal`` the outward unit normal. Faces of (numerically) no area are left out.
     """
-    n_rows = np.int64(0)  # not a literal 0: Numba would compile _face_records once more for it
-    n_faces = np.int64(0)
-    for p in range(len(pieces)):
-        n_rows += pieces[p][4].shape[0]
-        n_faces += pieces[p][2].shape[0]
+    n_faces, n_rows = pieces[5][n_pieces, 1], pieces[5][n_pieces, 2]
     start, pts, vpl, epl, face_plane, face_cone, normals = _face_records(n_rows, n_faces)
     row = 0
     nf = 0
     # the face left of each directed edge u -> w of a piece, as a dense table over its vertex pairs
     edge_face = np.empty(0, dtype=np.int64)
-    for p in range(len(pieces)):
-        pos, vplanes, fplane, fstart, fverts = pieces[p]
+    for p in range(n_pieces):
+        pos, vplanes, fplane, fstart, fverts = polytope_at(pieces, p)
         nv = pos.shape[0]
         if nv * nv > edge_face.shape[0]:
             edge_face = np.empty(2 * nv * nv, dtype=np.int64)
@@ -78,7 +74,7 @@ def piece_faces(pieces, piece_cone, tol):
                 epl[row] = fplane[other] if other >= 0 else fplane[face]
                 row += 1
             face_plane[nf] = fplane[face]
-            face_cone[nf] = piece_cone[p]
+            face_cone[nf] = pieces[6][p, 0]
             normals[nf] = n / length
             nf += 1
             start[nf] = row

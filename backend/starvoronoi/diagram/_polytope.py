@@ -43,6 +43,100 @@ def box_polytope(lo, hi, plane_ids):
     return pos, vertex_planes, face_plane, face_start, face_vertices
 
 
+# A stack of polytopes is one set of growable arrays instead of a ``numba.typed.List`` of tuples (whose
+# list and reference-counting code took seconds to compile): ``(pos, vertex_planes, face_plane,
+# face_start, face_vertices, start, tags)`` holds the polytopes' arrays end to end, entry ``p``'s rows
+# from ``start[p] = (vertex, face, face-vertex)`` to ``start[p + 1]`` (its ``face_start``, with
+# ``nf + 1`` values, from ``start[p, 1] + p``), and three integer tags per entry. The count of
+# entries is kept by the caller.
+
+
+@njit(cache=True)
+def polytope_stack(capacity):
+    """An empty polytope stack with room for ``capacity`` boxes (it grows when needed)."""
+    return (np.empty((8 * capacity, 3)), np.empty((8 * capacity, 3), dtype=np.int64),
+            np.empty(6 * capacity, dtype=np.int64), np.empty(7 * capacity, dtype=np.int64),
+            np.empty(24 * capacity, dtype=np.int64), np.zeros((capacity + 1, 3), dtype=np.int64),
+            np.empty((capacity, 3), dtype=np.int64))
+
+
+@njit(cache=True)
+def _grown_stack(stack, n, nv, nf, nk):
+    """The ``n`` entries of ``stack`` copied into a stack with room for one more of ``nv`` vertices,
+    ``nf`` faces and ``nk`` face vertices (capacities at least doubled)."""
+    pos, vertex_planes, face_plane, face_start, face_vertices, start, tags = stack
+    v, f, k = start[n, 0], start[n, 1], start[n, 2]
+    rows_v = max(2 * pos.shape[0], v + nv)
+    rows_f = max(2 * face_plane.shape[0], f + nf)
+    rows_k = max(2 * face_vertices.shape[0], k + nk)
+    entries = max(2 * tags.shape[0], n + 1)
+    grown = (np.empty((rows_v, 3)), np.empty((rows_v, 3), dtype=np.int64), np.empty(rows_f, dtype=np.int64),
+             np.empty(rows_f + entries, dtype=np.int64), np.empty(rows_k, dtype=np.int64),
+             np.zeros((entries + 1, 3), dtype=np.int64), np.empty((entries, 3), dtype=np.int64))
+    for r in range(v):
+        for d in range(3):
+            grown[0][r, d] = pos[r, d]
+            grown[1][r, d] = vertex_planes[r, d]
+    for r in range(f):
+        grown[2][r] = face_plane[r]
+    for r in range(f + n):
+        grown[3][r] = face_start[r]
+    for r in range(k):
+        grown[4][r] = face_vertices[r]
+    for r in range(n + 1):
+        for d in range(3):
+            grown[5][r, d] = start[r, d]
+    for r in range(n):
+        for d in range(3):
+            grown[6][r, d] = tags[r, d]
+    return grown
+
+
+@njit(cache=True)
+def push_polytope(stack, n, poly, tag0, tag1, tag2):
+    """Store ``poly`` (copied) and its tags as entry ``n``; returns the stack, reallocated if it was full."""
+    pos, vertex_planes, face_plane, face_start, face_vertices = poly
+    nv, nf, nk = pos.shape[0], face_plane.shape[0], face_vertices.shape[0]
+    v, f, k = stack[5][n, 0], stack[5][n, 1], stack[5][n, 2]
+    if (v + nv > stack[0].shape[0] or f + nf > stack[2].shape[0] or f + n + nf + 1 > stack[3].shape[0]
+            or k + nk > stack[4].shape[0] or n + 1 > stack[6].shape[0]):
+        stack = _grown_stack(stack, n, nv, nf, nk)
+    s_pos, s_vertex_planes, s_face_plane, s_face_start, s_face_vertices, start, tags = stack
+    for r in range(nv):
+        for d in range(3):
+            s_pos[v + r, d] = pos[r, d]
+            s_vertex_planes[v + r, d] = vertex_planes[r, d]
+    for r in range(nf):
+        s_face_plane[f + r] = face_plane[r]
+    for r in range(nf + 1):
+        s_face_start[f + n + r] = face_start[r]
+    for r in range(nk):
+        s_face_vertices[k + r] = face_vertices[r]
+    start[n + 1, 0], start[n + 1, 1], start[n + 1, 2] = v + nv, f + nf, k + nk
+    tags[n, 0], tags[n, 1], tags[n, 2] = tag0, tag1, tag2
+    return stack
+
+
+@njit(cache=True)
+def polytope_at(stack, p):
+    """Entry ``p`` of a polytope stack as a polytope of views into the stack's arrays (valid until the
+    entry is overwritten)."""
+    pos, vertex_planes, face_plane, face_start, face_vertices, start, _ = stack
+    v0, f0, k0 = start[p, 0], start[p, 1], start[p, 2]
+    v1, f1, k1 = start[p + 1, 0], start[p + 1, 1], start[p + 1, 2]
+    return (pos[v0:v1], vertex_planes[v0:v1], face_plane[f0:f1], face_start[f0 + p:f1 + p + 1],
+            face_vertices[k0:k1])
+
+
+@njit(cache=True)
+def last_polytope(stack, n):
+    """A copy of the last entry ``n - 1`` of a stack (so its rows can take new entries) and its tags."""
+    pos, vertex_planes, face_plane, face_start, face_vertices = polytope_at(stack, n - 1)
+    tags = stack[6]
+    return ((pos.copy(), vertex_planes.copy(), face_plane.copy(), face_start.copy(), face_vertices.copy()),
+            tags[n - 1, 0], tags[n - 1, 1], tags[n - 1, 2])
+
+
 @njit(cache=True)
 def clip_workspace(rows):
     """Scratch arrays for :func:`clip`, reused across calls: a clip runs thousands of times per cell, and

@@ -67,18 +67,17 @@ def _cell_surface_faces(sites, cones, ids, leaves, bbox_lo, bbox_hi, domain, gri
     def surface(i):
         caps = _bounds.cone_caps(i, sites, cones.cone_offset, cones.grad, cones.site_convex, cones.site_rmax,
                                  *grid[:3], refine, upper, nearest, upper_max, config.MAX_CAP_BOXES)
-        pieces, piece_cone, status = pieces_of(i, caps)
+        pieces, n_pieces, status = pieces_of(i, caps)
         if status == CellStatus.CAP_TOUCHED:  # a cap was touched: it did not bound the cell after all (rounding); build it whole
-            pieces, piece_cone, status = pieces_of(i, np.full(len(caps), np.inf))
+            pieces, n_pieces, status = pieces_of(i, np.full(len(caps), np.inf))
         if status == CellStatus.INCONSISTENT:
             raise ValueError(f"cell {i}: a clip was numerically inconsistent (near-degenerate input)")
         if status == CellStatus.TOO_MANY_PIECES:
             raise ValueError(f"cell {i} needs more than {config.MAX_PIECES_PER_CELL} convex pieces")
         if not domain.is_box:
-            pieces, piece_cone = _cells.clip_to_leaves(pieces, piece_cone, leaves.start, leaves.normal,
-                                                       leaves.offset, leaves.plane_id, leaves.lo, leaves.hi,
-                                                       tol)
-        records = FaceRecords(*_faces.piece_faces(pieces, piece_cone, tol))
+            pieces, n_pieces = _cells.clip_to_leaves(pieces, n_pieces, leaves.start, leaves.normal,
+                                                     leaves.offset, leaves.plane_id, leaves.lo, leaves.hi, tol)
+        records = FaceRecords(*_faces.piece_faces(pieces, n_pieces, tol))
         internal = _faces.covered_faces(records.start, records.points, records.plane, records.normal, tol)
         return FaceRecords(*_faces.select_faces(*records.arrays(), ~internal))
 
