@@ -19,8 +19,7 @@ from starvoronoi.diagram._status import (CELL_CAP_TOUCHED, CELL_DONE, CELL_INCON
                                         CLIP_EMPTY, CLIP_INCONSISTENT)
 
 from ._bounds import CAP_PLANE
-from ._polytope import (box_polytope, clip, clip_workspace, last_polytope, polytope_at, polytope_stack,
-                        push_polytope)
+from ._polytope import box_polytope, clip, clip_workspace, polytope_at, polytope_stack, push_polytope
 
 @njit(cache=True)
 def _cone_clip(poly, site, sep_normal, sep_id, keep_inside, tol, workspace):
@@ -370,11 +369,20 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
     shell = -1
     complete_radius = 0.0
     n_sorted = np.int64(0)
+    # A piece taken from the stack stays in place, marked done (cone -1), and is read there, so it is never
+    # copied: the parts it is cut into are pushed above it, and it is dropped once they are all done.
+    n_live = n_work
     while n_work > 0:
-        if n_work + n_pieces > max_pieces:
+        top = n_work - 1
+        if work[6][top, 0] < 0:
+            n_work -= 1
+            continue
+        if n_live + n_pieces > max_pieces:
             return pieces, n_pieces, CELL_TOO_MANY_PIECES
-        poly, f, q, h_start = last_polytope(work, n_work)
-        n_work -= 1
+        poly = polytope_at(work, top)
+        f, q, h_start = work[6][top, 0], work[6][top, 1], work[6][top, 2]
+        work[6][top, 0] = -1
+        n_live -= 1
         dmax, cx, cy, cz, radius = _piece_extent(poly[0], site, cone_grad[f])
         offset = np.sqrt((cx - site[0]) ** 2 + (cy - site[1]) ** 2 + (cz - site[2]) ** 2)
         # no site farther than this from the site can win in the piece
@@ -398,10 +406,12 @@ def cell_pieces(i, sites, site_convex, cone_offset, cone_grad, cone_sep_normal, 
             k = nb[q]
             reach = np.sqrt((sites[k, 0] - cx) ** 2 + (sites[k, 1] - cy) ** 2 + (sites[k, 2] - cz) ** 2) - radius
             if reach <= site_rmax[k] * dmax * (1.0 + 1e-9) + tol:
-                status, work, n_work = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex,
-                                                           cone_offset, cone_grad, cone_sep_normal, cone_sep_id,
-                                                           n_boundary, bisector_base, n_cones, tol, work, n_work,
-                                                           workspace, cut)
+                status, work, n_parts = _split_by_neighbour(poly, i, f, k, h_start, q, sites, site_convex,
+                                                            cone_offset, cone_grad, cone_sep_normal, cone_sep_id,
+                                                            n_boundary, bisector_base, n_cones, tol, work, n_work,
+                                                            workspace, cut)
+                n_live += n_parts - n_work
+                n_work = n_parts
                 if status < 0:
                     return pieces, n_pieces, CELL_INCONSISTENT
                 if status == 1:

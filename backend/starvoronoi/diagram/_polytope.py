@@ -129,15 +129,6 @@ def polytope_at(stack, p):
 
 
 @njit(cache=True)
-def last_polytope(stack, n):
-    """A copy of the last entry ``n - 1`` of a stack (so its rows can take new entries) and its tags."""
-    pos, vertex_planes, face_plane, face_start, face_vertices = polytope_at(stack, n - 1)
-    tags = stack[6]
-    return ((pos.copy(), vertex_planes.copy(), face_plane.copy(), face_start.copy(), face_vertices.copy()),
-            tags[n - 1, 0], tags[n - 1, 1], tags[n - 1, 2])
-
-
-@njit(cache=True)
 def clip_workspace(rows):
     """Scratch arrays for :func:`clip`, reused across calls: a clip runs thousands of times per cell, and
     allocating its temporaries each time would cost more than its arithmetic. ``rows`` bounds the vertex
