@@ -112,6 +112,26 @@ def test_a_cap_below_the_cell_is_reported():
     assert _cells.cell_pieces(*args, tight)[2] == CellStatus.CAP_TOUCHED
 
 
+def test_a_cell_with_more_pieces_than_allowed_is_reported():
+    rng = np.random.default_rng(5)
+    sites = rng.random((30, 3))
+    metrics = _random_metrics(rng, 30, "convex")
+    cones, grid, _, _ = _setup(sites, metrics, [0, 0, 0], [1, 1, 1])
+    ids = PlaneIds(6, len(cones.sep_site), int(cones.cone_offset[-1]))
+
+    def pieces(max_pieces):
+        return _cells.cell_pieces(
+            0, sites, cones.site_convex, cones.cone_offset, cones.grad, cones.sep_normal, cones.sep_id,
+            cones.site_rmax, float(cones.site_rmax.max()), *grid, np.zeros(3), np.ones(3),
+            np.arange(6, dtype=np.int64), 6, ids.n_separators, ids.n_cones, 20, 1e-11, max_pieces, np.full(20, np.inf))
+
+    _, n_pieces, status = pieces(200_000)
+    assert status == CellStatus.DONE and n_pieces > 2
+    # the last piece found had the others finished beside it: one fewer allowed is too few
+    assert pieces(n_pieces - 1)[2] == CellStatus.TOO_MANY_PIECES
+    assert pieces(1)[2] == CellStatus.TOO_MANY_PIECES
+
+
 def _summary(d):
     """Per interface (pair of sites) and boundary part (site): area and rounded vertex set."""
     out = {}
