@@ -98,8 +98,8 @@ def _subtract(poly, f, n, tol, resume_q, resume_h, out, n_out, workspace, cut):
     ``R`` that do not bound it inside the piece would only add cuts). The parts are pushed on the polytope
     stack ``out`` (``n_out`` entries), tagged ``(f, resume_q, resume_h)``. Returns ``(status, out, n_out)``,
     the status 0 if ``R`` misses the piece, 1 if something was removed, -1 on a numerically inconsistent
-    clip. A single plane (``n == 1``) must have vertices of the piece farther
-    than ``tol`` beyond it on both sides.
+    clip. A single plane (``n == 1``) must have vertices of the piece farther than ``tol`` beyond it on
+    both sides.
     """
     normals, offsets, plane_ids, inward, outside, order, bounding = cut
     # clip first by the planes that leave most of the piece outside R: emptiness shows up soonest
