@@ -209,6 +209,14 @@ SCHEMA = json.loads(r"""
      "exclusiveMinimum": 0,
      "description": "m",
      "default": 0.0003
+    },
+    "bending": {
+     "enum": [
+      "hinge",
+      "kirchhoff"
+     ],
+     "description": "hinge: the paper's; kirchhoff: plate-calibrated",
+     "default": "hinge"
     }
    },
    "additionalProperties": false

@@ -31,7 +31,8 @@ def test_validate_writes_the_three_tensors_and_their_constants(tmp_path, sc_soli
     assert cli.main(["validate", str(spec), "--thickness", str(H), "--out", str(tmp_path / "out")]) == 0
     report = json.loads((tmp_path / "out" / "validation.json").read_text())
     assert (tmp_path / "out" / "youngs_modulus.png").stat().st_size > 0
-    assert set(report["tensors"]) == {"shell", "shell a/8", "solid"}
+    assert set(report["tensors"]) == {"shell hinge", "shell hinge a/8", "shell kirchhoff", "shell kirchhoff a/8",
+                                      "solid"}
     plate_c11 = 2 * 1e9 * (H / A) / (1 - 0.3**2)  # membrane walls: the shell and (to O(h/a)) the solid
     for name, C in report["tensors"].items():
         assert np.array(C)[0, 0] == pytest.approx(plate_c11, rel=0.02), name

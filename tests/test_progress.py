@@ -127,7 +127,7 @@ def test_a_part_solid_with_its_skin_reports_three_steps():
     assert [m for _, m, _ in done.reports] == ["thickening the walls", "thickening the skin", "cutting to the part"]
 
 
-def test_validate_reports_its_three_tensors_and_stops_between_them(sc_solid):  # noqa: F811
+def test_validate_reports_its_five_tensors_and_stops_between_them(sc_solid):  # noqa: F811
     from starvoronoi.commands.validate import validate
     from starvoronoi import specs
 
@@ -139,8 +139,8 @@ def test_validate_reports_its_three_tensors_and_stops_between_them(sc_solid):  #
     assert len(stopped.reports) == 2
     done = Recorder()
     report, _ = validate(cell, shell, sv.Material(), H, refined=2, shell_options=options, progress=done)
-    assert done.fractions == pytest.approx([0, 1 / 3, 2 / 3, 1]) and set(report["tensors"]) == {
-        "shell", "shell a/2", "solid"}
+    assert done.fractions == pytest.approx([0, 1 / 5, 2 / 5, 3 / 5, 4 / 5, 1]) and set(report["tensors"]) == {
+        "shell hinge", "shell hinge a/2", "shell kirchhoff", "shell kirchhoff a/2", "solid"}
 
 
 def test_a_job_is_a_progress_and_any_stop_ends_it_as_cancelled(tmp_path):

@@ -2,8 +2,8 @@
 
 INPUT is a cell spec (JSON, as the jobs take it: ``starvoronoi.specs``; optionally
 ``{"cell": {...}, "material": {...}}``) or a design run's ``result.json`` (its final design). Written to
-DIR: ``validation.json`` (the shell tensor at the cell's mesh and refined to ``a / --refined``, the
-solid's, directional Young's moduli along the axes and Poisson's ratios of each) and
+DIR: ``validation.json`` (the shell tensor at the cell's mesh and refined to ``a / --refined``, with
+each bending model, ``hinge`` (the paper's) and ``kirchhoff``, the solid's, directional Young's moduli along the axes and Poisson's ratios of each) and
 ``youngs_modulus.png`` (the directional-E surfaces side by side).
 
 The solid is ``shell.cell_solid(thickness)`` of the printable-solids layer, meshed by
@@ -11,6 +11,7 @@ The solid is ``shell.cell_solid(thickness)`` of the printable-solids layer, mesh
 """
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -21,6 +22,7 @@ import numpy as np  # noqa: E402
 
 from starvoronoi.design.plots import sphere_directions_grid  # noqa: E402
 from starvoronoi.mechanics import Homogenization, Material, SolidHomogenization  # noqa: E402
+from starvoronoi.mechanics.material import BENDING_MODELS  # noqa: E402
 from starvoronoi.mechanics.tensors import directional_youngs_modulus, poisson_ratio  # noqa: E402
 from starvoronoi.progress import PrintedLines, as_progress  # noqa: E402
 
@@ -97,27 +99,34 @@ def plot_youngs_moduli(path, tensors, n_theta=24):
 
 
 def validate(cell, shell, material, thickness, refined=8, element_size=None, shell_options=None, progress=None):
-    """The report dict: shell tensors (mesh, refined) and the solid's, with their engineering constants.
+    """The report dict: shell tensors (mesh, refined; each bending model) and the solid's, with their constants.
 
-    ``progress`` (:class:`~starvoronoi.progress.Progress`) is told of each of the three tensors; a stop request
-    raises :class:`~starvoronoi.progress.Stopped` before the next one (nothing is written: a rerun starts over).
+    Shell tensors are named ``shell <bending>`` and ``shell <bending> a/<refined>`` for each of
+    :data:`~starvoronoi.mechanics.material.BENDING_MODELS` (the membrane part is the same; which bending
+    agrees with the solid is the question). ``progress`` (:class:`~starvoronoi.progress.Progress`) is told of
+    each tensor; a stop request raises :class:`~starvoronoi.progress.Stopped` before the next one (nothing is
+    written: a rerun starts over).
     """
     progress = as_progress(progress)
+    total = 2 * len(BENDING_MODELS) + 1
+    count = iter(range(total))
 
-    def step(k, what):
+    def step(what):
         progress.check()
-        progress.report(k / 3, what, step=k, total=3)
+        k = next(count)
+        progress.report(k / total, what, step=k, total=total)
 
-    shell_material = Material(material.youngs_modulus, material.poisson_ratio, thickness)
-    step(0, "the shell tensor")
-    tensors = {"shell": Homogenization(shell, shell_material).elasticity_tensor()}
-    step(1, f"the shell tensor refined to a/{refined}")
     fine = cell.shell_mesh(target_edge_length=cell.size / refined, **(shell_options or {}))
-    tensors[f"shell a/{refined}"] = Homogenization(fine, shell_material).elasticity_tensor()
-    step(2, "the solid's tensor (volumetric FE)")
-    solid = SolidHomogenization(shell.cell_solid(thickness), shell_material, element_size)
+    tensors = {}
+    for bending in BENDING_MODELS:
+        shell_material = replace(material, thickness=thickness, bending=bending)
+        for name, mesh in ((f"shell {bending}", shell), (f"shell {bending} a/{refined}", fine)):
+            step(f"the tensor of {name}")
+            tensors[name] = Homogenization(mesh, shell_material).elasticity_tensor()
+    step("the solid's tensor (volumetric FE)")
+    solid = SolidHomogenization(shell.cell_solid(thickness), replace(material, thickness=thickness), element_size)
     tensors["solid"] = solid.elasticity_tensor()
-    progress.report(1.0, "tensors done", step=3, total=3)
+    progress.report(1.0, "tensors done", step=total, total=total)
     return {
         "thickness": thickness, "cell_size": cell.size,
         "material": {"youngs_modulus": material.youngs_modulus, "poisson_ratio": material.poisson_ratio},
@@ -144,6 +153,6 @@ def run(args):
     for name, constants in report["constants"].items():
         E = ", ".join(f"{e:.4g}" for e in constants["youngs_modulus_xyz"])
         nu = constants["poisson_ratios"]
-        print(f"{name:>12}: E_x,y,z = {E} Pa; nu_xy {nu['xy']:+.3f}, nu_xz {nu['xz']:+.3f}, nu_yz {nu['yz']:+.3f}")
+        print(f"{name:>20}: E_x,y,z = {E} Pa; nu_xy {nu['xy']:+.3f}, nu_xz {nu['xz']:+.3f}, nu_yz {nu['yz']:+.3f}")
     print(f"{out}/validation.json")
     return 0

@@ -102,7 +102,7 @@ class StiffnessSettings:
     def as_dict(self):
         """Plain JSON-ready values."""
         values = asdict(self)
-        values["material"] = asdict(self.material)
+        values["material"] = self.material.to_dict()
         return values
 
 

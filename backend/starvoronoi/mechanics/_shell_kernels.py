@@ -18,7 +18,9 @@ deformed and rest invariants together).
 
 Element kinds: ``MEMBRANE = 0`` (``k = 3``, parameters ``(k_s, nu)``) and
 ``HINGE = 1`` (``k = 4``: shared edge ``x0 x1``, opposite vertices ``x2`` and ``x3``;
-parameters ``(k_b, 0)``). Positions in m, energies in J.
+parameters ``(k, rule)``: ``rule = PAPER_HINGE`` weighs ``(theta - theta_rest)^2`` by ``3 L^2 / A`` with
+``k = k_b``, ``rule = KIRCHHOFF_HINGE`` by :func:`_kirchhoff_hinge_weight` with ``k = D / 2``).
+Positions in m, energies in J.
 """
 
 import numpy as np
@@ -28,6 +30,10 @@ from starvoronoi.mechanics import _jets as jet
 
 MEMBRANE = 0
 HINGE = 1
+
+PAPER_HINGE = 0.0
+KIRCHHOFF_HINGE = 1.0
+"""Hinge weight rules (the second hinge parameter, a float so that the parameters stay one array)."""
 
 _KERNEL = dict(cache=True, error_model="numpy")
 # Integer constants passed to kernels are wrapped in ``np.int64``: Numba types a bare literal (``0``,
@@ -200,6 +206,47 @@ def _hinge_weight(P):
 
 
 @njit(**_KERNEL)
+def _kirchhoff_hinge_weight(P):
+    """A hinge weight over ``D / 2`` that gives the Kirchhoff plate's ``D kappa^2 / 2`` per area on average over
+    the directions of a cylindrical bending, on any triangulation (the paper's ``3 L^2 / A`` gives 3 to 5 times it).
+
+    To first order in a curvature ``S`` of a flat rest mesh (the 2x2 second fundamental form in the rest
+    plane, wing B unfolded into it), the dihedral angle is ``theta = g : S`` with
+    ``g = sym(a0 a1^T) / (2 h_A) + sym(b0 b1^T) / (2 h_B)``, where ``a0, a1`` (``b0, b1``) go from the edge's
+    ends to wing A's (B's) apex and ``h`` are the wings' heights: the jump of the normal slope of the
+    piecewise linear interpolant of ``S``. Averaged over cylinder directions ``S = kappa d d^T``,
+    ``<theta^2> = kappa^2 ((tr g)^2 / 8 + |g|^2 / 4)``; the weight ``(A_e / 3) / <theta^2 / kappa^2>``
+    (``A_e`` the two wings' area, each triangle shared by three hinges) makes the hinge's share exactly
+    ``D kappa^2 A_e / 6``. On an equilateral mesh it is a third of ``3 L^2 / A`` (so exact in every
+    direction there); in the frame of the edge ``e = (L, 0)``, ``u = (p, h_A)``, ``v = (q, -h_B)``.
+    """
+    ee, eu, ev, uu, vv = P[0], P[1], P[2], P[3], P[5]
+    length = jet.sqrt(ee)
+    cross_a = jet.sqrt(jet.sub(jet.mul(ee, uu), jet.square(eu)))  # L h_A
+    cross_b = jet.sqrt(jet.sub(jet.mul(ee, vv), jet.square(ev)))  # L h_B
+    h_a = jet.div(cross_a, length)
+    h_b = jet.div(cross_b, length)
+    p = jet.div(eu, length)
+    q = jet.div(ev, length)
+    g_xx = jet.add(jet.div(jet.mul(p, jet.sub(p, length)), jet.mul(h_a, 2.0)),
+                   jet.div(jet.mul(q, jet.sub(q, length)), jet.mul(h_b, 2.0)))
+    g_yy = jet.mul(jet.add(h_a, h_b), 0.5)
+    g_xy = jet.mul(jet.sub(p, q), 0.5)
+    trace = jet.add(g_xx, g_yy)
+    norm_sq = jet.add(jet.add(jet.square(g_xx), jet.square(g_yy)), jet.mul(jet.square(g_xy), 2.0))
+    mean_sq = jet.add(jet.mul(jet.square(trace), 0.125), jet.mul(norm_sq, 0.25))
+    return jet.div(jet.div(jet.add(cross_a, cross_b), 6.0), mean_sq)
+
+
+@njit(**_KERNEL)
+def _weight_of_rule(P, rule):
+    """The hinge weight of ``rule`` (:data:`PAPER_HINGE` or :data:`KIRCHHOFF_HINGE`) from the rest invariants."""
+    if rule == KIRCHHOFF_HINGE:
+        return _kirchhoff_hinge_weight(P)
+    return _hinge_weight(P)
+
+
+@njit(**_KERNEL)
 def _hinge_energy(theta, theta_rest, weight):
     """Hinge energy over ``k_b``: ``weight (theta - theta_rest)^2``."""
     delta = jet.sub(theta, theta_rest)
@@ -292,13 +339,15 @@ def _frame_to_edge_matrix(hf, b):
     return out
 
 
-def hinge_constants(w, kb):
-    """Rest angles ``theta_rest (ne,)`` (rad) and ``k_b * weight (ne,)`` (J) of hinges from their rest edge
-    vectors ``w (ne, 3, 3)``: :func:`_dihedral` and :func:`_hinge_weight` of the invariants, on arrays of floats."""
+def hinge_constants(w, params):
+    """Rest angles ``theta_rest (ne,)`` (rad) and ``k * weight (ne,)`` (J) of hinges from their rest edge
+    vectors ``w (ne, 3, 3)`` and parameters ``(k, rule)``: :func:`_dihedral` and the rule's weight of the
+    invariants, on arrays of floats."""
     e, u, v = w[:, 0], w[:, 1], w[:, 2]
     P = np.array([_rows_dot(e, e), _rows_dot(e, u), _rows_dot(e, v), _rows_dot(u, u), _rows_dot(u, v),
                   _rows_dot(v, v), _rows_dot(e, _rows_cross(u, v))])  # the order of invariants()
-    return _dihedral.py_func(P[0], P[1], P[2], P[4], P[6]), kb * _hinge_weight.py_func(P)
+    weight = _kirchhoff_hinge_weight.py_func(P) if params[1] == KIRCHHOFF_HINGE else _hinge_weight.py_func(P)
+    return _dihedral.py_func(P[0], P[1], P[2], P[4], P[6]), params[0] * weight
 
 
 # ----------------------------------------------------------------------------- element derivatives
@@ -437,7 +486,7 @@ def _full_energy(p, P, kind, params):
         return jet.mul(_membrane_energy(p, P, params[1]), params[0])
     theta = _dihedral(p[0], p[1], p[2], p[4], p[6])
     theta_rest = _dihedral(P[0], P[1], P[2], P[4], P[6])
-    return jet.mul(_hinge_energy(theta, theta_rest, _hinge_weight(P)), params[0])
+    return jet.mul(_hinge_energy(theta, theta_rest, _weight_of_rule(P, params[1])), params[0])
 
 
 @njit(**_KERNEL)
@@ -451,7 +500,7 @@ def element_rest_derivatives(x, X, kind, params):
     kind : int
         ``MEMBRANE`` or ``HINGE``.
     params : (2,) float array
-        ``(k_s, nu)`` for a membrane, ``(k_b, 0)`` for a hinge.
+        ``(k_s, nu)`` for a membrane, ``(k, rule)`` for a hinge.
 
     Returns
     -------
@@ -700,5 +749,5 @@ def all_constants(rest, kind, params):
         if kind == MEMBRANE:
             b, K = membrane_constants(w, params[0], params[1])
             return np.concatenate([b, K.reshape(len(w), 9)], axis=1)
-        theta_rest, weight = hinge_constants(w, params[0])
+        theta_rest, weight = hinge_constants(w, params)
         return np.stack([theta_rest, weight], axis=1)

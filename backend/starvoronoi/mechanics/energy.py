@@ -54,6 +54,13 @@ def _element_nodes(elements, n_free):
     return nodes
 
 
+def hinge_parameters(material):
+    """The hinge kernels' parameters ``(k, rule)`` of ``material.bending`` (see :mod:`._shell_kernels`)."""
+    if material.bending == "kirchhoff":
+        return np.array([0.5 * material.flexural_rigidity, kernels.KIRCHHOFF_HINGE])
+    return np.array([material.bending_stiffness, kernels.PAPER_HINGE])
+
+
 class ShellEnergy:
     """The discrete shell energy of a periodic cell.
 
@@ -72,7 +79,7 @@ class ShellEnergy:
         self.n_dofs = 3 * self.n_free + 6
         self._params = {
             kernels.MEMBRANE: np.array([material.stretch_stiffness, material.poisson_ratio]),
-            kernels.HINGE: np.array([material.bending_stiffness, 0.0]),
+            kernels.HINGE: hinge_parameters(material),
         }
         self._elements = {kernels.MEMBRANE: top.membranes, kernels.HINGE: top.hinges}
         self._constants = {

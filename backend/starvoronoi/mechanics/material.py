@@ -4,6 +4,10 @@ from dataclasses import dataclass
 
 from starvoronoi._checks import real_number
 
+BENDING_MODELS = ("hinge", "kirchhoff")
+"""``hinge``: the paper's hinge energy (the default, for reproduction); ``kirchhoff``: hinges weighted so that
+cylindrical bending costs the Kirchhoff plate's ``D kappa^2 / 2`` per area (:attr:`Material.bending`)."""
+
 
 @dataclass(frozen=True)
 class Material:
@@ -17,16 +21,26 @@ class Material:
         Poisson's ratio ``nu``, in ``(-1, 0.5)``; the paper uses 0.45.
     thickness : float
         Shell thickness ``h`` in m; the paper uses 0.3 mm.
+    bending : str
+        The bending energy, one of :data:`BENDING_MODELS`. ``"hinge"`` (default) is the paper's,
+        ``k_b 3 L^2 / A (theta - theta_rest)^2``: three times the Kirchhoff plate on a cylinder of an
+        equilateral mesh, 3 to 5 times on irregular ones. ``"kirchhoff"`` weighs each hinge by its rest
+        geometry so that a cylindrical bending, averaged over its directions, costs the plate's
+        ``D kappa^2 / 2`` per area on any triangulation (exactly in every direction on an equilateral mesh);
+        see ``_shell_kernels._kirchhoff_hinge_weight``. Doubly curved bending stays a hinge energy's
+        (not the plate's ``nu`` dependence).
 
     Raises
     ------
     ValueError
-        If a value is not finite, ``E <= 0``, ``h <= 0`` or ``nu`` is outside ``(-1, 0.5)``.
+        If a value is not finite, ``E <= 0``, ``h <= 0``, ``nu`` is outside ``(-1, 0.5)`` or ``bending`` is not
+        one of :data:`BENDING_MODELS`.
     """
 
     youngs_modulus: float = 1e9
     poisson_ratio: float = 0.45
     thickness: float = 3e-4
+    bending: str = "hinge"
 
     def __post_init__(self):
         for name in ("youngs_modulus", "poisson_ratio", "thickness"):
@@ -38,6 +52,16 @@ class Material:
         # Outside (-1, 1/2) the isotropic material has no positive-definite energy.
         if not -1.0 < self.poisson_ratio < 0.5:
             raise ValueError(f"poisson_ratio must lie in (-1, 0.5), got {self.poisson_ratio}")
+        if not isinstance(self.bending, str) or self.bending not in BENDING_MODELS:
+            raise ValueError(f"bending must be one of {', '.join(map(repr, BENDING_MODELS))}, got {self.bending!r}")
+
+    def to_dict(self):
+        """The fields as a dict; ``bending`` only when it is not the paper's hinge energy (so that the tables and
+        cache keys of default materials stay what they were before the option)."""
+        out = {"youngs_modulus": self.youngs_modulus, "poisson_ratio": self.poisson_ratio, "thickness": self.thickness}
+        if self.bending != "hinge":
+            out["bending"] = self.bending
+        return out
 
     @property
     def stretch_stiffness(self):

@@ -13,7 +13,7 @@ from dataclasses import fields
 
 from .cell import CELL_KEYS, LATTICES, CellSpec, MeshSpec
 from .grading import LAYOUT_KEYS, LAYOUT_KINDS, LAYOUT_LATTICES, LayoutSpec
-from .material import MATERIAL_KEYS, MaterialSpec
+from .material import BENDING_MODELS, MATERIAL_KEYS, MaterialSpec
 from .metric import METRIC_KEYS, METRIC_SHAPES, MetricSpec
 
 _NUMBER = {"type": "number"}
@@ -58,6 +58,7 @@ _MATERIAL = {
     "youngs_modulus": {**_POSITIVE, "description": "Pa"},
     "poisson_ratio": {"type": "number", "exclusiveMinimum": -1, "exclusiveMaximum": 0.5},
     "thickness": {**_POSITIVE, "description": "m"},
+    "bending": {"enum": list(BENDING_MODELS), "description": "hinge: the paper's; kirchhoff: plate-calibrated"},
 }
 _LAYOUT = {
     "kind": {"enum": list(LAYOUT_KINDS)},
