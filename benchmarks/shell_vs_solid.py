@@ -4,13 +4,15 @@ Usage (each run appends JSON lines to --out; ``report`` turns them into the READ
 
     .venv/bin/python benchmarks/shell_vs_solid.py solid --cell bcc --h 0.02 --out study.jsonl
     .venv/bin/python benchmarks/shell_vs_solid.py shell --cell bcc --h 0.02 --out study.jsonl
+    .venv/bin/python benchmarks/shell_vs_solid.py stretch --cell fig4_l2 --h 0.003 --out study.jsonl
     .venv/bin/python benchmarks/shell_vs_solid.py convergence --cell bcc --out study.jsonl
     .venv/bin/python benchmarks/shell_vs_solid.py report study.jsonl --plot docs/shell_vs_solid.png
 
 ``solid``: ``SolidHomogenization(shell.cell_solid(h))`` (default element size, or ``--size`` mean wall
 thicknesses), with unknowns and wall/CPU seconds. ``shell``: ``Homogenization`` at the cell's default mesh
 and refined to a/8 and a/16, for both bending models (``hinge``, the paper's, and ``kirchhoff``).
-``convergence``: the shell (paper's hinge) at the default mesh, a/8, a/16, a/32 and Richardson-extrapolated
+``stretch``: nu_xy, nu_xz of the 1 % stretch along x of the default shell (as the design runs
+measure them), both bending models. ``convergence``: the shell (paper's hinge) at the default mesh, a/8, a/16, a/32 and Richardson-extrapolated
 from the last three. Cells (a = 1 cm, E = 1 GPa, nu = 0.45 as in the paper): SC of octahedra, BCC and FCC of
 regular icosahedra, a random 3-site cell of icosahedra (seed 0), the paper's 3-site cell, and the stored
 Fig. 4 L2 design (``sample_files/design/results/fig4_l2``, rebuilt as ``tests/test_design_auxetic.py`` does;
@@ -122,6 +124,19 @@ def run_shell(args):
             C, wall, cpu = timed(lambda: Homogenization(mesh, Material(E, NU, h, bending)).elasticity_tensor())
             record(args.out, kind="shell", cell=args.cell, h=args.h, mesh=mesh_name, bending=bending,
                    triangles=len(mesh.triangles), wall=wall, cpu=cpu, C=C.tolist(), **measures(C))
+
+
+def run_stretch(args):
+    """The 1 % stretch along x of the default shell (the design runs' measure of nu), both bending models."""
+    from starvoronoi.design.objectives import transverse_report
+
+    cell, shell, _ = load(args.cell)
+    h = args.h * cell.size
+    for bending in BENDING_MODELS:
+        result = Homogenization(shell, Material(E, NU, h, bending)).stretch(np.array([1.0, 0.0, 0.0]), 0.01)
+        report = transverse_report(result.F, 0.01)
+        record(args.out, kind="stretch", cell=args.cell, h=args.h, mesh="default", bending=bending,
+               converged=bool(result.converged), nu_xy=report["poisson_xy"], nu_xz=report["poisson_xz"])
 
 
 def run_convergence(args):
@@ -236,7 +251,7 @@ def plot(solids, shells, path):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
-    for name in ("solid", "shell", "convergence"):
+    for name in ("solid", "shell", "stretch", "convergence"):
         p = sub.add_parser(name)
         p.add_argument("--cell", required=True, choices=[*CELLS, "paper3", "fig4_l2"])
         p.add_argument("--h", type=float, default=0.02, help="wall thickness over cell size")
@@ -247,7 +262,8 @@ def main():
     p.add_argument("results")
     p.add_argument("--plot", default=None)
     args = parser.parse_args()
-    {"solid": run_solid, "shell": run_shell, "convergence": run_convergence, "report": report}[args.what](args)
+    {"solid": run_solid, "shell": run_shell, "stretch": run_stretch, "convergence": run_convergence,
+     "report": report}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -88,30 +88,45 @@ def solvers(sim):
     X, wall, cpu = timed(lambda: solid_fe.solve_spd(A_, B))
     print(f"  SuperLU, MMD(A^T+A), symmetric mode (chosen): {wall:.1f} s ({cpu:.1f} CPU)")
     reference = X
-    Y, wall, cpu = timed(lambda: splu(A_.tocsc()).solve(B))
-    difference = np.abs(Y - reference).max() / np.abs(reference).max()
-    print(f"  SuperLU, default COLAMD: {wall:.1f} s ({cpu:.1f} CPU), max difference {difference:.1e}")
+    if A_.shape[0] < 20_000:  # (its fill makes it minutes above)
+        Y, wall, cpu = timed(lambda: splu(A_.tocsc()).solve(B))
+        difference = np.abs(Y - reference).max() / np.abs(reference).max()
+        print(f"  SuperLU, default COLAMD: {wall:.1f} s ({cpu:.1f} CPU), max difference {difference:.1e}")
     try:
         import pyamg
     except ImportError:
         print("  pyamg not installed: AMG-CG skipped")
         return
-    def amg_cg():
-        modes = rigid_modes(sim.nodes[sim._free_nodes])
-        ml = pyamg.smoothed_aggregation_solver(A_.tobsr(blocksize=(3, 3)), B=modes, symmetry="symmetric")
-        M = ml.aspreconditioner()
-        iterations = []
-        out = np.empty_like(B)
-        for j in range(6):
-            count = [0]
-            out[:, j], _ = cg(A_, B[:, j], rtol=1e-10, atol=0.0, M=M, maxiter=3000,
-                              callback=lambda _x: count.__setitem__(0, count[0] + 1))
-            iterations.append(count[0])
-        return out, iterations, len(ml.levels)
+    modes = rigid_modes(sim.nodes[sim._free_nodes])
+    variants = {
+        "smoothed aggregation, symmetric strength": lambda M: pyamg.smoothed_aggregation_solver(
+            M, B=modes, symmetry="symmetric"),
+        "smoothed aggregation, evolution strength, energy-minimizing prolongation": lambda M: (
+            pyamg.smoothed_aggregation_solver(M, B=modes, symmetry="symmetric", strength="evolution",
+                                              smooth="energy")),
+        "root-node AMG, evolution strength": lambda M: pyamg.rootnode_solver(
+            M, B=modes, symmetry="symmetric", strength="evolution", smooth="energy"),
+    }
+    for name, build in variants.items():
+        (Z, iterations, levels, setup), wall, cpu = timed(lambda: amg_cg(A_, B, build))
+        print(f"  CG + {name} (pyamg, 6 rigid modes, {levels} levels): {wall:.1f} s ({cpu:.1f} CPU; setup "
+              f"{setup:.1f} s), iterations {iterations}, max difference "
+              f"{np.abs(Z - reference).max() / np.abs(reference).max():.1e}", flush=True)
 
-    (Z, iterations, levels), wall, cpu = timed(amg_cg)
-    print(f"  CG + smoothed-aggregation AMG (pyamg, rigid modes, {levels} levels): {wall:.1f} s ({cpu:.1f} CPU), "
-          f"iterations {iterations}, max difference {np.abs(Z - reference).max() / np.abs(reference).max():.1e}")
+
+def amg_cg(A_, B, build, rtol=1e-10, maxiter=1500):
+    """CG preconditioned by one AMG V-cycle per iteration, column by column; (solution, iterations, levels, setup s)."""
+    start = time.perf_counter()
+    ml = build(A_.tobsr(blocksize=(3, 3)))
+    setup = time.perf_counter() - start
+    M = ml.aspreconditioner()
+    iterations, out = [], np.empty_like(B)
+    for j in range(B.shape[1]):
+        count = [0]
+        out[:, j], _ = cg(A_, B[:, j], rtol=rtol, atol=0.0, M=M, maxiter=maxiter,
+                          callback=lambda _x: count.__setitem__(0, count[0] + 1))
+        iterations.append(count[0])
+    return out, iterations, len(ml.levels), setup
 
 
 def rigid_modes(points):

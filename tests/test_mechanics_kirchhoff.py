@@ -84,11 +84,11 @@ def _cylinder(flat, kappa, angle):
 
 def bending_ratio(hinges, area, params, kappa, angle):
     """Hinge energy of the wrapped plate over the Kirchhoff plate's ``D kappa^2 area / 2``."""
+    rest = np.concatenate([hinges, np.zeros((*hinges.shape[:2], 1))], axis=2)
+    constants = kernels.all_constants(rest, kernels.HINGE, params)
     total = 0.0
-    for flat in hinges:
-        rest = np.column_stack([flat, np.zeros(4)])
-        constants = kernels.element_constants(rest, kernels.HINGE, params)
-        total += kernels.element_energy(_cylinder(flat, kappa, angle), kernels.HINGE, constants, 0)[0]
+    for flat, c in zip(hinges, constants):
+        total += kernels.element_energy(_cylinder(flat, kappa, angle), kernels.HINGE, c, 0)[0]
     return total / (0.5 * MATERIAL.flexural_rigidity * kappa**2 * area)
 
 
@@ -256,3 +256,19 @@ def test_the_material_spec_round_trips_the_bending_model():
         MaterialSpec.from_dict({"bending": "plate"})
     with pytest.raises(ValueError, match="bending must be one of"):
         Material(bending="Kirchhoff")
+
+
+def test_design_configs_and_job_payloads_take_the_bending_model():
+    import tomllib
+    from pathlib import Path
+
+    from starvoronoi.design import build, validate_config
+
+    config = tomllib.loads((Path(__file__).parents[1] / "sample_files/design/table2_axial.toml").read_text())
+    assert "bending" not in validate_config(config)["material"]  # left out when not given
+    config["material"] = {**config.get("material", {}), "bending": "kirchhoff"}
+    assert build(validate_config(config))["material"].bending == "kirchhoff"
+    config["material"]["bending"] = "plate"
+    with pytest.raises(ValueError, match="bending"):
+        validate_config(config)
+    assert specs.material_from_spec({"bending": "kirchhoff"}) == Material(bending="kirchhoff")  # job payloads

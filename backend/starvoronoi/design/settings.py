@@ -32,6 +32,7 @@ A configuration has these tables (every key optional but ``objective.type``; def
     youngs_modulus = 1e9        # Pa
     poisson_ratio = 0.45
     thickness = 3e-4            # m
+    # bending = "kirchhoff"     # optional; "hinge" (the paper's, default) or "kirchhoff" (Material.bending)
 
     [parameters]                # which groups of u are free, and their bounds (parameters.py)
     sites = true
@@ -109,6 +110,10 @@ DEFAULTS = {
 }
 """Every table's keys and default values (the objective table is checked by its factory)."""
 
+OPTIONAL = {"material": {"bending": "hinge"}}
+"""Keys a table may have, with the type of their default, that are not filled in when absent (so that the
+normalized configurations, and results, of runs without them stay as they were)."""
+
 _FLEXIBLE = {("cell", "sites"): (int, list), ("cell", "metric"): (str, list)}
 """Keys whose type may differ from the default's."""
 
@@ -169,10 +174,11 @@ def _normalized(config):
         given = config.pop(table, {})
         if not isinstance(given, dict):
             raise ValueError(f"{table} must be a table, got {given!r}")
+        known = {**defaults, **OPTIONAL.get(table, {})}
         for key, value in given.items():
-            if key not in defaults:
+            if key not in known:
                 raise ValueError(f"unknown key {table}.{key}")
-            _check_type(table, key, value, defaults[key])
+            _check_type(table, key, value, known[key])
         out[table] = {**defaults, **given}
     if config:
         raise ValueError(f"unknown table or key {sorted(config)[0]!r}")
