@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import starvoronoi as sv
-from starvoronoi.mechanics import Material
+from starvoronoi.mechanics import Material, solid_fe
 from starvoronoi.mechanics.solid_cells import CellSolid, cubic_foam_solid, diagonal_laminate, solid_cube
 
 E, NU = 2e9, 0.3
@@ -229,3 +229,22 @@ def test_surface_defects_are_refused():
         sv.SolidHomogenization(CellSolid(cube.vertices, cube.triangles, 0.0), MATERIAL)
     with pytest.raises(ValueError, match="cell_solid.triangles must be an \\(m, 3\\) integer array"):
         sv.SolidHomogenization(CellSolid(cube.vertices, cube.triangles.astype(float), A), MATERIAL)
+
+
+def test_flat_caps_on_the_surface_are_dropped_and_other_flat_tetrahedra_refused():
+    nodes = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1e-12], [0.3, 0.3, 0.5]])
+    tets = np.array([[0, 1, 2, 4], [0, 1, 2, 3]])  # a regular one; a cap over two coplanar surface triangles
+    np.testing.assert_array_equal(solid_fe._without_flat_caps(nodes, tets, 4), tets[:1])
+    with pytest.raises(ValueError, match="1 flat tetrahedra inside"):
+        solid_fe._without_flat_caps(nodes, tets, 3)  # node 3 not on the surface: not a cap
+
+
+def test_a_tensor_above_the_voigt_bound_or_indefinite_is_refused():
+    material = sv.Material(E, NU)
+    C = 0.5 * isotropic(E, NU)
+    solid_fe.check_tensor(C, material, 0.5)  # the bound itself passes
+    with pytest.raises(RuntimeError, match="Voigt bound"):
+        solid_fe.check_tensor(C, material, 0.4)
+    C[0, 0] = -1e-3 * E
+    with pytest.raises(RuntimeError, match="positive semidefinite"):
+        solid_fe.check_tensor(C, material, 1.0)

@@ -60,6 +60,12 @@ DEFAULT_SIZE_FACTOR = 4.0
 at ``h/a = 0.02`` within a minute
 (at ``h/a = 0.1`` its C11, C12, C44 are within 2 %, 4 %, 2 % of the mesh at one thickness; README)."""
 
+FLAT_TETRAHEDRON = 1e-10
+"""Volume over the cube of the longest edge below which a tetrahedron is flat (a regular one: 0.118)."""
+
+TENSOR_TOLERANCE = 1e-6
+"""Relative slack of the tensor's checks (positive semidefinite, below the Voigt bound)."""
+
 MAX_TETRAHEDRA = 2_000_000
 """Refused above this estimated mesh size (a too small ``element_size`` would otherwise run out of memory)."""
 
@@ -333,10 +339,56 @@ def tetrahedralize(surface, length):
     expected = _signed_volume(surface.vertices, surface.triangles)
     if len(tets) == 0 or abs(volumes.sum() - expected) > 1e-9 * expected:
         raise ValueError("cell_solid cannot be meshed: its tetrahedra do not fill it (does its surface intersect itself?)")
+    tets = _without_flat_caps(nodes, tets, len(surface.vertices))
     used = np.unique(tets)  # nodes of dropped cavities go too
     renumber = np.full(len(nodes), -1, dtype=np.int64)
     renumber[used] = np.arange(len(used))
     return nodes[used], renumber[tets]
+
+
+def _without_flat_caps(nodes, tets, n_surface):
+    """``tets`` without the flat ones whose four nodes are surface vertices (TetGen numbers those first).
+
+    Keeping the surface (``-Y``), TetGen may close two coplanar surface triangles by a tetrahedron of no volume
+    (a cap); its stiffness, of order ``area^2 / volume``, ruins the solve (a BCC cell's solid at h/a = 0.02 gave
+    C11 = 500 E). A cap holds no material: without it the boundary is the same plane, triangulated by the cap's
+    other two faces. Any other flat tetrahedron is refused.
+    """
+    corners = nodes[tets]
+    d1, d2, d3 = (corners[:, i] - corners[:, 0] for i in (1, 2, 3))
+    volumes = np.abs(np.einsum("ij,ij->i", d1, np.cross(d2, d3))) / 6.0
+    longest = np.max([np.linalg.norm(corners[:, i] - corners[:, j], axis=1) for i in range(4) for j in range(i)],
+                     axis=0)
+    flat = volumes < FLAT_TETRAHEDRON * longest**3
+    caps = flat & np.all(tets < n_surface, axis=1)
+    if (flat & ~caps).any():
+        raise ValueError(f"cell_solid cannot be meshed: TetGen left {int((flat & ~caps).sum())} flat tetrahedra "
+                         "inside it")
+    return tets[~caps]
+
+
+def check_tensor(C, material, solid_fraction):
+    """``RuntimeError`` unless ``C`` is symmetric positive semidefinite (separate plates carry nothing across
+    them) and below the Voigt bound ``solid_fraction * C_material`` (the uniform strain is one of the FE fields, so no FE tensor exceeds it):
+    a solve that lost its precision is refused rather than reported."""
+    voigt = solid_fraction * isotropic_tensor(material.youngs_modulus, material.poisson_ratio)
+    scale = np.abs(voigt).max()
+    symmetric = 0.5 * (C + C.T)
+    if not np.all(np.isfinite(C)) or np.abs(C - C.T).max() > TENSOR_TOLERANCE * scale:
+        raise RuntimeError("the solid FE tensor is not symmetric: the solve lost its precision (mesh slivers?)")
+    if min(np.linalg.eigvalsh(symmetric).min(), np.linalg.eigvalsh(voigt - symmetric).min()) < -TENSOR_TOLERANCE * scale:
+        raise RuntimeError("the solid FE tensor is not positive semidefinite or exceeds the Voigt bound: the solve "
+                           "lost its precision (mesh slivers?)")
+
+
+def isotropic_tensor(E, nu):
+    """The isotropic material's Voigt tensor ``(6, 6)`` (engineering shears), Pa."""
+    lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    C = np.zeros((6, 6))
+    C[:3, :3] = lam
+    C[np.arange(3), np.arange(3)] = lam + 2 * mu
+    C[np.arange(3, 6), np.arange(3, 6)] = mu
+    return C
 
 
 def _check_mesh_size(volume, area, length):
@@ -511,6 +563,7 @@ class SolidHomogenization(TensorMeasures):
             W = solve_spd(A, -(P.T @ (K @ macro)))
             U = macro + P @ W
             self._tensor = (U.T @ (K @ U)) / self.cell_size**3
+            check_tensor(self._tensor, self.material, self.volume / self.cell_size**3)
         return self._tensor.copy()
 
     def convergence(self, steps=2, ratio=np.sqrt(2.0)):
