@@ -232,11 +232,13 @@ def test_surface_defects_are_refused():
 
 
 def test_flat_caps_on_the_surface_are_dropped_and_other_flat_tetrahedra_refused():
-    nodes = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1e-12], [0.3, 0.3, 0.5]])
-    tets = np.array([[0, 1, 2, 4], [0, 1, 2, 3]])  # a regular one; a cap over two coplanar surface triangles
-    np.testing.assert_array_equal(solid_fe._without_flat_caps(nodes, tets, 4), tets[:1])
+    nodes = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1e-12], [0.3, 0.3, 0.5], [0.5, 0.2, 0.0]])
+    surface = solid_fe.PeriodicSurface(nodes[:4], np.array([[0, 1, 3], [0, 3, 2]]), None, 4.0)
+    tets = np.array([[0, 1, 2, 4], [0, 1, 2, 3], [0, 1, 3, 5]])  # a regular one; caps over the surface's plane
+    np.testing.assert_array_equal(solid_fe._without_flat_caps(nodes, tets, surface), tets[:1])
+    nodes[5, 0] = 2.0  # (2, 0.2, 0) is in the plane but off the surface: not a cap
     with pytest.raises(ValueError, match="1 flat tetrahedra inside"):
-        solid_fe._without_flat_caps(nodes, tets, 3)  # node 3 not on the surface: not a cap
+        solid_fe._without_flat_caps(nodes, tets, surface)
 
 
 def test_a_tensor_above_the_voigt_bound_or_indefinite_is_refused():

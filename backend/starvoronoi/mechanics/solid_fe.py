@@ -339,32 +339,55 @@ def tetrahedralize(surface, length):
     expected = _signed_volume(surface.vertices, surface.triangles)
     if len(tets) == 0 or abs(volumes.sum() - expected) > 1e-9 * expected:
         raise ValueError("cell_solid cannot be meshed: its tetrahedra do not fill it (does its surface intersect itself?)")
-    tets = _without_flat_caps(nodes, tets, len(surface.vertices))
+    tets = _without_flat_caps(nodes, tets, surface)
     used = np.unique(tets)  # nodes of dropped cavities go too
     renumber = np.full(len(nodes), -1, dtype=np.int64)
     renumber[used] = np.arange(len(used))
     return nodes[used], renumber[tets]
 
 
-def _without_flat_caps(nodes, tets, n_surface):
-    """``tets`` without the flat ones whose four nodes are surface vertices (TetGen numbers those first).
+def _without_flat_caps(nodes, tets, surface):
+    """``tets`` without the flat ones whose four nodes lie on the surface.
 
-    Keeping the surface (``-Y``), TetGen may close two coplanar surface triangles by a tetrahedron of no volume
-    (a cap); its stiffness, of order ``area^2 / volume``, ruins the solve (a BCC cell's solid at h/a = 0.02 gave
-    C11 = 500 E). A cap holds no material: without it the boundary is the same plane, triangulated by the cap's
-    other two faces. Any other flat tetrahedron is refused.
+    Keeping the surface (``-Y``), TetGen may close coplanar surface triangles by a tetrahedron of no volume (a
+    cap), of surface vertices or of Steiner points it put in a surface plane; its stiffness, of order
+    ``area^2 / volume``, ruins the solve (a BCC cell's solid at h/a = 0.02 gave C11 = 500 E). A cap holds no
+    material: without it the boundary is the same plane, triangulated by the cap's other faces. Any other flat
+    tetrahedron is refused.
     """
     corners = nodes[tets]
     d1, d2, d3 = (corners[:, i] - corners[:, 0] for i in (1, 2, 3))
     volumes = np.abs(np.einsum("ij,ij->i", d1, np.cross(d2, d3))) / 6.0
     longest = np.max([np.linalg.norm(corners[:, i] - corners[:, j], axis=1) for i in range(4) for j in range(i)],
                      axis=0)
-    flat = volumes < FLAT_TETRAHEDRON * longest**3
-    caps = flat & np.all(tets < n_surface, axis=1)
-    if (flat & ~caps).any():
-        raise ValueError(f"cell_solid cannot be meshed: TetGen left {int((flat & ~caps).sum())} flat tetrahedra "
-                         "inside it")
-    return tets[~caps]
+    flat = np.flatnonzero(volumes < FLAT_TETRAHEDRON * longest**3)
+    candidates = np.unique(tets[flat])
+    on_surface = np.zeros(len(nodes), dtype=bool)
+    on_surface[candidates] = _on_surface(nodes[candidates], surface)
+    caps = flat[np.all(on_surface[tets[flat]], axis=1)]
+    if len(caps) < len(flat):
+        raise ValueError(f"cell_solid cannot be meshed: TetGen left {len(flat) - len(caps)} flat tetrahedra inside it")
+    return np.delete(tets, caps, axis=0)
+
+
+def _on_surface(points, surface):
+    """Whether each point lies on a triangle of ``surface`` (within ``FACE_TOLERANCE * a``)."""
+    tol = FACE_TOLERANCE * surface.cell_size
+    a, b, c = (surface.vertices[surface.triangles[:, i]] for i in range(3))
+    normal = np.cross(b - a, c - a)
+    twice_area = np.linalg.norm(normal, axis=1)
+    keep = twice_area > 0
+    a, b, c, normal, twice_area = a[keep], b[keep], c[keep], normal[keep], twice_area[keep]
+    unit = normal / twice_area[:, None]
+    out = np.empty(len(points), dtype=bool)
+    for k, p in enumerate(points):
+        height = np.einsum("ij,ij->i", p - a, unit)
+        q = p - height[:, None] * unit  # the point's projection on each triangle's plane
+        inside = np.ones(len(a), dtype=bool)
+        for u, v in ((a, b), (b, c), (c, a)):  # on the inner side of each edge, within tol
+            inside &= np.einsum("ij,ij->i", np.cross(v - u, q - u), unit) >= -tol * np.linalg.norm(v - u, axis=1)
+        out[k] = np.any(inside & (np.abs(height) <= tol))
+    return out
 
 
 def check_tensor(C, material, solid_fraction):
