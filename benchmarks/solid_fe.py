@@ -104,8 +104,6 @@ def solvers(sim):
         "smoothed aggregation, evolution strength, energy-minimizing prolongation": lambda M: (
             pyamg.smoothed_aggregation_solver(M, B=modes, symmetry="symmetric", strength="evolution",
                                               smooth="energy")),
-        "root-node AMG, evolution strength": lambda M: pyamg.rootnode_solver(
-            M, B=modes, symmetry="symmetric", strength="evolution", smooth="energy"),
     }
     for name, build in variants.items():
         (Z, iterations, levels, setup), wall, cpu = timed(lambda: amg_cg(A_, B, build))
