@@ -235,7 +235,7 @@ def plot(solids, shells, path):
         rows = sorted((s for s in solids if s["cell"] == cell), key=lambda s: s["h"])
         h = np.array([s["h"] for s in rows])
         for key, marker in (("C11", "o"), ("C44", "s")):
-            ax.plot(h, [1.0] * len(h), "k-", lw=0.8)
+            ax.axhline(1.0, color="k", lw=0.8)
             for bending, style in (("hinge", "--"), ("kirchhoff", ":")):
                 ratio = [shells[(cell, s["h"], "a/16", bending)][key] / s[key]
                          if (cell, s["h"], "a/16", bending) in shells else np.nan for s in rows]
