@@ -15,7 +15,7 @@ from .cell import CELL_KEYS, LATTICES, CellSpec, MeshSpec
 from .grading import (AXIS_NAMES, ENTRY_KEYS, FIELD_KEYS, LAYOUT_KEYS, LAYOUT_KINDS, LAYOUT_LATTICES,
                       MAX_INTERPOLATION_STEPS, DEFAULT_INTERPOLATION_STEPS, TARGET_KEYS, TARGET_KINDS,
                       TARGET_PROPERTIES, LayoutSpec)
-from .material import MATERIAL_KEYS, MaterialSpec
+from .material import BENDING_MODELS, MATERIAL_KEYS, MaterialSpec
 from .metric import METRIC_KEYS, METRIC_SHAPES, MetricSpec
 
 _NUMBER = {"type": "number"}
@@ -60,6 +60,7 @@ _MATERIAL = {
     "youngs_modulus": {**_POSITIVE, "description": "Pa"},
     "poisson_ratio": {"type": "number", "exclusiveMinimum": -1, "exclusiveMaximum": 0.5},
     "thickness": {**_POSITIVE, "description": "m"},
+    "bending": {"enum": list(BENDING_MODELS), "description": "hinge: the paper's; kirchhoff: plate-calibrated"},
 }
 _LAYOUT = {
     "kind": {"enum": list(LAYOUT_KINDS)},
