@@ -4,17 +4,15 @@ The shell energy is ``k_s A (...) + k_b 3 L^2 / A (...)`` with ``k_s ~ h`` and `
 scaling the cell and the wall thickness by the same factor ``s`` scales every term by ``s^3``, so the
 deformation gradient of a stretch test depends on the ratio ``h / a`` only. Thinner walls relative to the cell
 make bending cheaper than stretching, which is what lets a cell contract or expand by folding; the auxetic
-sample configurations (``sample_files/design/fig4_*.toml``) are set at ``h / a = 3e-3`` for that reason.
+sample configurations (``sample_files/design/fig4_*.toml``) are set at ``h / a = 3e-3`` for that reason. The
+stored Fig. 4 designs are rebuilt and measured again in ``test_design_figures.py``.
 """
-
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import starvoronoi as sv
-from starvoronoi.design import DesignProblem, DesignSpace, build, initial_design
+from starvoronoi.design import DesignProblem, DesignSpace, initial_design
 from starvoronoi.design.objectives import build_objective, transverse_report
 from starvoronoi.design.optimize import Evaluator, OptimizerSettings, optimize
 from starvoronoi.mechanics import Homogenization, Material
@@ -61,17 +59,3 @@ def test_a_short_l1_run_lowers_the_poisson_ratio():
     assert state.objective < 0.8 * state.history[0]["objective"]
     assert poisson_xy(state.z) < poisson_xy(z0) - 0.1
 
-
-def test_the_stored_fig4_l2_design_expands_like_its_run_reported():
-    """``sample_files/design/results/fig4_l2``: the design its configuration's run ended at, rebuilt from its
-    parameters (a given design in the config), stretched along x by 1 %: nu_xy = nu_xz = -1 as the run found."""
-    stored = json.loads((Path(__file__).parents[1] / "sample_files/design/results/fig4_l2/result.json").read_text())
-    config = stored["config"]
-    config["cell"] = {**config["cell"], **stored["parameters"]["final"]}
-    parts = build(config)
-    problem = DesignProblem(parts["space"], parts["objective"], parts["material"], parts["mesh"], parts["newton"])
-    measured = problem.measure(problem.space.initial, gradients=False)
-    report = transverse_report(measured.F[0], 0.01)
-    assert report["poisson_xy"] == pytest.approx(stored["report"]["final"]["poisson_xy"], abs=1e-6)
-    assert report["poisson_xz"] == pytest.approx(stored["report"]["final"]["poisson_xz"], abs=1e-6)
-    assert report["poisson_xy"] < -0.99 and report["poisson_xz"] < -0.99

@@ -170,3 +170,47 @@ def plot_specific_stiffness(path, designs, poisson_ratio):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def hashin_shtrikman_envelope(density, poisson_ratio, nu):
+    """The largest ``E / (rho E_s)`` an isotropic porous solid of relative density ``density`` can have at
+    Poisson's ratio ``nu`` (array in ``(-1, 0.5)``) under the Hashin-Shtrikman upper bounds ``K <= K_HS``,
+    ``G <= G_HS``: ``E = 2 G (1 + nu) = 3 K (1 - 2 nu)``, so ``E <= min(2 G_HS (1 + nu), 3 K_HS (1 - 2 nu))``,
+    which is ``E_HS`` at the bound's own ``nu``."""
+    bound = hashin_shtrikman_upper(density, 1.0, poisson_ratio)
+    nu = np.asarray(nu, dtype=float)
+    return np.minimum(2.0 * bound["shear"] * (1.0 + nu), 3.0 * bound["bulk"] * (1.0 - 2.0 * nu)) / density
+
+
+def plot_gamut(path, designs, poisson_ratio):
+    """Stiffness per weight ``E_H / (rho E_s)`` against Hill's Poisson's ratio of each design, with the
+    Hashin-Shtrikman envelope (:func:`hashin_shtrikman_envelope`) at the smallest and largest density among them.
+
+    Parameters
+    ----------
+    path : str or Path
+    designs : dict
+        ``{label: stiffness report}`` (:func:`~starvoronoi.design.density.stiffness_report`).
+    poisson_ratio : float
+        The solid's.
+    """
+    nu = np.linspace(-0.999, 0.499, 600)
+    densities = sorted({min(r["relative_density"] for r in designs.values()),
+                        max(r["relative_density"] for r in designs.values())})
+    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    for density, style in zip(densities, ("k-", "k--")):
+        ax.plot(nu, hashin_shtrikman_envelope(density, poisson_ratio, nu), style, linewidth=1,
+                label=f"Hashin-Shtrikman, rho = {density:.3g}")
+    for k, (label, report) in enumerate(designs.items()):
+        ax.plot([report["hill_poisson_ratio"]], [report["specific_modulus"]], "o^sDv<>p*hX"[k % 11],
+                color=f"C{k % 10}", linestyle="none",
+                label=f"{label}: rho {report['relative_density']:.3f}, E_min/E_max {report['e_min_over_e_max']:.2f}")
+    ax.set_xlabel("Hill's Poisson's ratio nu_H")
+    ax.set_ylabel("E_H / (rho E_s)")
+    ax.set_xlim(-1.0, 0.5)
+    ax.set_ylim(0.0, None)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
