@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from starvoronoi.design import DesignProblem, build
+from starvoronoi.design import DesignProblem, build, load_config
 from starvoronoi.design.plots import hashin_shtrikman_envelope
 from starvoronoi.design.run import objective_figures, measured_properties
+from starvoronoi.design.settings import with_defaults
 from starvoronoi.mechanics.bounds import hashin_shtrikman_upper
 
 ROOT = Path(__file__).parents[1]
@@ -78,7 +79,8 @@ def test_every_stored_result_is_a_finished_run_of_its_sample_configuration():
     for path in STORED:
         stored = json.loads(path.read_text())
         assert stored["status"] == "finished", path
-        assert (RESULTS.parent / f"{stored['config']['name']}.toml").is_file(), path
+        # the stored configuration is the sample's (keys added since take their defaults)
+        assert with_defaults(stored["config"]) == load_config(RESULTS.parent / f"{path.parent.name}.toml"), path
         assert {"report", "properties", "parameters", "objective"} <= set(stored), path
 
 

@@ -2,6 +2,7 @@
 
     python tools/design_results.py store RUN_DIR [NOTE]   # a finished run of sample_files/design/NAME.toml
     python tools/design_results.py gamut                  # sample_files/design/results/gamut.png
+    python tools/design_results.py partial RUN_DIR        # figures of an unfinished run's best design so far
 
 ``store`` copies what it takes to rebuild and check a run's figure, and no more (each result stays well
 under 1 MB): ``result.json`` (configuration, history, initial and final parameters, the measured report and
@@ -11,6 +12,10 @@ tilings, checkpoints or initial meshes: the initial design is rebuilt from the c
 
 ``gamut`` draws ``E_H / (rho E_s)`` against Hill's Poisson's ratio of every stored final design with the
 Hashin-Shtrikman envelope (:func:`starvoronoi.design.plots.plot_gamut`).
+
+``partial`` measures the best design in an unfinished run's ``checkpoint.json`` as a finished run's report
+would (:func:`starvoronoi.design.run.objective_figures`) and prints its iteration count and figures: what a
+README row of a run stopped early gives (labelled as such; it is not stored).
 """
 
 import json
@@ -18,7 +23,11 @@ import shutil
 import sys
 from pathlib import Path
 
-from starvoronoi.design import plots
+import numpy as np
+
+from starvoronoi.design import DesignSettings, plots
+from starvoronoi.design.problem import DesignProblem
+from starvoronoi.design.run import objective_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "sample_files" / "design" / "results"
@@ -65,10 +74,25 @@ def gamut(path=RESULTS / "gamut.png"):
     return path
 
 
+def partial(run_dir):
+    """``(iterations, objective, report)`` of the best design of the unfinished run in ``run_dir``."""
+    saved = json.loads((Path(run_dir) / "checkpoint.json").read_text())
+    settings = DesignSettings.read(saved["config"])
+    problem = DesignProblem(settings.space, settings.objective, settings.material, settings.mesh, settings.newton)
+    state = saved["state"]
+    report = objective_figures(problem, problem.space.from_unit(np.asarray(state["best_z"])))
+    return state["iteration"], state["best_objective"], report
+
+
 if __name__ == "__main__":
     if len(sys.argv) >= 3 and sys.argv[1] == "store":
         print(store(sys.argv[2], " ".join(sys.argv[3:])))
     elif sys.argv[1:] == ["gamut"]:
         print(gamut())
+    elif len(sys.argv) == 3 and sys.argv[1] == "partial":
+        iterations, objective, report = partial(sys.argv[2])
+        figures = {k: report[k] for k in ("rms_deviation", "max_deviation", "poisson_xy", "poisson_xz") if k in report}
+        print(f"after {iterations} iterations: objective {objective:.6g} (measured again: {report['objective']:.6g}), "
+              f"{figures}")
     else:
         raise SystemExit(__doc__)
