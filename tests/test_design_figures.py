@@ -96,8 +96,11 @@ def test_the_stored_design_measures_as_its_run_reported(path):
 
 
 def headline(report):
-    """The figure a README row gives of an objective's report: a fit's RMS and max deviation, an auxetic design's
-    Poisson's ratios."""
+    """The figure a README row gives of an objective's report: a fit's RMS and max deviation, a stiffness-per-weight
+    design's ratio to the Hashin-Shtrikman bound and isotropy, an auxetic design's Poisson's ratios."""
+    if "stiffness_per_weight" in report:
+        figures = report["stiffness_per_weight"]
+        return f"E_H/E_HS = {figures['ratio_to_hs']:.3g}, E_min/E_max = {figures['e_min_over_e_max']:.3g}"
     if "rms_deviation" in report:
         return f"RMS {100 * report['rms_deviation']:.3g} %, max {100 * report['max_deviation']:.3g} %"
     return f"ν_xy = {report['poisson_xy']:.3f}, ν_xz = {report['poisson_xz']:.3f}"
