@@ -27,7 +27,7 @@ import naive  # noqa: E402
 
 
 def blender_part(add, location=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0), bevel=None,
-                 cuts=0, **options):
+                 cuts=0, subdivision=0, **options):
     """``(vertices, triangles)`` of a new Blender primitive as the add-on reads it: float32 local
     coordinates, triangulated, then moved by the object's unapplied transform (``addon.meshdata``)."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -43,6 +43,9 @@ def blender_part(add, location=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), scale=
     if bevel is not None:
         modifier = obj.modifiers.new("bevel", "BEVEL")
         modifier.width, modifier.segments = bevel
+    if subdivision:
+        modifier = obj.modifiers.new("subdivision", "SUBSURF")
+        modifier.levels = modifier.render_levels = subdivision
     mesh = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
     mesh.calc_loop_triangles()
     vertices = np.empty(3 * len(mesh.vertices), dtype=np.float32)
@@ -105,6 +108,23 @@ def test_a_cylinder_is_filled_right():
 
 def test_a_bevelled_subdivided_cube_is_filled_right():
     vertices, triangles = blender_part(bpy.ops.mesh.primitive_cube_add, bevel=(0.2, 2), cuts=1)
+    check_infill(vertices, triangles, 0.5)
+
+
+@pytest.mark.parametrize("levels", [1, 2, pytest.param(3, marks=pytest.mark.slow)])
+def test_a_cube_smoothed_by_subdivision_surface_is_filled_right(levels):
+    # no two triangles coplanar, those of one quad 1e-4 apart; float32 puts vertices on the cube's diagonal
+    # mirror planes (y = -z, ...), where the centred lattice has bisectors, 3e-8 off them (issue 19: 54 open
+    # cell edges at level 2, 50 at level 3)
+    vertices, triangles = blender_part(bpy.ops.mesh.primitive_cube_add, subdivision=levels)
+    assert len(triangles) == 12 * 4**levels
+    domain, _ = check_infill(vertices, triangles, 0.5)
+    assert len(domain.plane_offsets) == len(triangles)
+
+
+def test_a_smoothed_uv_sphere_is_filled_right():
+    vertices, triangles = blender_part(bpy.ops.mesh.primitive_uv_sphere_add, segments=8, ring_count=4,
+                                       subdivision=1)
     check_infill(vertices, triangles, 0.5)
 
 

@@ -137,3 +137,19 @@ def test_coplanar_tolerance_is_checked():
     for bad in (-1e-9, 0.01, "1e-6", True):
         with pytest.raises(ValueError, match="coplanar_tolerance must be a number from 0 to 1e-3"):
             sv.Domain(vertices, faces, coplanar_tolerance=bad)
+
+
+def test_points_near_the_mirror_planes_of_the_origin_go_onto_them():
+    from starvoronoi.geometry.coplanar import snap_to_mirror_planes
+    tol = 1e-7
+    points = np.array([[0.3, -0.3 + 3e-8, 0.5],           # near y = -x: magnitudes equal, signs kept
+                       [4e-8, 0.2, 0.7],                  # near x = 0
+                       [0.4, 0.4 + 5e-8, 0.4 - 5e-8],     # near the body diagonal: all three equal
+                       [0.1, 0.2, 0.3],                   # far from every mirror plane: kept bit for bit
+                       [-0.5, 0.5 + 2e-7, 0.6]])          # beyond the tolerance: kept
+    snapped = snap_to_mirror_planes(points, tol)
+    assert snapped[0, 0] == -snapped[0, 1] and snapped[0, 2] == 0.5
+    assert snapped[1, 0] == 0.0 and np.array_equal(snapped[1, 1:], points[1, 1:])
+    assert snapped[2, 0] == snapped[2, 1] == snapped[2, 2]
+    assert np.array_equal(snapped[3:], points[3:])
+    assert np.abs(snapped - points).max() <= tol

@@ -24,7 +24,8 @@ from .inputs import checked_inputs
 from .planes import PlaneIds, PlaneTable
 from .result import Diagram
 from .triangulation import triangulate_region
-from .vertices import define_vertices, protect_boundary_cone_changes, vertex_incidence, vertex_types
+from .vertices import (define_vertices, onto_domain_vertices, protect_boundary_cone_changes, vertex_incidence,
+                       vertex_types)
 
 
 def voronoi(sites, metrics, domain):
@@ -155,7 +156,9 @@ def _diagram(result, soup, sites, metrics, domain, planes, cones, weld_tol):
     incidence = vertex_incidence(len(used), interfaces, interface_sites, interface_cones, boundary,
                                   boundary_sites, boundary_planes, cones)
     vertex_planes, vertices = define_vertices(result, used, soup, planes, incidence, weld_tol)
+    types = vertex_types(len(used), incidence)
+    vertices = onto_domain_vertices(vertices, types, result.vertices[used], domain.vertices, weld_tol)
     return Diagram(vertices=vertices, interfaces=interfaces, interface_sites=interface_sites,
                    interface_cones=interface_cones, boundary=boundary, boundary_sites=boundary_sites,
-                   vertex_planes=vertex_planes, vertex_types=vertex_types(len(used), incidence), sites=sites,
+                   vertex_planes=vertex_planes, vertex_types=types, sites=sites,
                    metrics=metrics, domain=domain, planes=planes)

@@ -4,6 +4,7 @@ Table 1) and its definition by three closed-form planes."""
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ._definitions import key_starts, members_by_vertex, vertex_definitions, vertex_keys
 from ._threads import item_ranges, map_ranges
@@ -122,3 +123,22 @@ def define_vertices(result, used, soup, planes, inc, weld_tol):
 
     map_ranges(define, item_ranges(nv, 20_000))
     return vertex_planes, vertices
+
+
+def onto_domain_vertices(vertices, types, welded, domain_vertices, weld_tol):
+    """``vertices`` with every 3B vertex whose welded point lies within ``weld_tol`` of a domain vertex put
+    exactly there.
+
+    Where nearly coplanar domain triangles meet (a smoothed part: 1e-4 apart), every triple of their planes
+    is ill-conditioned and the planes' least squares (``define_vertices``) slides the vertex along the
+    surface's weak direction, by up to 5e-8 of the part, off the surface; the welded point is within 2e-12
+    of the domain vertex, which lies on all of those planes by construction.
+    """
+    corner = np.flatnonzero(types == VERTEX_TYPES.index("3B"))
+    if len(corner) == 0 or len(domain_vertices) == 0:
+        return vertices
+    distance, nearest = cKDTree(domain_vertices).query(welded[corner])
+    close = distance <= weld_tol
+    vertices = vertices.copy()
+    vertices[corner[close]] = domain_vertices[nearest[close]]
+    return vertices

@@ -156,15 +156,35 @@ def snap_to_planes(vertices, faces, region, region_plane, plane_normals, plane_o
     return x, False
 
 
-def snap_to_zero(vertices, distance):
-    """The vertices with every coordinate within ``distance`` of 0 made 0.
+def snap_to_mirror_planes(vertices, distance):
+    """The vertices with every coordinate within ``distance`` of 0 made 0, and coordinates whose magnitudes
+    lie within ``distance`` of each other made equal in magnitude (each keeping its sign).
 
-    Parts are modelled about the origin, mirror-symmetric in its coordinate planes, and float32 rounds the
-    zeros computed there (``sin(pi)``: -8.7e-8 of the radius on Blender's torus); lattices centred on such
-    a part have bisectors on those planes, and a vertex that close to one gives a near-tie the diagram
-    does not resolve (a T-junction).
+    Parts are modelled about the origin, mirror-symmetric in its coordinate planes and, cube-like parts, in
+    its diagonal planes (``x = +-y``, ``y = +-z``, ``z = +-x``), and float32 rounds the points computed on
+    them: ``sin(pi)`` gives -8.7e-8 of the radius on Blender's torus, and a subdivided cube's vertex on
+    ``y = -z`` comes out 3e-8 off it. Lattices centred on such a part have bisectors on those planes, and a
+    vertex that close to one gives a near-tie the diagram does not resolve (a T-junction; on a subdivided
+    cube, whose neighbouring triangles meet at 1e-4, cells open along a sliver 2e-8 wide between the
+    bisector and the vertex). On the plane, the tie is exact.
     """
-    return np.where(np.abs(vertices) <= distance, 0.0, vertices)
+    snapped = np.where(np.abs(vertices) <= distance, 0.0, vertices)
+    magnitude = np.abs(snapped)
+    order = np.argsort(magnitude, axis=1, kind="stable")
+    ranked = np.take_along_axis(magnitude, order, axis=1)
+    # runs of sorted magnitudes, each within ``distance`` of the next, share their mean
+    run = np.concatenate([np.zeros((len(ranked), 1), dtype=np.int64),
+                          np.cumsum(np.diff(ranked, axis=1) > distance, axis=1)], axis=1)
+    total = np.zeros(ranked.shape)
+    count = np.zeros(ranked.shape)
+    rows = np.repeat(np.arange(len(ranked)), 3)
+    np.add.at(total, (rows, run.ravel()), ranked.ravel())
+    np.add.at(count, (rows, run.ravel()), 1.0)
+    mean = np.take_along_axis(total / np.maximum(count, 1.0), run, axis=1)
+    shared = np.take_along_axis(count, run, axis=1) > 1.0
+    ranked = np.where(shared, mean, ranked)
+    np.put_along_axis(magnitude, order, ranked, axis=1)
+    return np.copysign(magnitude, snapped)
 
 
 def snap_coplanar(vertices, faces, face_edges, distance):

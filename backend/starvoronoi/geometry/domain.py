@@ -5,7 +5,7 @@ from scipy.spatial import ConvexHull, cKDTree
 
 from starvoronoi import config
 from starvoronoi.geometry.clusters import components
-from starvoronoi.geometry.coplanar import edge_heights, snap_coplanar, snap_to_zero, triangle_planes
+from starvoronoi.geometry.coplanar import edge_heights, snap_coplanar, snap_to_mirror_planes, triangle_planes
 from starvoronoi.geometry.mesh_checks import validate_closed_mesh
 from starvoronoi.geometry.triangles import (
     find_self_intersections,
@@ -27,8 +27,9 @@ class Domain:
         Relative distance (x the domain's bounding-box diagonal) within which neighbouring triangles count
         as one flat face: its vertices are moved onto one plane (``geometry.coplanar``), so that float32
         mesh files (STL, Blender: rotated flat faces are coplanar only to about 6e-8 of their coordinates)
-        give closed cells; coordinates within it of 0 are made 0 (``geometry.coplanar.snap_to_zero``: float32
-        rounds the zeros of a part modelled about the origin, where lattice bisectors lie). Default
+        give closed cells; coordinates within it of 0 are made 0, and coordinates within it of each other in
+        magnitude equal (``geometry.coplanar.snap_to_mirror_planes``: float32 rounds the points of a part
+        modelled about the origin on its mirror planes, where lattice bisectors lie). Default
         ``config.COPLANAR_TOLERANCE`` (1e-6); 0 keeps the vertices as given.
 
     Raises
@@ -82,7 +83,7 @@ class Domain:
         self._scale = float(np.linalg.norm(mesh.vertices.max(axis=0) - mesh.vertices.min(axis=0)))
         self.vertices, self.flattened = mesh.vertices, 0
         if coplanar_tolerance > 0:
-            zeroed = snap_to_zero(mesh.vertices, coplanar_tolerance * self._scale)
+            zeroed = snap_to_mirror_planes(mesh.vertices, coplanar_tolerance * self._scale)
             self.vertices = snap_coplanar(zeroed, mesh.faces, mesh.face_edges, coplanar_tolerance * self._scale)
             self.flattened = int(np.count_nonzero(np.any(self.vertices != mesh.vertices, axis=1)))
         self.faces = mesh.faces
