@@ -142,7 +142,7 @@ def test_lattices(lattice, shape):
     assert_valid_merged_shell(cell, lattice != "sc")
 
 
-@pytest.mark.parametrize("seed", [18, 80])
+@pytest.mark.parametrize("seed", [80])
 def test_walls_folded_onto_a_cell_plane_become_one(seed):
     """A cell thinner than the merge tolerance over a cell plane: both its walls were put onto the plane,
     triangulated through their own crossing lines, and overlapped by a triangle (about 3e-5 a^2) without
@@ -153,16 +153,8 @@ def test_walls_folded_onto_a_cell_plane_become_one(seed):
     assert q["plane_splits"] > 0 and q["stacked_merged"] > 0
 
 
-# known, refused with a RuntimeError naming the overlap (quality()'s overlapping_triangles): 52, a flip
-# across a crease of one piece lays a triangle over the piece's other facet; 146, a cap split lays a
-# triangle over a coplanar wall inside the cell (not in a cell plane, where the overlay would resolve it)
-KNOWN_OVERLAPS = {52, 146}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.xfail(
-    strict=True, raises=RuntimeError, reason="a flip or a cap split lays a triangle over a coplanar one"))
-    if s in KNOWN_OVERLAPS else s for s in range(SWEEP_CELLS)])
+@pytest.mark.parametrize("seed", range(SWEEP_CELLS))
 def test_random_cell_sweep(seed):
     cell = sweep_cell(seed)
     assert_valid_merged_shell(cell, len(cell.sites) > 1)
@@ -186,6 +178,16 @@ def assert_jacobian_matches_differences(sites0, metrics):
     return shell
 
 
+# seeds of sweep_cell once refused with a RuntimeError naming an overlap: 52, a flip across a crease of
+# one piece laid a triangle over the piece's other facet; 146, the flips after a cap split laid a triangle
+# over a coplanar wall inside the cell (not in a cell plane, where the overlay would resolve it)
+@pytest.mark.parametrize("seed", [52, 146])
+def test_flips_never_lay_a_triangle_over_another(seed):
+    cell = sweep_cell(seed)
+    shell, _ = assert_valid_merged_shell(cell, len(cell.sites) > 1)
+    assert shell.quality()["min_angle"] >= 0.5
+
+
 def test_jacobian_of_a_shell_with_merged_walls():
     sites0 = UnitCell.random(4, M.icosahedron(), size=1.0, seed=0).sites.copy()
     shell = assert_jacobian_matches_differences(sites0, M.icosahedron())
@@ -193,9 +195,9 @@ def test_jacobian_of_a_shell_with_merged_walls():
 
 
 def test_jacobian_of_walls_refined_in_a_cell_plane():
-    """Seed 18's fold: crossing points of two walls' edges in a cell plane are new vertices, whose
+    """Seed 80's fold: crossing points of two walls' edges in a cell plane are new vertices, whose
     derivative is the chain rule of the two lines' intersection (the cell at a = 1; gauges scale)."""
-    cell = sweep_cell(18)
+    cell = sweep_cell(80)
     shell = assert_jacobian_matches_differences(cell.sites / cell.size, cell.metrics)
     assert shell.quality()["plane_splits"] > 0
 

@@ -12,7 +12,7 @@ combination of the clipped base points' coordinates (:mod:`._clip` recipes), or 
 points; refinement midpoints average their edge's two classes.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix, vstack
@@ -298,20 +298,34 @@ def keep_triangles(mesh, keep):
 # --------------------------------------------------------------------------- edge flips
 
 
-def flip_to_delaunay(mesh, max_length=np.inf, max_sweeps=50):
+def flip_to_delaunay(mesh, tol, max_length=np.inf, max_sweeps=50, max_rounds=20):
     """Edge flips inside each interface piece (planar, up to merge displacements) until every interior
     edge is locally Delaunay, never making an edge longer than ``max_length`` (m; a refinement's target
     stays met); :func:`._kernels.flip_kernel`.
 
     Only edges used by exactly two triangles of the same piece, in the same lattice frame, are flipped,
     and only where both new triangles keep the pair's orientation; vertex positions never change, so
-    derivatives are unaffected.
+    derivatives are unaffected. A piece that merging bent along a crease can still have a flip lay a
+    triangle over another triangle of its plane (over the piece's other facet, or a wall it was merged
+    onto): the flips are then made again from the start with every triangle a flip made overlap another
+    left as it was, until none does (:func:`overlapping_triangles`, within ``tol``).
     """
-    tc = np.ascontiguousarray(mesh.tri_class, dtype=np.int64)
-    ts = np.ascontiguousarray(mesh.tri_shift, dtype=np.int64)
-    tg = np.ascontiguousarray(mesh.tri_group, dtype=np.int64)
+    tc0 = np.ascontiguousarray(mesh.tri_class, dtype=np.int64)
+    ts0 = np.ascontiguousarray(mesh.tri_shift, dtype=np.int64)
     pos = np.ascontiguousarray(mesh.position, dtype=float)
-    flips = flip_kernel(tc, ts, tg, pos, float(mesh.size), float(max_length), max_sweeps * 3 * max(1, len(tc)))
+    frozen = np.zeros(len(tc0), dtype=bool)
+    for _ in range(max_rounds):
+        tc, ts = tc0.copy(), ts0.copy()
+        # a triangle of a group of its own has no partner to flip with
+        tg = np.where(frozen, -1 - np.arange(len(tc0)), mesh.tri_group).astype(np.int64)
+        flips = flip_kernel(tc, ts, tg, pos, float(mesh.size), float(max_length),
+                            max_sweeps * 3 * max(1, len(tc)))
+        flipped = np.flatnonzero(np.any(tc != tc0, axis=1) | np.any(ts != ts0, axis=(1, 2)))
+        bad = np.intersect1d(overlapping_triangles(replace(mesh, tri_class=tc, tri_shift=ts),
+                                                   tol, flipped), flipped)
+        if len(bad) == 0:
+            break
+        frozen[bad] = True
     mesh.tri_class, mesh.tri_shift = tc, ts
     mesh.stats["flips"] = mesh.stats.get("flips", 0) + int(flips)
     return mesh
@@ -546,9 +560,15 @@ def overlap_count(mesh, tol):
     """Number of triangles that partly cover another one in one plane (within ``tol``; interiors
     overlapping by more than ``tol`` in every direction) without having its corners: two walls on one
     place, triangulated differently (:func:`stack_count` counts those with the same corners)."""
-    pairs, corners, shift = _near_triangle_pairs(mesh, tol)
+    return len(overlapping_triangles(mesh, tol))
+
+
+def overlapping_triangles(mesh, tol, among=None):
+    """Indices of the triangles counted by :func:`overlap_count`; with ``among`` (indices), only overlaps
+    with one of those triangles are looked for (both triangles of each such pair are returned)."""
+    pairs, corners, shift = _near_triangle_pairs(mesh, tol, among)
     if len(pairs) == 0:
-        return 0
+        return np.zeros(0, dtype=np.int64)
     t, u = pairs[:, 0], pairs[:, 1]
     shape_id, _ = _shape_ids(mesh)
     A = corners[t]
@@ -574,21 +594,28 @@ def overlap_count(mesh, tol):
             pa, pb = np.einsum("ijk,ik->ij", a2, axis), np.einsum("ijk,ik->ij", b2, axis)
             depth = np.minimum(pa.max(axis=1), pb.max(axis=1)) - np.maximum(pa.min(axis=1), pb.min(axis=1))
             overlapping &= depth > tol
-    return int(len(np.unique(pairs[candidate][overlapping])))
+    return np.unique(pairs[candidate][overlapping])
 
 
-def _near_triangle_pairs(mesh, tol):
-    """Pairs ``(t, u)``, ``t < u``, of triangles whose circumscribing balls about their centroids meet
-    (periodically), the corner positions ``(nt, 3, 3)``, and the lattice shift ``(m, 3)`` that brings
-    ``u`` next to ``t``."""
+def _near_triangle_pairs(mesh, tol, among=None):
+    """Pairs ``(t, u)`` of triangles whose circumscribing balls about their centroids meet (periodically;
+    ``t < u``, or with ``among``, ``t`` one of those and ``u`` any other), the corner positions
+    ``(nt, 3, 3)``, and the lattice shift ``(m, 3)`` that brings ``u`` next to ``t``."""
     a = mesh.size
     corners = mesh.corners()
     centre = corners.mean(axis=1)
     reach = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
-    if len(centre) < 2:
+    if len(centre) < 2 or (among is not None and len(among) == 0):
         return np.zeros((0, 2), dtype=np.int64), corners, np.zeros((0, 3), dtype=np.int64)
     tree = cKDTree(wrapped(centre, mesh.lo, a), boxsize=a)
-    pairs = tree.query_pairs(2 * reach.max() + tol, output_type="ndarray")
+    radius = 2 * reach.max() + tol
+    if among is None:
+        pairs = tree.query_pairs(radius, output_type="ndarray")
+    else:
+        near = tree.query_ball_point(wrapped(centre[among], mesh.lo, a), radius)
+        pairs = np.column_stack([np.repeat(among, [len(n) for n in near]),
+                                 np.concatenate([np.asarray(n, dtype=np.int64) for n in near])])
+        pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     shift = np.round((centre[pairs[:, 0]] - centre[pairs[:, 1]]) / a).astype(np.int64)
     gap = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]] - a * shift, axis=1)
     close = gap <= reach[pairs[:, 0]] + reach[pairs[:, 1]] + tol

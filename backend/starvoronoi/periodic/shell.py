@@ -440,7 +440,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
         mesh, group_sites = plain, plain_sites
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length))
-        mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
+        mesh = _quotient.flip_to_delaunay(mesh, tol, max_length=float(target_edge_length))
     mesh = _quotient.keep_triangles(mesh, np.ones(len(mesh.tri_class), dtype=bool))
     _check_closed(mesh)
     return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance))
@@ -457,11 +457,11 @@ def _merged(mesh, group_sites, same_site, tol, merge, overlay):
         return _quotient.merge_stacked(mesh, group_sites, same_site)
 
     mesh, group_sites = merge_walls(mesh, group_sites)
-    mesh = _quotient.flip_to_delaunay(mesh)
+    mesh = _quotient.flip_to_delaunay(mesh, tol)
     mesh = _quotient.remove_caps(mesh, merge)
     if overlay:
         mesh, group_sites = merge_walls(mesh, group_sites)
-    mesh = _quotient.flip_to_delaunay(mesh)
+    mesh = _quotient.flip_to_delaunay(mesh, tol)
     mesh, group_sites = merge_walls(mesh, group_sites)
     return mesh, group_sites
 
