@@ -10,6 +10,7 @@ from scipy.spatial import cKDTree
 import starvoronoi as sv
 from starvoronoi.mechanics import PeriodicShell
 from starvoronoi.periodic import MERGE_TOLERANCE, UnitCell, _quotient
+from starvoronoi.periodic import shell as shell_module
 
 from test_periodic_shell import clipped_area, random_library_metrics, total_edge_length
 
@@ -89,6 +90,7 @@ def assert_valid_merged_shell(cell, exclude):
         assert np.array_equal(s.vertices, s.vertices[s.periodic_source] + a * s.periodic_shift)
         q = s.quality()
         assert q["free_edges"] == 0 and q["stacked_triangles"] == 0 and q["overlapping_triangles"] == 0
+        assert q["zero_area_triangles"] == 0
         assert "defective" not in s.connectivity["message"]
         PeriodicShell.from_mesh(s)
     # merging moved the surface by about delta a: area within delta a x the wire length
@@ -222,6 +224,28 @@ def test_defects_are_counted_and_a_defective_shell_is_refused(monkeypatch):
     monkeypatch.setattr(_quotient, "merge_stacked", lambda mesh, sites, same: (mesh, sites))
     with pytest.raises(RuntimeError, match="stacked triangle"):
         cell.shell_mesh()
+
+
+def test_a_zero_area_triangle_is_a_defect_and_refused():
+    """A triangle whose corners lie on one line (the mechanics has no rest state for it) is counted with
+    the other defects, named in the connectivity message and refused by the construction's final check."""
+    cell = UnitCell.random(4, M.icosahedron(), size=0.01, seed=0)
+    shell = cell.shell_mesh()
+    mesh = shell._mesh
+    assert shell.defects["zero_area_triangles"] == 0
+    # move one corner of a triangle onto the midpoint of its other two: that triangle has no area left
+    corners = mesh.corners()
+    t = 0
+    c0, s0 = mesh.tri_class[t, 0], mesh.tri_shift[t, 0]
+    mesh.position = mesh.position.copy()
+    mesh.position[c0] = 0.5 * (corners[t, 1] + corners[t, 2]) - cell.size * s0
+    t_corners = mesh.corners()[t]
+    assert np.linalg.norm(np.cross(t_corners[1] - t_corners[0], t_corners[2] - t_corners[0])) < 1e-18
+    assert shell.defects["zero_area_triangles"] >= 1
+    assert shell.quality()["zero_area_triangles"] == shell.defects["zero_area_triangles"]
+    assert "zero-area triangle" in shell.connectivity["message"]
+    with pytest.raises(RuntimeError, match=r"the shell has .* [1-9]\d* zero-area triangle"):
+        shell_module._check_closed(mesh)
 
 
 # --------------------------------------------------------------------------- jittered lattices

@@ -32,6 +32,10 @@ removed, :func:`remove_caps`) if its angle there is at least this."""
 MERGED = -2
 """``kind`` of a class that merges several points, or a point moved onto a cell plane (``weld``)."""
 
+ZERO_AREA = 1e-12
+"""A triangle has zero area when twice its area is at most this times its longest edge squared (the
+mechanics' ``shell_cell.DEGENERACY_TOLERANCE``, which refuses such a rest triangle)."""
+
 
 @dataclass
 class QuotientMesh:
@@ -678,6 +682,13 @@ def stack_count(mesh):
         return 0
     shape_id, _ = _shape_ids(mesh)
     return int(len(shape_id) - len(np.unique(shape_id)))
+
+
+def zero_area_count(mesh):
+    """Number of triangles of zero area (:data:`ZERO_AREA`): three corners on one line, no wall at all."""
+    edges = np.diff(mesh.corners()[:, [0, 1, 2, 0]], axis=1)
+    twice_area = np.linalg.norm(np.cross(edges[:, 0], -edges[:, 2]), axis=1)
+    return int(np.sum(twice_area <= ZERO_AREA * np.max(np.sum(edges**2, axis=2), axis=1)))
 
 
 def free_edge_count(mesh):

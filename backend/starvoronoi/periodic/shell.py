@@ -19,7 +19,7 @@ Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :da
    (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's),
    flips again, walls merged again (a flip of a pair bent into a cell plane can lay a triangle over
    another wall's); optional longest-edge refinement, flips again;
-5. the result is checked to have no free edge, no stacked and no overlapping triangles (else
+5. the result is checked to have no free edge, no stacked, overlapping or zero-area triangles (else
    ``RuntimeError``).
 
 A cut that fails (or a tiled diagram with defects) for sites a jitter away from a lattice or a tie is
@@ -183,7 +183,8 @@ class ShellMesh:
         """``free_edges`` (edges of the periodic mesh used by a single triangle: holes),
         ``stacked_triangles`` (triangles with the corners of another: two walls on one place) and
         ``overlapping_triangles`` (triangles partly covering another in one plane: two walls on one place,
-        triangulated differently). All are 0 for every shell :meth:`UnitCell.shell_mesh` returns (it
+        triangulated differently) and ``zero_area_triangles`` (three corners on one line: no wall, and
+        no rest state for the mechanics). All are 0 for every shell :meth:`UnitCell.shell_mesh` returns (it
         raises otherwise)."""
         return _defects(self._mesh)
 
@@ -207,8 +208,8 @@ class ShellMesh:
             ``stacked_merged`` (triangles dropped because another wall was merged onto the same place,
             which then counts once), ``fin_triangles_removed`` (what such a merge left hanging by a free
             edge), ``plane_splits`` (triangles in a cell plane split at a vertex that merging put inside
-            them); ``flips``; and the :attr:`defects` ``free_edges``, ``stacked_triangles`` and
-            ``overlapping_triangles`` (0).
+            them); ``flips``; and the :attr:`defects` ``free_edges``, ``stacked_triangles``,
+            ``overlapping_triangles`` and ``zero_area_triangles`` (0).
         """
         t = self.vertices[self.triangles]
         angles = np.degrees(_quotient.triangle_angles(t)).min(axis=1)
@@ -497,17 +498,19 @@ def _defects(mesh):
     """:attr:`ShellMesh.defects` of a quotient mesh."""
     return {"free_edges": _quotient.free_edge_count(mesh),
             "stacked_triangles": _quotient.stack_count(mesh),
-            "overlapping_triangles": _quotient.overlap_count(mesh, SNAP_TOLERANCE * mesh.size)}
+            "overlapping_triangles": _quotient.overlap_count(mesh, SNAP_TOLERANCE * mesh.size),
+            "zero_area_triangles": _quotient.zero_area_count(mesh)}
 
 
 def _defect_words(defects):
-    """``"2 free edge(s), 0 stacked triangle(s), 0 overlapping triangle(s)"``."""
+    """``"2 free edge(s), 0 stacked triangle(s), 0 overlapping triangle(s), 0 zero-area triangle(s)"``."""
     return (f"{defects['free_edges']} free edge(s), {defects['stacked_triangles']} stacked triangle(s), "
-            f"{defects['overlapping_triangles']} overlapping triangle(s)")
+            f"{defects['overlapping_triangles']} overlapping triangle(s), "
+            f"{defects['zero_area_triangles']} zero-area triangle(s)")
 
 
 def _check_closed(mesh):
-    """Raise unless the shell has no free edge, no stacked and no overlapping triangles (what the
+    """Raise unless the shell has no free edge, no stacked, overlapping or zero-area triangles (what the
     construction guarantees; a failure is a bug, never a mesh to pass on)."""
     defects = _defects(mesh)
     if any(defects.values()):
