@@ -62,27 +62,22 @@ def test_faces_matched_in_parallel_ranges_give_a_valid_diagram(monkeypatch):
 # the moved staircase's faces are a step away from coplanar, kept so (coplanar_tolerance=0: the Jacobian is
 # that of the exact construction): a near-degenerate domain, whose diagram may come out with open cells
 # (reported, see diagram.defects); only the matched vertices are compared there
-@pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
-def test_domain_faces_in_one_plane_facing_opposite_ways():
-    # A staircase of voxels has faces in one plane with opposite normals (a step's tread and the riser
-    # above it). The domain's convex split once named the leaf faces on both sides of such a plane by one
-    # of the two, so one cell's boundary polygons of both orientations were merged into one face: a
-    # two-sided fin outside the domain. Each leaf face must carry the domain plane facing out of it.
+def staircase():
+    """A staircase of voxels: faces in one plane with opposite normals (a step's tread and the riser above)."""
     from starvoronoi.geometry.shapes import voxel_surface
 
     occupied = np.zeros((3, 3, 3), dtype=bool)
     for i in range(3):
         occupied[i, :3 - i, :i + 1] = True
     occupied[0, 0, :] = True
-    domain = sv.Domain(*voxel_surface(occupied))
-    metric = sv.Metric.octahedron().rotated([0.1, 0.2, 0.3])
-    for sites in ([[0.8, 2.1, 0.6], [1.45, 1.62, 1.38], [2.4, 0.55, 2.3], [0.6, 0.45, 2.7]], [[0.8, 2.1, 0.6]]):
-        d = sv.voronoi(sites, metric, domain)
-        naive.check_diagram(d, sites, metric, domain)
-        inputs = jm.vertex_plane_inputs(d)
-        assert np.abs(jm.solve_vertices(inputs, jm.diagram_inputs(d)) - d.vertices).max() < 1e-11
-    # (one cell) a corner where both orientations meet follows the triangle holding it: moving the domain's
-    # vertices (which breaks its coplanar triangles apart) moves the real diagram's vertices as predicted
+    return sv.Domain(*voxel_surface(occupied))
+
+
+def assert_domain_jacobian_matches_moved_domains(d):
+    """A corner where both orientations of a plane meet follows the triangle holding it: moving the domain's
+    vertices (which breaks its coplanar triangles apart) moves the real diagram's vertices as predicted."""
+    domain = d.domain
+    inputs = jm.vertex_plane_inputs(d)
     step = 1e-6
     direction = np.random.default_rng(8).standard_normal(domain.vertices.shape)
     moved = []
@@ -96,6 +91,43 @@ def test_domain_faces_in_one_plane_facing_opposite_ways():
     exact = (d.domain_jacobian() @ direction.ravel()).reshape(-1, 3)
     fd = (moved[0] - moved[1]) / (2 * step)
     assert np.abs(fd - exact).max() < 1e-6 * np.abs(exact).max()
+
+
+@pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
+def test_domain_faces_in_one_plane_facing_opposite_ways():
+    # The domain's convex split once named the leaf faces on both sides of such a plane by one of the two,
+    # so one cell's boundary polygons of both orientations were merged into one face: a two-sided fin
+    # outside the domain. Each leaf face must carry the domain plane facing out of it.
+    domain = staircase()
+    metric = sv.Metric.octahedron().rotated([0.1, 0.2, 0.3])
+    for sites in ([[0.8, 2.1, 0.6], [1.45, 1.62, 1.38], [2.4, 0.55, 2.3], [0.6, 0.45, 2.7]], [[0.8, 2.1, 0.6]]):
+        d = sv.voronoi(sites, metric, domain)
+        naive.check_diagram(d, sites, metric, domain)
+        inputs = jm.vertex_plane_inputs(d)
+        assert np.abs(jm.solve_vertices(inputs, jm.diagram_inputs(d)) - d.vertices).max() < 1e-11
+    assert_domain_jacobian_matches_moved_domains(d)  # (the one cell)
+
+
+# the convex split's plane choice changes the leaves, and so which triangle names a corner where both
+# orientations of a plane meet; the vertices and their derivatives must not depend on it (the
+# fewest-cuts plane once missed the finite differences by 4e-6 relative here)
+@pytest.mark.filterwarnings("ignore::starvoronoi.diagram.defects.DiagramDefectWarning")
+@pytest.mark.parametrize("rule", ["first", "last", "random"])
+def test_the_domain_jacobian_does_not_depend_on_the_split_order(rule, monkeypatch):
+    from starvoronoi.diagram import bsp
+
+    domain = staircase()
+    metric = sv.Metric.octahedron().rotated([0.1, 0.2, 0.3])
+    default = sv.voronoi([[0.8, 2.1, 0.6]], metric, domain)
+    rng = np.random.default_rng(4)
+    pick = {"first": lambda planes: planes[0], "last": lambda planes: planes[-1],
+            "random": lambda planes: planes[rng.integers(len(planes))]}[rule]
+    monkeypatch.setattr(bsp, "_fewest_cuts_plane", lambda corners, face_plane, *args: int(pick(face_plane)))
+    d = sv.voronoi([[0.8, 2.1, 0.6]], metric, domain)
+    naive.check_diagram(d, [[0.8, 2.1, 0.6]], metric, domain)
+    gap, _ = cKDTree(default.vertices).query(d.vertices)  # the same diagram, whichever the leaves
+    assert len(d.vertices) == len(default.vertices) and gap.max() < 1e-12
+    assert_domain_jacobian_matches_moved_domains(d)
 
 
 def test_domain_far_from_the_origin():

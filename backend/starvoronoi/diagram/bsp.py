@@ -88,7 +88,7 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
         if len(crossing) == 0:
             leaves.append(poly)  # inside or outside: decided for all leaves at once below
             continue
-        plane = domain.face_plane[crossing[0]]
+        plane = _fewest_cuts_plane(corners[crossing], domain.face_plane[crossing], normals, offsets, tol)
         n, b = normals[plane], offsets[plane]
         rest = crossing[domain.face_plane[crossing] != plane]
         for sign in (1.0, -1.0):
@@ -102,6 +102,19 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
     inside = domain.contains(np.array([poly[0].mean(axis=0) for poly in leaves]))
     return _leaves_from_polytopes([poly for poly, keep in zip(leaves, inside) if keep], plane_table_n,
                                   plane_table_b, first_plane_id)
+
+
+def _fewest_cuts_plane(corners, face_plane, normals, offsets, tol, max_candidates=32):
+    """The plane, among those of the triangles ``corners (m, 3, 3)`` (planes ``face_plane``), that cuts
+    the fewest of them (corners strictly on both sides); ties go to the plane met first. At most
+    ``max_candidates`` planes, evenly spread over the triangles, are tried."""
+    _, first = np.unique(face_plane, return_index=True)
+    candidates = face_plane[np.sort(first)]  # in order of first appearance
+    if len(candidates) > max_candidates:
+        candidates = candidates[np.linspace(0, len(candidates) - 1, max_candidates).astype(np.int64)]
+    side = (corners.reshape(-1, 3) @ normals[candidates].T + offsets[candidates]).reshape(-1, 3, len(candidates))
+    cuts = np.count_nonzero((side > tol).any(axis=1) & (side < -tol).any(axis=1), axis=0)
+    return int(candidates[np.argmin(cuts)])
 
 
 def _leaves_from_polytopes(polys, table_n, table_b, first_plane_id):
