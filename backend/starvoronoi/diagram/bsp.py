@@ -70,17 +70,15 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
     plane_table_n = np.vstack([box_leaves(lo, hi).normal, normals])
     plane_table_b = np.concatenate([box_leaves(lo, hi).offset, offsets])
     start_poly = box_polytope(lo, hi, np.arange(6, dtype=np.int64))
-    stack = [(start_poly, [], np.arange(len(domain.faces)))]
+    stack = [(start_poly, np.zeros((0, 3)), np.zeros(0), np.arange(len(domain.faces)))]
     workspace = clip_workspace(256)
     leaves = []
     n_leaves = 0
     while stack:
-        poly, halfspaces, candidates = stack.pop()
+        poly, hs_n, hs_b, candidates = stack.pop()  # the half-spaces of the splits down to this node
         n_leaves += 1
         if n_leaves > max_leaves:
             raise ValueError(f"the domain needs more than {max_leaves} convex pieces; simplify its mesh")
-        hs_n = np.array([h[0] for h in halfspaces]).reshape(-1, 3)
-        hs_b = np.array([h[1] for h in halfspaces])
         box = box_leaves(poly[0].min(axis=0), poly[0].max(axis=0))
         all_n = np.vstack([hs_n, box.normal])
         all_b = np.concatenate([hs_b, box.offset])
@@ -98,7 +96,7 @@ def domain_leaves(domain, lo, hi, first_plane_id, tol, max_leaves=100_000):
                 continue
             if status == ClipStatus.INCONSISTENT:
                 raise ValueError("the domain mesh is numerically degenerate (a convex split failed)")
-            stack.append((part, halfspaces + [(sign * n, sign * b)], rest))
+            stack.append((part, np.vstack([hs_n, sign * n]), np.append(hs_b, sign * b), rest))
     inside = domain.contains(np.array([poly[0].mean(axis=0) for poly in leaves]))
     return _leaves_from_polytopes([poly for poly, keep in zip(leaves, inside) if keep], plane_table_n,
                                   plane_table_b, first_plane_id)
@@ -112,7 +110,10 @@ def _fewest_cuts_plane(corners, face_plane, normals, offsets, tol, max_candidate
     candidates = face_plane[np.sort(first)]  # in order of first appearance
     if len(candidates) > max_candidates:
         candidates = candidates[np.linspace(0, len(candidates) - 1, max_candidates).astype(np.int64)]
-    side = (corners.reshape(-1, 3) @ normals[candidates].T + offsets[candidates]).reshape(-1, 3, len(candidates))
+    n = normals[candidates]
+    # (elementwise, not a matrix product: BLAS threads for these thin products cost more than they save)
+    side = corners[..., 0, None] * n[:, 0] + corners[..., 1, None] * n[:, 1] + corners[..., 2, None] * n[:, 2] \
+        + offsets[candidates]
     cuts = np.count_nonzero((side > tol).any(axis=1) & (side < -tol).any(axis=1), axis=0)
     return int(candidates[np.argmin(cuts)])
 
