@@ -130,8 +130,9 @@ def test_no_hole_where_a_fin_collapsed():
 
 
 # seeds of sweep_cell whose default shells had free edges (25, 137) or stacked triangles (5, 25, 38)
-# before the fix; 11 is a single site
-@pytest.mark.parametrize("seed", [5, 11, 25, 38, 137])
+# before the fix, or 21 zero-area triangles left by the overlay (22, refused only by the mechanics); 11
+# is a single site
+@pytest.mark.parametrize("seed", [5, 11, 22, 25, 38, 137])
 def test_random_cells(seed):
     cell = sweep_cell(seed)
     assert_valid_merged_shell(cell, len(cell.sites) > 1)

@@ -16,7 +16,8 @@ Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :da
 4. edge flips make every interface piece Delaunay (never making an edge that exists already); *caps* (a
    vertex within ``δ a`` of the opposite edge, with an angle of at least :data:`._quotient.CAP_ANGLE`
    there) are removed by splitting the triangles across that edge at the vertex
-   (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's),
+   (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's;
+   after the overlay, caps removed and walls merged again while zero-area triangles are left),
    flips again, walls merged again (a flip of a pair bent into a cell plane can lay a triangle over
    another wall's); optional longest-edge refinement, flips again;
 5. the result is checked to have no free edge, no stacked, overlapping or zero-area triangles (else
@@ -68,6 +69,9 @@ MAX_MERGE_TOLERANCE = 0.05
 SNAP_TOLERANCE = 1e-9
 """Points closer than this (x cell size) to a cell plane are on it (snapped onto it), and points closer
 than this to each other are one point; far above the construction's rounding (~1e-14 a)."""
+
+MAX_CAP_ROUNDS = 3
+"""Rounds of cap removal and wall merging after the overlay, while zero-area triangles are left."""
 
 SLIVER_ANGLE = 1.0
 """Triangles with a smallest angle below this (degrees) are counted as slivers in :meth:`ShellMesh.quality`."""
@@ -462,6 +466,13 @@ def _merged(mesh, group_sites, same_site, tol, merge, overlay):
     mesh = _quotient.remove_caps(mesh, merge)
     if overlay:
         mesh, group_sites = merge_walls(mesh, group_sites)
+        # the overlay splits edges at points exactly on them: what merging the walls leaves of those splits
+        # can be triangles of zero area, caps that the next removal takes (seed 22 of the merge sweep)
+        for _ in range(MAX_CAP_ROUNDS):
+            if not _quotient.zero_area_count(mesh):
+                break
+            mesh = _quotient.remove_caps(mesh, merge)
+            mesh, group_sites = merge_walls(mesh, group_sites)
     mesh = _quotient.flip_to_delaunay(mesh, tol)
     mesh, group_sites = merge_walls(mesh, group_sites)
     return mesh, group_sites
