@@ -10,6 +10,7 @@ from scipy.spatial import cKDTree
 import starvoronoi as sv
 from starvoronoi.mechanics import PeriodicShell
 from starvoronoi.periodic import MERGE_TOLERANCE, UnitCell, _quotient
+from starvoronoi.periodic import shell as shell_module
 
 from test_periodic_shell import clipped_area, random_library_metrics, total_edge_length
 
@@ -89,6 +90,7 @@ def assert_valid_merged_shell(cell, exclude):
         assert np.array_equal(s.vertices, s.vertices[s.periodic_source] + a * s.periodic_shift)
         q = s.quality()
         assert q["free_edges"] == 0 and q["stacked_triangles"] == 0 and q["overlapping_triangles"] == 0
+        assert q["zero_area_triangles"] == 0
         assert "defective" not in s.connectivity["message"]
         PeriodicShell.from_mesh(s)
     # merging moved the surface by about delta a: area within delta a x the wire length
@@ -128,8 +130,9 @@ def test_no_hole_where_a_fin_collapsed():
 
 
 # seeds of sweep_cell whose default shells had free edges (25, 137) or stacked triangles (5, 25, 38)
-# before the fix; 11 is a single site
-@pytest.mark.parametrize("seed", [5, 11, 25, 38, 137])
+# before the fix, or 21 zero-area triangles left by the overlay (22, refused only by the mechanics); 11
+# is a single site
+@pytest.mark.parametrize("seed", [5, 11, 22, 25, 38, 137])
 def test_random_cells(seed):
     cell = sweep_cell(seed)
     assert_valid_merged_shell(cell, len(cell.sites) > 1)
@@ -142,7 +145,7 @@ def test_lattices(lattice, shape):
     assert_valid_merged_shell(cell, lattice != "sc")
 
 
-@pytest.mark.parametrize("seed", [18, 80])
+@pytest.mark.parametrize("seed", [80])
 def test_walls_folded_onto_a_cell_plane_become_one(seed):
     """A cell thinner than the merge tolerance over a cell plane: both its walls were put onto the plane,
     triangulated through their own crossing lines, and overlapped by a triangle (about 3e-5 a^2) without
@@ -153,16 +156,8 @@ def test_walls_folded_onto_a_cell_plane_become_one(seed):
     assert q["plane_splits"] > 0 and q["stacked_merged"] > 0
 
 
-# known, refused with a RuntimeError naming the overlap (quality()'s overlapping_triangles): 52, a flip
-# across a crease of one piece lays a triangle over the piece's other facet; 146, a cap split lays a
-# triangle over a coplanar wall inside the cell (not in a cell plane, where the overlay would resolve it)
-KNOWN_OVERLAPS = {52, 146}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.xfail(
-    strict=True, raises=RuntimeError, reason="a flip or a cap split lays a triangle over a coplanar one"))
-    if s in KNOWN_OVERLAPS else s for s in range(SWEEP_CELLS)])
+@pytest.mark.parametrize("seed", range(SWEEP_CELLS))
 def test_random_cell_sweep(seed):
     cell = sweep_cell(seed)
     assert_valid_merged_shell(cell, len(cell.sites) > 1)
@@ -186,6 +181,16 @@ def assert_jacobian_matches_differences(sites0, metrics):
     return shell
 
 
+# seeds of sweep_cell once refused with a RuntimeError naming an overlap: 52, a flip across a crease of
+# one piece laid a triangle over the piece's other facet; 146, the flips after a cap split laid a triangle
+# over a coplanar wall inside the cell (not in a cell plane, where the overlay would resolve it)
+@pytest.mark.parametrize("seed", [52, 146])
+def test_flips_never_lay_a_triangle_over_another(seed):
+    cell = sweep_cell(seed)
+    shell, _ = assert_valid_merged_shell(cell, len(cell.sites) > 1)
+    assert shell.quality()["min_angle"] >= 0.5
+
+
 def test_jacobian_of_a_shell_with_merged_walls():
     sites0 = UnitCell.random(4, M.icosahedron(), size=1.0, seed=0).sites.copy()
     shell = assert_jacobian_matches_differences(sites0, M.icosahedron())
@@ -193,9 +198,9 @@ def test_jacobian_of_a_shell_with_merged_walls():
 
 
 def test_jacobian_of_walls_refined_in_a_cell_plane():
-    """Seed 18's fold: crossing points of two walls' edges in a cell plane are new vertices, whose
+    """Seed 80's fold: crossing points of two walls' edges in a cell plane are new vertices, whose
     derivative is the chain rule of the two lines' intersection (the cell at a = 1; gauges scale)."""
-    cell = sweep_cell(18)
+    cell = sweep_cell(80)
     shell = assert_jacobian_matches_differences(cell.sites / cell.size, cell.metrics)
     assert shell.quality()["plane_splits"] > 0
 
@@ -220,6 +225,28 @@ def test_defects_are_counted_and_a_defective_shell_is_refused(monkeypatch):
     monkeypatch.setattr(_quotient, "merge_stacked", lambda mesh, sites, same: (mesh, sites))
     with pytest.raises(RuntimeError, match="stacked triangle"):
         cell.shell_mesh()
+
+
+def test_a_zero_area_triangle_is_a_defect_and_refused():
+    """A triangle whose corners lie on one line (the mechanics has no rest state for it) is counted with
+    the other defects, named in the connectivity message and refused by the construction's final check."""
+    cell = UnitCell.random(4, M.icosahedron(), size=0.01, seed=0)
+    shell = cell.shell_mesh()
+    mesh = shell._mesh
+    assert shell.defects["zero_area_triangles"] == 0
+    # move one corner of a triangle onto the midpoint of its other two: that triangle has no area left
+    corners = mesh.corners()
+    t = 0
+    c0, s0 = mesh.tri_class[t, 0], mesh.tri_shift[t, 0]
+    mesh.position = mesh.position.copy()
+    mesh.position[c0] = 0.5 * (corners[t, 1] + corners[t, 2]) - cell.size * s0
+    t_corners = mesh.corners()[t]
+    assert np.linalg.norm(np.cross(t_corners[1] - t_corners[0], t_corners[2] - t_corners[0])) < 1e-18
+    assert shell.defects["zero_area_triangles"] >= 1
+    assert shell.quality()["zero_area_triangles"] == shell.defects["zero_area_triangles"]
+    assert "zero-area triangle" in shell.connectivity["message"]
+    with pytest.raises(RuntimeError, match=r"the shell has .* [1-9]\d* zero-area triangle"):
+        shell_module._check_closed(mesh)
 
 
 # --------------------------------------------------------------------------- jittered lattices

@@ -16,10 +16,11 @@ Built by :meth:`UnitCell.shell_mesh`, with ``δ = merge_tolerance`` (default :da
 4. edge flips make every interface piece Delaunay (never making an edge that exists already); *caps* (a
    vertex within ``δ a`` of the opposite edge, with an angle of at least :data:`._quotient.CAP_ANGLE`
    there) are removed by splitting the triangles across that edge at the vertex
-   (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's),
+   (:func:`._quotient.remove_caps`); walls merged again (a split can lay a triangle onto another wall's;
+   after the overlay, caps removed and walls merged again while zero-area triangles are left),
    flips again, walls merged again (a flip of a pair bent into a cell plane can lay a triangle over
    another wall's); optional longest-edge refinement, flips again;
-5. the result is checked to have no free edge, no stacked and no overlapping triangles (else
+5. the result is checked to have no free edge, no stacked, overlapping or zero-area triangles (else
    ``RuntimeError``).
 
 A cut that fails (or a tiled diagram with defects) for sites a jitter away from a lattice or a tie is
@@ -68,6 +69,9 @@ MAX_MERGE_TOLERANCE = 0.05
 SNAP_TOLERANCE = 1e-9
 """Points closer than this (x cell size) to a cell plane are on it (snapped onto it), and points closer
 than this to each other are one point; far above the construction's rounding (~1e-14 a)."""
+
+MAX_CAP_ROUNDS = 3
+"""Rounds of cap removal and wall merging after the overlay, while zero-area triangles are left."""
 
 SLIVER_ANGLE = 1.0
 """Triangles with a smallest angle below this (degrees) are counted as slivers in :meth:`ShellMesh.quality`."""
@@ -185,7 +189,8 @@ class ShellMesh:
         """``free_edges`` (edges of the periodic mesh used by a single triangle: holes),
         ``stacked_triangles`` (triangles with the corners of another: two walls on one place) and
         ``overlapping_triangles`` (triangles partly covering another in one plane: two walls on one place,
-        triangulated differently). All are 0 for every shell :meth:`UnitCell.shell_mesh` returns (it
+        triangulated differently) and ``zero_area_triangles`` (three corners on one line: no wall, and
+        no rest state for the mechanics). All are 0 for every shell :meth:`UnitCell.shell_mesh` returns (it
         raises otherwise)."""
         return _defects(self._mesh)
 
@@ -209,8 +214,8 @@ class ShellMesh:
             ``stacked_merged`` (triangles dropped because another wall was merged onto the same place,
             which then counts once), ``fin_triangles_removed`` (what such a merge left hanging by a free
             edge), ``plane_splits`` (triangles in a cell plane split at a vertex that merging put inside
-            them); ``flips``; and the :attr:`defects` ``free_edges``, ``stacked_triangles`` and
-            ``overlapping_triangles`` (0).
+            them); ``flips``; and the :attr:`defects` ``free_edges``, ``stacked_triangles``,
+            ``overlapping_triangles`` and ``zero_area_triangles`` (0).
         """
         t = self.vertices[self.triangles]
         angles = np.degrees(_quotient.triangle_angles(t)).min(axis=1)
@@ -442,7 +447,7 @@ def build_shell(cell, exclude_self=True, target_edge_length=None, merge_toleranc
         mesh, group_sites = plain, plain_sites
     if target_edge_length is not None:
         mesh = _quotient.refine(mesh, float(target_edge_length))
-        mesh = _quotient.flip_to_delaunay(mesh, max_length=float(target_edge_length))
+        mesh = _quotient.flip_to_delaunay(mesh, tol, max_length=float(target_edge_length))
     mesh = _quotient.keep_triangles(mesh, np.ones(len(mesh.tri_class), dtype=bool))
     _check_closed(mesh)
     return ShellMesh(cell, mesh, clipped, copy_base[group_sites], exclude_self, float(merge_tolerance), group_sites)
@@ -459,11 +464,18 @@ def _merged(mesh, group_sites, same_site, tol, merge, overlay):
         return _quotient.merge_stacked(mesh, group_sites, same_site)
 
     mesh, group_sites = merge_walls(mesh, group_sites)
-    mesh = _quotient.flip_to_delaunay(mesh)
+    mesh = _quotient.flip_to_delaunay(mesh, tol)
     mesh = _quotient.remove_caps(mesh, merge)
     if overlay:
         mesh, group_sites = merge_walls(mesh, group_sites)
-    mesh = _quotient.flip_to_delaunay(mesh)
+        # the overlay splits edges at points exactly on them: what merging the walls leaves of those splits
+        # can be triangles of zero area, caps that the next removal takes (seed 22 of the merge sweep)
+        for _ in range(MAX_CAP_ROUNDS):
+            if not _quotient.zero_area_count(mesh):
+                break
+            mesh = _quotient.remove_caps(mesh, merge)
+            mesh, group_sites = merge_walls(mesh, group_sites)
+    mesh = _quotient.flip_to_delaunay(mesh, tol)
     mesh, group_sites = merge_walls(mesh, group_sites)
     return mesh, group_sites
 
@@ -499,17 +511,19 @@ def _defects(mesh):
     """:attr:`ShellMesh.defects` of a quotient mesh."""
     return {"free_edges": _quotient.free_edge_count(mesh),
             "stacked_triangles": _quotient.stack_count(mesh),
-            "overlapping_triangles": _quotient.overlap_count(mesh, SNAP_TOLERANCE * mesh.size)}
+            "overlapping_triangles": _quotient.overlap_count(mesh, SNAP_TOLERANCE * mesh.size),
+            "zero_area_triangles": _quotient.zero_area_count(mesh)}
 
 
 def _defect_words(defects):
-    """``"2 free edge(s), 0 stacked triangle(s), 0 overlapping triangle(s)"``."""
+    """``"2 free edge(s), 0 stacked triangle(s), 0 overlapping triangle(s), 0 zero-area triangle(s)"``."""
     return (f"{defects['free_edges']} free edge(s), {defects['stacked_triangles']} stacked triangle(s), "
-            f"{defects['overlapping_triangles']} overlapping triangle(s)")
+            f"{defects['overlapping_triangles']} overlapping triangle(s), "
+            f"{defects['zero_area_triangles']} zero-area triangle(s)")
 
 
 def _check_closed(mesh):
-    """Raise unless the shell has no free edge, no stacked and no overlapping triangles (what the
+    """Raise unless the shell has no free edge, no stacked, overlapping or zero-area triangles (what the
     construction guarantees; a failure is a bug, never a mesh to pass on)."""
     defects = _defects(mesh)
     if any(defects.values()):
