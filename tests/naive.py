@@ -1197,6 +1197,18 @@ def clip_polygon(poly, signed):
 # --------------------------------------------------------------------------
 
 
+def central_difference(f, z, h):
+    """Central differences of ``f`` (scalar or array valued) over the entries of ``z``: ``(..., z.size)``."""
+    z = np.asarray(z, dtype=np.float64)
+    cols = []
+    for i in range(z.size):
+        zp, zm = z.copy().ravel(), z.copy().ravel()
+        zp[i] += h
+        zm[i] -= h
+        cols.append((np.asarray(f(zp.reshape(z.shape))) - np.asarray(f(zm.reshape(z.shape)))) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
 def matched_central_difference(points_of, x0, v, eps, reference):
     """Central difference along ``v`` of the points ``points_of(x)`` rebuilds, each matched by position to
     its point of ``reference (m, 3)`` (a rebuilt mesh numbers its points its own way). The match must be

@@ -6,6 +6,8 @@ import pytest
 from starvoronoi.mechanics import _shell_kernels as kernels
 from starvoronoi.mechanics._shell_kernels import HINGE, MEMBRANE
 
+import naive
+
 PARAMS = {MEMBRANE: np.array([3.0, 0.3]), HINGE: np.array([2.0, 0.0])}
 
 
@@ -37,16 +39,6 @@ def _energy(x, X, kind, order=2):
     return kernels.element_energy(x, kind, kernels.element_constants(X, kind, PARAMS[kind]), order)
 
 
-def _central(f, z, h):
-    """Central differences of ``f`` (scalar or array valued) over the entries of ``z``."""
-    z = np.asarray(z, dtype=np.float64)
-    cols = []
-    for i in range(z.size):
-        zp, zm = z.copy().ravel(), z.copy().ravel()
-        zp[i] += h
-        zm[i] -= h
-        cols.append((np.asarray(f(zp.reshape(z.shape))) - np.asarray(f(zm.reshape(z.shape)))) / (2 * h))
-    return np.stack(cols, axis=-1)
 
 
 @pytest.mark.parametrize("kind", [MEMBRANE, HINGE])
@@ -57,8 +49,8 @@ def test_gradient_and_hessian_match_finite_differences(kind, seed):
     energy, gradient, hessian = _energy(x, X, kind)
     assert energy > 0
     h = 1e-6
-    fd_gradient = _central(lambda z: _energy(z, X, kind, 0)[0], x, h)
-    fd_hessian = _central(lambda z: _energy(z, X, kind, 1)[1], x, h)
+    fd_gradient = naive.central_difference(lambda z: _energy(z, X, kind, 0)[0], x, h)
+    fd_hessian = naive.central_difference(lambda z: _energy(z, X, kind, 1)[1], x, h)
     np.testing.assert_allclose(gradient, fd_gradient, rtol=0, atol=1e-7 * np.abs(gradient).max())
     np.testing.assert_allclose(hessian, fd_hessian, rtol=0, atol=1e-7 * np.abs(hessian).max())
     np.testing.assert_allclose(hessian, hessian.T, atol=1e-12 * np.abs(hessian).max())
@@ -75,8 +67,8 @@ def test_rest_derivatives_match_finite_differences(kind, seed):
     x, X = _element(kind, rng, fold=rng.uniform(-2.5, 2.5))
     rest_gradient, mixed = kernels.element_rest_derivatives(x, X, kind, PARAMS[kind])
     h = 1e-6
-    fd_rest = _central(lambda Z: _energy(x, Z, kind, 0)[0], X, h)
-    fd_mixed = _central(lambda Z: _energy(x, Z, kind, 1)[1], X, h)
+    fd_rest = naive.central_difference(lambda Z: _energy(x, Z, kind, 0)[0], X, h)
+    fd_mixed = naive.central_difference(lambda Z: _energy(x, Z, kind, 1)[1], X, h)
     np.testing.assert_allclose(rest_gradient, fd_rest, rtol=0, atol=1e-7 * np.abs(rest_gradient).max())
     np.testing.assert_allclose(mixed, fd_mixed, rtol=0, atol=1e-7 * np.abs(mixed).max())
 

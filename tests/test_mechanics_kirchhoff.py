@@ -18,6 +18,8 @@ from starvoronoi.mechanics import _shell_kernels as kernels
 from starvoronoi.mechanics.energy import ShellEnergy, hinge_parameters
 from starvoronoi.mechanics.meshes import corrugated_sheet, cubic_foam
 from starvoronoi.specs import MaterialSpec
+
+import naive
 from test_mechanics_shell_cell import perturbed
 
 A = 0.01
@@ -170,15 +172,6 @@ def test_the_weight_is_the_unfolded_interpolants(rng=np.random.default_rng(5)):
 # ----------------------------------------------------------------------------- derivatives
 
 
-def _central(f, z, h):
-    z = np.asarray(z, dtype=np.float64)
-    cols = []
-    for i in range(z.size):
-        zp, zm = z.copy().ravel(), z.copy().ravel()
-        zp[i] += h
-        zm[i] -= h
-        cols.append((np.asarray(f(zp.reshape(z.shape))) - np.asarray(f(zm.reshape(z.shape)))) / (2 * h))
-    return np.stack(cols, axis=-1)
 
 
 def _energy(x, X, order):
@@ -196,14 +189,14 @@ def test_element_derivatives_match_finite_differences(seed):
     energy, gradient, hessian = _energy(x, X, 2)
     assert energy > 0
     h = 1e-9
-    np.testing.assert_allclose(gradient, _central(lambda z: _energy(z, X, 0)[0], x, h), rtol=0,
+    np.testing.assert_allclose(gradient, naive.central_difference(lambda z: _energy(z, X, 0)[0], x, h), rtol=0,
                                atol=1e-6 * np.abs(gradient).max())
-    np.testing.assert_allclose(hessian, _central(lambda z: _energy(z, X, 1)[1], x, h), rtol=0,
+    np.testing.assert_allclose(hessian, naive.central_difference(lambda z: _energy(z, X, 1)[1], x, h), rtol=0,
                                atol=1e-6 * np.abs(hessian).max())
     rest_gradient, mixed = kernels.element_rest_derivatives(x, X, kernels.HINGE, KIRCHHOFF)
-    np.testing.assert_allclose(rest_gradient, _central(lambda Z: _energy(x, Z, 0)[0], X, h), rtol=0,
+    np.testing.assert_allclose(rest_gradient, naive.central_difference(lambda Z: _energy(x, Z, 0)[0], X, h), rtol=0,
                                atol=1e-6 * np.abs(rest_gradient).max())
-    np.testing.assert_allclose(mixed, _central(lambda Z: _energy(x, Z, 1)[1], X, h), rtol=0,
+    np.testing.assert_allclose(mixed, naive.central_difference(lambda Z: _energy(x, Z, 1)[1], X, h), rtol=0,
                                atol=1e-6 * np.abs(mixed).max())
 
 

@@ -250,15 +250,19 @@ def density_constraint(target, tolerance, bound="band"):
     return values
 
 
+def _log_spread(C, directions):
+    """``log E(d_i) - mean_j log E(d_j)`` over ``directions`` and its derivative w.r.t. ``C`` ``(n, 6, 6)``."""
+    E, dE_dC = directional_youngs_moduli(C, directions)
+    dlog = dE_dC / E[:, None, None]
+    return np.log(E) - np.mean(np.log(E)), dlog - dlog.mean(axis=0)
+
+
 def isotropy_constraint(directions, ratio):
     """``structure -> TermResiduals`` of the isotropy constraint values ``(s_i -+ w) / w`` (module notes)."""
     half = 0.5 * np.log(1.0 / ratio)
 
     def values(s):
-        E, dE_dC = directional_youngs_moduli(s.C, directions)
-        dlog = dE_dC / E[:, None, None]
-        spread = np.log(E) - np.mean(np.log(E))
-        dspread = dlog - dlog.mean(axis=0)
+        spread, dspread = _log_spread(s.C, directions)
         c = np.concatenate([spread - half, -spread - half]) / half
         return TermResiduals(c, np.zeros(len(c)), np.concatenate([dspread, -dspread]) / half)
 
@@ -279,10 +283,7 @@ def isotropy_term(directions, ratio, weight):
     half = 0.5 * np.log(1.0 / ratio)
 
     def term(s):
-        E, dE_dC = directional_youngs_moduli(s.C, directions)
-        dlog = dE_dC / E[:, None, None]
-        spread = np.log(E) - np.mean(np.log(E))
-        dspread = dlog - dlog.mean(axis=0)
+        spread, dspread = _log_spread(s.C, directions)
         excess = np.abs(spread) - half
         active = excess > 0
         r = weight * np.where(active, excess, 0.0) / half
