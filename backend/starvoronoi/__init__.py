@@ -9,6 +9,6 @@ clear_stale_kernels()  # before any kernel module is imported
 from starvoronoi.geometry.domain import Box, Domain
 from starvoronoi.geometry.metric import Metric
 from starvoronoi.diagram import VERTEX_TYPES, Diagram, DiagramDefectError, DiagramDefectWarning, snap_sites, voronoi
-from starvoronoi.mechanics import FrameHomogenization, Homogenization, Material, PeriodicShell, SolidHomogenization
+from starvoronoi.mechanics import FrameHomogenization, Homogenization, HybridHomogenization, Material, PeriodicShell, SolidHomogenization
 from starvoronoi.periodic import ShellMesh, UnitCell
 from starvoronoi.solid import Solid

@@ -10,6 +10,7 @@ the volumetric finite-element check of the shell model.
 from starvoronoi.mechanics.directions import sphere_directions, spherical_direction
 from starvoronoi.mechanics.homogenization import Homogenization
 from starvoronoi.mechanics.frame import FrameHomogenization, PeriodicFrame
+from starvoronoi.mechanics.hybrid import HybridHomogenization
 from starvoronoi.mechanics.material import Material
 from starvoronoi.mechanics.shell_cell import PeriodicShell
 from starvoronoi.mechanics.solid_fe import SolidHomogenization
@@ -20,6 +21,7 @@ from starvoronoi.mechanics.stretch_results import (StiffnessProfile, StressStrai
 __all__ = [
     "FrameHomogenization",
     "Homogenization",
+    "HybridHomogenization",
     "Material",
     "NewtonOptions",
     "PeriodicFrame",

@@ -408,7 +408,27 @@ class FrameEnergy:
         return rest_gradient.reshape(nv, 3), mixed
 
 
-class FrameHomogenization(Homogenization):
+class NodeRotations:
+    """Stretch-test gauge for systems whose rows of ``y`` from ``_rotation_start`` on are node rotations
+    (Cayley vectors), not positions: the frame's and the hybrid's."""
+
+    def _impose_stretch(self, q, stretch, direction):
+        """:meth:`Homogenization._impose_stretch` on the positions; rotations are left as they are."""
+        out = super()._impose_stretch(q, stretch, direction)
+        rotations = slice(3 * self._rotation_start, 3 * self._nf)
+        out[rotations] = q[rotations]
+        return out
+
+    def _regauge(self, y, F, basis):
+        """:meth:`Homogenization._regauge` on the positions; node rotations composed with the gauge rotation."""
+        q = super()._regauge(y, F, basis)
+        rotation, _ = gauge_rotation(F, basis)
+        start = self._rotation_start
+        q[3 * start:3 * self._nf] = cayley_vector(rotation.T @ cayley(y[start:])).ravel()
+        return q
+
+
+class FrameHomogenization(NodeRotations, Homogenization):
     """Periodic homogenization of a strut frame (module notes).
 
     Everything :class:`Homogenization` offers on a shell, on a frame: :meth:`stretch` (``energy``,
@@ -457,25 +477,11 @@ class FrameHomogenization(Homogenization):
         self._set_energy(energy, np.vstack([self.frame.nodes[free], np.zeros((nf, 3))]),
                          float(np.mean(energy.bending_stiffness)) / a,
                          np.concatenate([np.full(3 * nf, a), np.ones(3 * nf + 6)]))
+        self._rotation_start = nf
 
     def relative_density(self):
         """Solid volume fraction ``sum pi r^2 L / a^3`` (slender estimate: joint overlaps double-counted)."""
         return float(np.sum(np.pi * self.radii**2 * self.frame.lengths) / self.volume)
-
-    def _impose_stretch(self, q, stretch, direction):
-        """:meth:`Homogenization._impose_stretch` on the positions; rotations are left as they are."""
-        out = super()._impose_stretch(q, stretch, direction)
-        rotations = slice(3 * self._nf // 2, 3 * self._nf)
-        out[rotations] = q[rotations]
-        return out
-
-    def _regauge(self, y, F, basis):
-        """:meth:`Homogenization._regauge` on the positions; node rotations composed with the gauge rotation."""
-        q = super()._regauge(y, F, basis)
-        rotation, _ = gauge_rotation(F, basis)
-        nf = self._nf // 2
-        q[3 * nf:6 * nf] = cayley_vector(rotation.T @ cayley(y[nf:])).ravel()
-        return q
 
     def elastic_energy(self, x, F=np.eye(3), rotations=None):
         """``(axial, bending + torsion)`` energy (J) of nodes at ``x (nv, 3)`` (only the free nodes' rows are
