@@ -130,3 +130,24 @@ def test_bad_input_named(sc_parts):
     bigger = sv.UnitCell.sc(sv.Metric.octahedron(), 2 * A).strut_network(exclude_self=False)
     with pytest.raises(ValueError, match="cell size"):
         sv.HybridHomogenization(shell, bigger, MATERIAL, radius=0.01 * A)
+
+
+def test_struts_off_the_shell_are_named_or_left_out():
+    # an excluded shell lacks a Voronoi vertex where only excluded faces meet (this cell: one): the raw
+    # network does not lie on it; struts_on_shell keeps exactly the struts with both ends on shell vertices
+    from starvoronoi.design import DesignSpace, initial_design
+    from starvoronoi.mechanics.hybrid import struts_on_shell, strut_vertices
+
+    base = (sv.Metric.octahedron(),) * 2
+    space = DesignSpace(base, A, initial_design(base, A, seed=3), {"sites": True, "euler": True, "radii": True})
+    cell = space.cell(space.initial)
+    shell, network = cell.shell_mesh(), cell.strut_network()
+    with pytest.raises(ValueError, match="no vertex of the shell"):
+        sv.HybridHomogenization(shell, network, MATERIAL, radius=0.002 * A)
+    frame, keep = struts_on_shell(shell, network)
+    assert 0 < np.sum(~keep) < 0.1 * len(keep)
+    assert len(frame.edges) == np.sum(keep)
+    assert np.allclose(frame.lengths, network.lengths[keep], rtol=1e-12)
+    strut_vertices(shell, frame)  # every kept node is a shell vertex (raises otherwise)
+    C = sv.HybridHomogenization(shell, frame, MATERIAL, radius=0.002 * A).elasticity_tensor()
+    assert np.linalg.eigvalsh(C).min() > 0

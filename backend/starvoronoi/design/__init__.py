@@ -14,7 +14,7 @@ result files), :mod:`.plots`.
 """
 
 from starvoronoi.design.settings import DesignSettings, build, load_config, validate_config
-from starvoronoi.design.measure import Curve, EvaluationError, MeshSettings, StrutSettings, measure
+from starvoronoi.design.measure import Curve, EvaluationError, HybridSettings, MeshSettings, StrutSettings, measure
 from starvoronoi.design.objectives import OBJECTIVES, Objective, Residuals, register_objective
 from starvoronoi.design.optimize import OptimizerSettings, OptimizerState, optimize
 from starvoronoi.design.parameters import Design, DesignSpace, initial_design
@@ -29,6 +29,7 @@ __all__ = [
     "DesignProblem",
     "DesignSpace",
     "EvaluationError",
+    "HybridSettings",
     "MeshSettings",
     "StrutSettings",
     "Objective",

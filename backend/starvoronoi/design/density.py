@@ -67,6 +67,7 @@ import numpy as np
 from starvoronoi.mechanics.bounds import (directional_youngs_moduli, hashin_shtrikman_upper, hill_average,
                                           hill_youngs_modulus)
 from starvoronoi.mechanics.directions import sphere_directions
+from starvoronoi.mechanics.hybrid import strut_vertices
 
 REPORT_DIRECTIONS = 500
 """Directions (Fibonacci sphere) over which a result's ``E_min / E_max`` is taken."""
@@ -112,6 +113,18 @@ def strut_density(network, radius, jacobian=None):
     scale = np.pi * radius**2 / network.size**3
     return _with_gradient(network.relative_density(radius), scale * strut_length_gradient(network.nodes,
                                                                                           network.edges), jacobian)
+
+
+def hybrid_density(shell, network, thickness, radius, jacobian=None):
+    """``rho`` of a shell and struts on its vertices (both estimates added) and, given the shell's ``dX/dp``, its
+    gradient: each strut node's length gradient goes to the shell vertex it is an image of (twins share rows)."""
+    vertex, _ = strut_vertices(shell, network)
+    free = np.cumsum(network.periodic_source == np.arange(len(network.nodes))) - 1
+    dX = thickness / shell.size**3 * triangle_area_gradient(shell.vertices, shell.triangles)
+    np.add.at(dX, vertex[free[network.periodic_source]], np.pi * radius**2 / shell.size**3
+              * strut_length_gradient(network.nodes, network.edges))
+    rho = shell.relative_density(thickness) + float(np.sum(np.pi * radius**2 * network.lengths) / shell.size**3)
+    return _with_gradient(rho, dX, jacobian)
 
 
 def junction_edges(shell):

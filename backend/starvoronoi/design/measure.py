@@ -22,12 +22,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from starvoronoi.design.density import shell_density, strut_density
-from starvoronoi.mechanics import FrameHomogenization, Homogenization, NewtonOptions
+from starvoronoi.design.density import hybrid_density, shell_density, strut_density
+from starvoronoi.mechanics import FrameHomogenization, Homogenization, HybridHomogenization, NewtonOptions
 from starvoronoi.design.rest_derivatives import (F_thickness_derivative, doubled_energy,
                                                  elasticity_rest_gradient, elasticity_thickness_derivative,
                                                  energy_rest_gradient, energy_thickness_derivative)
 from starvoronoi.design.strength import strength as strength_proxy
+from starvoronoi.mechanics.hybrid import struts_on_shell
 from starvoronoi.mechanics.tensors import uniaxial_compliance
 from starvoronoi.specs import MeshSpec
 
@@ -119,6 +120,81 @@ class StrutSettings:
                 "strut_radius": self.radius * network.size, "nodes": int(np.sum(network.degrees > 0)),
                 "struts": len(network.edges), "shortest_strut": float(network.lengths.min()),
                 "connectivity": network.connectivity["message"]}
+
+
+class HybridStructure:
+    """A design's shell and the struts on its edges (``cell.kind = "hybrid"``): ``shell``, ``network`` (a
+    ``PeriodicFrame`` of the Voronoi edges whose ends are shell vertices), ``dropped`` (struts left out: not on
+    the shell), and every attribute of the shell (the design derivatives are taken on its vertices; files are
+    its mesh)."""
+
+    def __init__(self, shell, network, dropped):
+        self.shell = shell
+        self.network = network
+        self.dropped = dropped
+
+    def __getattr__(self, name):
+        if name in ("shell", "network", "dropped"):  # not set yet (e.g. while unpickling)
+            raise AttributeError(name)
+        return getattr(self.shell, name)
+
+
+@dataclass(frozen=True)
+class HybridSettings:
+    """Each design as its shell with struts on its Voronoi edges, simulated together
+    (:class:`HybridHomogenization`); the shell unrefined, with ``exclude_self`` for both.
+
+    Attributes
+    ----------
+    radius : float
+        Strut radius relative to the cell size.
+    exclude_self : bool
+    merge_tolerance : float or None
+    """
+
+    radius: float = 0.01
+    exclude_self: bool = True
+    merge_tolerance: float = None
+
+    def _parts(self):
+        return (MeshSettings(self.exclude_self, None, self.merge_tolerance),
+                StrutSettings(self.radius, self.exclude_self, self.merge_tolerance))
+
+    def build(self, cell):
+        shell, struts = self._parts()
+        shell = shell.build(cell)
+        network = struts.build(cell)
+        frame, keep = struts_on_shell(shell, network)
+        return HybridStructure(shell, frame, int(np.sum(~keep)))
+
+    def spec(self, size):
+        """The :class:`~starvoronoi.specs.MeshSpec` of the cell's shell."""
+        return self._parts()[0].spec(size)
+
+    def homogenization(self, structure, material, options):
+        return HybridHomogenization(structure.shell, structure.network, material, self.radius * structure.size,
+                                    options)
+
+    def density(self, structure, material, jacobian=None):
+        """Shell ``area h / a^3`` plus struts ``pi r^2 L / a^3`` and, given ``dX/dp``, its gradient."""
+        return hybrid_density(structure.shell, structure.network, material.thickness, self.radius * structure.size,
+                              jacobian)
+
+    def density_thickness_derivative(self, structure, material):
+        raise ValueError("the shell thickness is no design variable of a hybrid (parameters.thickness needs "
+                         'cell.kind = "shell")')
+
+    def facts(self, structure, material):
+        """What a design run reports: the shell's facts, the struts', and the total relative density."""
+        out = self._parts()[0].facts(structure.shell, material)
+        radius = self.radius * structure.size
+        lengths = structure.network.lengths
+        out["shell_density"] = out["relative_density"]
+        out["strut_density"] = float(np.sum(np.pi * radius**2 * lengths) / structure.size**3)
+        out["relative_density"] = out["shell_density"] + out["strut_density"]
+        out.update({"strut_radius": radius, "struts": len(lengths), "struts_off_shell": structure.dropped,
+                    "shortest_strut": float(lengths.min())})
+        return out
 
 
 @dataclass(frozen=True)

@@ -20,13 +20,14 @@ A configuration has these tables (every key optional but ``objective.type``; def
     symmetry = "none"           # or "mirror_yz", "quarter_turns_x" (parameters.SYMMETRIES): sites / group
                                 # order generators are free, the other sites are their images; a metric
                                 # list then names the generators' metrics
-    kind = "shell"              # or "struts": the Voronoi edges as beams of radius mesh.strut_radius
+    kind = "shell"              # or "struts": the Voronoi edges as beams of radius mesh.strut_radius;
+                                # or "hybrid": the shell with those struts on its edges, simulated together
 
     [mesh]
     exclude_self = true
     target_edge_length = 0.0    # x size; 0: the coarse shell
     merge_tolerance = 0.0       # x size; 0: the shell's default
-    strut_radius = 0.01         # x size, cell.kind = "struts" only
+    strut_radius = 0.01         # x size, cell.kind = "struts" or "hybrid" only
 
     [material]                  # paper §3.3
     youngs_modulus = 1e9        # Pa
@@ -75,7 +76,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from starvoronoi.design.measure import MeshSettings, StrutSettings
+from starvoronoi.design.measure import HybridSettings, MeshSettings, StrutSettings
 from starvoronoi.design.objectives import build_objective
 from starvoronoi.design.optimize import OptimizerSettings
 from starvoronoi.design.parameters import (LATTICES, METRIC_SHAPES, SYMMETRIES, DesignSpace, initial_design,
@@ -283,18 +284,21 @@ def _check_radius_bounds(space):
 
 
 def _structure_settings(kind, mesh):
-    """``MeshSettings`` for ``cell.kind = "shell"``, ``StrutSettings`` for ``"struts"``."""
+    """``MeshSettings`` for ``cell.kind = "shell"``, ``StrutSettings`` for ``"struts"``, ``HybridSettings`` for
+    ``"hybrid"``."""
     if kind == "shell":
         return MeshSettings(exclude_self=mesh["exclude_self"], target_edge_length=mesh["target_edge_length"] or None,
                             merge_tolerance=mesh["merge_tolerance"] or None)
-    if kind != "struts":
-        raise ValueError(f'cell.kind must be "shell" or "struts", got {kind!r}')
+    settings = {"struts": StrutSettings, "hybrid": HybridSettings}.get(kind)
+    if settings is None:
+        raise ValueError(f'cell.kind must be "shell", "struts" or "hybrid", got {kind!r}')
     if mesh["target_edge_length"]:
-        raise ValueError('mesh.target_edge_length refines shells: it must be 0 with cell.kind = "struts"')
+        # (a hybrid's struts join Voronoi vertices: refinement vertices along them would be loose of the struts)
+        raise ValueError(f'mesh.target_edge_length refines shells: it must be 0 with cell.kind = "{kind}"')
     if not 0 < mesh["strut_radius"] < 0.5:
         raise ValueError(f"mesh.strut_radius must be in (0, 0.5) (x cell size), got {mesh['strut_radius']}")
-    return StrutSettings(radius=mesh["strut_radius"], exclude_self=mesh["exclude_self"],
-                         merge_tolerance=mesh["merge_tolerance"] or None)
+    return settings(radius=mesh["strut_radius"], exclude_self=mesh["exclude_self"],
+                    merge_tolerance=mesh["merge_tolerance"] or None)
 
 
 def _thickness_bounds(parameters, thickness, cell):

@@ -29,6 +29,24 @@ from starvoronoi.mechanics.shell_cell import PERIODICITY_TOLERANCE, PeriodicShel
 from starvoronoi.mechanics.solvers import NewtonOptions
 
 
+MATCH_TOLERANCE = 1e3 * PERIODICITY_TOLERANCE
+"""Largest distance (x cell size) between a strut node and the shell vertex it is matched to."""
+
+
+def _nearest_vertices(shell, frame):
+    """For each free node of ``frame``: the shell's nearest free vertex modulo the lattice (mesh index), the
+    lattice shift from it (``node = vertex + size * shift`` when they match) and the distance."""
+    a = shell.size
+    if abs(frame.size - a) > PERIODICITY_TOLERANCE * a:
+        raise ValueError(f"the struts' cell size {frame.size:.6g} m is not the shell's {a:.6g} m")
+    free = np.flatnonzero(shell.periodic_source == np.arange(len(shell.periodic_source)))
+    nodes = frame.nodes[np.flatnonzero(frame.periodic_source == np.arange(len(frame.nodes)))]
+    tree = cKDTree(np.mod(shell.rest_vertices[free] + 0.5 * a, a), boxsize=a)
+    distance, nearest = tree.query(np.mod(nodes + 0.5 * a, a))
+    vertex = free[nearest]
+    return vertex, np.rint((nodes - shell.rest_vertices[vertex]) / a).astype(np.int64), distance
+
+
 def strut_vertices(shell, frame):
     """For each free node of ``frame``, the shell's free vertex at its position modulo the lattice and the
     lattice shift between them: ``(vertex (nfn,) mesh index, shift (nfn, 3) int)`` with
@@ -39,20 +57,34 @@ def strut_vertices(shell, frame):
     ValueError
         A different cell size, or a strut node that is no shell vertex.
     """
+    vertex, shift, distance = _nearest_vertices(shell, frame)
     a = shell.size
-    if abs(frame.size - a) > PERIODICITY_TOLERANCE * a:
-        raise ValueError(f"the struts' cell size {frame.size:.6g} m is not the shell's {a:.6g} m")
-    free = np.flatnonzero(shell.periodic_source == np.arange(len(shell.periodic_source)))
-    nodes = frame.nodes[np.flatnonzero(frame.periodic_source == np.arange(len(frame.nodes)))]
-    tree = cKDTree(np.mod(shell.rest_vertices[free] + 0.5 * a, a), boxsize=a)
-    distance, nearest = tree.query(np.mod(nodes + 0.5 * a, a))
-    far = np.flatnonzero(distance > 1e3 * PERIODICITY_TOLERANCE * a)
+    far = np.flatnonzero(distance > MATCH_TOLERANCE * a)
     if far.size:
-        raise ValueError(f"strut node {far[0]} at {np.round(nodes[far[0]] / a, 6).tolist()} a is no vertex of "
+        node = frame.nodes[np.flatnonzero(frame.periodic_source == np.arange(len(frame.nodes)))[far[0]]]
+        raise ValueError(f"strut node {far[0]} at {np.round(node / a, 6).tolist()} a is no vertex of "
                          f"the shell (nearest at {distance[far[0]] / a:.3g} a): struts must lie on the shell")
-    vertex = free[nearest]
-    shift = np.rint((nodes - shell.rest_vertices[vertex]) / a).astype(np.int64)
     return vertex, shift
+
+
+def struts_on_shell(shell, network):
+    """``(frame, keep)``: the :class:`PeriodicFrame` of the struts of ``network`` whose both ends are shell
+    vertices (an ``exclude_self`` shell lacks the Voronoi vertices where only excluded faces meet its walls'
+    edges: struts ending there do not lie on its edges), and the ``(m,)`` mask of those struts."""
+    frame = PeriodicFrame.from_network(network)
+    _, _, distance = _nearest_vertices(shell, frame)
+    free_index = np.cumsum(frame.periodic_source == np.arange(len(frame.nodes))) - 1
+    on_shell = distance[free_index[frame.periodic_source]] <= MATCH_TOLERANCE * shell.size
+    keep = on_shell[frame.edges].all(axis=1)
+    if not keep.any():
+        raise ValueError("no strut has both ends on the shell's vertices")
+    used = np.unique(frame.edges[keep])
+    nodes = np.union1d(used, frame.periodic_source[used])  # with the sources of the images used
+    renumber = np.full(len(frame.nodes), -1, dtype=np.int64)
+    renumber[nodes] = np.arange(len(nodes))
+    kept = PeriodicFrame(frame.nodes[nodes], renumber[frame.edges[keep]], frame.size,
+                         renumber[frame.periodic_source[nodes]], frame.periodic_shift[nodes])
+    return kept, keep
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,6 +118,12 @@ class HybridEnergy:
         ns = top.free.size
         vertex, shift = strut_vertices(shell, frame)
         # the frame re-expressed on the shell: free nodes = the shell vertices struts use, images of them
+        # (a free node no strut ends at, possible in any PeriodicFrame, would carry a rotation nothing holds)
+        used = np.zeros(len(vertex), dtype=bool)
+        used[(np.cumsum(frame.periodic_source == np.arange(len(frame.nodes))) - 1)[frame.periodic_source[
+            frame.edges.ravel()]]] = True
+        if not used.all():
+            raise ValueError(f"strut node {int(np.argmin(used))} ends no strut")
         carried, inverse = np.unique(vertex, return_inverse=True)
         nu = len(carried)
         node_source = inverse[frame.periodic_source]
