@@ -99,19 +99,15 @@ def test_energy_derivatives_match_finite_differences(random_parts):
 def test_rigid_motions_store_no_energy(random_parts):
     shell, network = random_parts
     hybrid = sv.HybridHomogenization(shell, network, MATERIAL, radius=0.002 * A)
-    energy = hybrid.shell_energy
-    ns = hybrid._rotation_start
+    joints = hybrid._nf - hybrid._rotation_start
     angle = np.deg2rad(70)
     c, s = np.cos(angle), np.sin(angle)
     R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-    y = hybrid._rest_free.copy()
-    y[:ns] = y[:ns] @ R.T + np.array([0.3, -0.2, 0.1]) * A
-    y[ns:] = cayley_vector(np.broadcast_to(R, (len(y) - ns, 3, 3)))
-    ev = energy.evaluate(y, R, strain_parametrization(np.eye(3)), order=0)
+    x = shell.rest_vertices @ R.T + np.array([0.3, -0.2, 0.1]) * A
     reference = hybrid.stretch([1, 0, 0], 0.01).energy
-    assert abs(ev.energy) < 1e-12 * reference
-    y[ns:] = 0.0  # the same positions with unturned joints: the struts bend
-    assert energy.evaluate(y, R, strain_parametrization(np.eye(3)), order=0).energy > 1e-3 * reference
+    turned = hybrid.elastic_energy(x, R, cayley_vector(np.broadcast_to(R, (joints, 3, 3))))
+    assert abs(sum(turned)) < 1e-12 * reference
+    assert sum(hybrid.elastic_energy(x, R)) > 1e-3 * reference  # the same positions, unturned joints: struts bend
 
 
 def test_bad_input_named(sc_parts):

@@ -427,6 +427,17 @@ class NodeRotations:
         q[3 * start:3 * self._nf] = cayley_vector(rotation.T @ cayley(y[start:])).ravel()
         return q
 
+    def elastic_energy(self, x, F=np.eye(3), rotations=None):
+        """``(stretch, bend)`` energy (J; a frame's axial and bending + torsion) of vertices or nodes at
+        ``x (nv, 3)`` (only the free ones' rows are read), lattice vectors ``F a``, and the node rotations
+        (Cayley vectors, one row per rotation row of ``y``; default none)."""
+        top = self.shell_energy.topology
+        n = self._nf - self._rotation_start
+        g = np.zeros((n, 3)) if rotations is None else np.asarray(rotations, dtype=float)
+        y = np.vstack([np.asarray(x, dtype=float)[top.free], g])
+        ev = self.shell_energy.evaluate(y, np.asarray(F, dtype=float), np.zeros((9, 6)), order=0)
+        return ev.stretch, ev.bend
+
 
 class FrameHomogenization(NodeRotations, Homogenization):
     """Periodic homogenization of a strut frame (module notes).
@@ -482,12 +493,3 @@ class FrameHomogenization(NodeRotations, Homogenization):
     def relative_density(self):
         """Solid volume fraction ``sum pi r^2 L / a^3`` (slender estimate: joint overlaps double-counted)."""
         return float(np.sum(np.pi * self.radii**2 * self.frame.lengths) / self.volume)
-
-    def elastic_energy(self, x, F=np.eye(3), rotations=None):
-        """``(axial, bending + torsion)`` energy (J) of nodes at ``x (nv, 3)`` (only the free nodes' rows are
-        read), lattice vectors ``F a``, and free-node rotations (Cayley vectors ``(nf, 3)``, default none)."""
-        top = self.shell_energy.topology
-        g = np.zeros((len(top.free), 3)) if rotations is None else np.asarray(rotations, dtype=float)
-        y = np.vstack([np.asarray(x, dtype=float)[top.free], g])
-        ev = self.shell_energy.evaluate(y, np.asarray(F, dtype=float), np.zeros((9, 6)), order=0)
-        return ev.stretch, ev.bend
