@@ -258,7 +258,7 @@ def test_bad_configurations_name_the_key(change, message):
 
 def test_every_sample_configuration_loads():
     files = sorted((Path(__file__).parents[1] / "sample_files" / "design").glob("*.toml"))
-    assert len(files) == 13  # the paper's 9, isotropic stiffest at 3 densities, 2 strut designs
+    assert len(files) == 13  # the paper's 8, isotropic stiffest at 3 densities, 2 strut designs
     for path in files:
         config = load_config(path)
         assert config["name"] == path.stem
