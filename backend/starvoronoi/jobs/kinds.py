@@ -15,9 +15,11 @@ from starvoronoi.geometry.orientation import orient_pieces, outward_hull
 from starvoronoi.io import read_mesh, write_mesh
 from scipy.spatial import cKDTree
 
-from starvoronoi.mechanics import FrameHomogenization, Homogenization, sphere_directions
+from starvoronoi.mechanics import FrameHomogenization, HybridHomogenization, Homogenization, sphere_directions
+from starvoronoi.mechanics.hybrid import strut_vertices, struts_on_shell
 from starvoronoi.periodic.tiling import tiling
-from starvoronoi.solid.struts import follow_struts
+from starvoronoi.solid import block_solid
+from starvoronoi.solid.struts import cell_solid, follow_struts
 from starvoronoi.specs.cell import CellSpec
 from starvoronoi.specs import MetricSpec, built_metrics, flag, material_from_spec, number, shell_from_spec, take, vector
 from starvoronoi.specs.grading import FieldSpec, LayoutSpec
@@ -44,8 +46,9 @@ def _cell_mesh(context, cell, shell, k):
         "slivers": quality["slivers"]}
 
 
-STRUCTURES = ("shell", "struts")
-"""What a cell or infill is shown as: its walls (the shell) or its Voronoi edges as struts of a radius."""
+STRUCTURES = ("shell", "struts", "hybrid")
+"""What a cell or infill is shown as: its walls (the shell), its Voronoi edges as struts of a radius, or both
+(a hybrid: the shell with struts on its edges, unit cells only)."""
 
 
 def _structure(params):
@@ -55,6 +58,8 @@ def _structure(params):
         raise ValueError(f"params.structure must be one of {STRUCTURES}, got {structure!r}")
     if structure == "shell":
         return structure, None
+    if params.get("strut_radius") is None:
+        raise ValueError(f"params.strut_radius (m) is required with structure {structure!r}: the struts' radius")
     return structure, number(params, "strut_radius", None, "params", positive=True)
 
 
@@ -63,6 +68,66 @@ def _strut_network(cell_spec):
     spec = CellSpec.from_dict(cell_spec)
     cell = spec.cell()
     return cell, cell.strut_network(exclude_self=spec.mesh.exclude_self, merge_tolerance=spec.mesh.merge_tolerance)
+
+
+def _hybrid_structure(cell_spec):
+    """``(cell, shell, frame, dropped)`` of a hybrid cell spec: its unrefined shell and the ``PeriodicFrame`` of
+    the Voronoi edges with both ends on it (:func:`~starvoronoi.mechanics.hybrid.struts_on_shell`; ``dropped``
+    struts are not on the shell), both with the spec's interface exclusion and merging."""
+    spec = CellSpec.from_dict(cell_spec)
+    if spec.mesh.target_edge_length:
+        # as in hybrid designs: the struts join Voronoi vertices, refinement vertices along them would be loose
+        raise ValueError("params.cell.mesh.target_edge_length: a hybrid's shell is not refined (its struts join "
+                         "the Voronoi vertices), leave it out or turn Refine off")
+    cell, shell = spec.shell()
+    network = cell.strut_network(exclude_self=spec.mesh.exclude_self, merge_tolerance=spec.mesh.merge_tolerance)
+    frame, keep = struts_on_shell(shell, network)
+    return cell, shell, frame, int(np.sum(~keep))
+
+
+def _frame_positions(shell, frame):
+    """``(vertex, shift)`` of every node of ``frame``: ``node = shell vertex + size * shift``, so a deformed
+    node is ``x[vertex] + size * shift @ F.T`` for the shell's deformed vertices ``x``."""
+    vertex, shift = strut_vertices(shell, frame)
+    free_index = np.cumsum(frame.periodic_source == np.arange(len(frame.nodes))) - 1
+    source = free_index[frame.periodic_source]
+    return vertex[source], shift[source] + frame.periodic_shift
+
+
+def _block_struts(frame, k):
+    """``(ends (s, 2), offsets (s, 3))``: every strut of ``frame`` in each cell of the ``k x k x k`` block and
+    its neighbours (the strut solid's rods reach in from them), as node pairs and lattice offsets."""
+    r = np.arange(-1, k + 1)
+    offsets = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
+    return np.tile(frame.edges, (len(offsets), 1)), np.repeat(offsets, len(frame.edges), axis=0)
+
+
+def _hybrid_solid(frame, radius, k):
+    """The ``k x k x k`` strut solid of a hybrid's struts (placed as the shell's tiling)."""
+    return block_solid(cell_solid(frame.nodes, frame.edges, frame.periodic_source, frame.size, radius), k)
+
+
+def _hybrid_cell_mesh(context, cell, shell, frame, dropped, k, radius):
+    """``(files, summary)`` of a hybrid cell: the ``mesh`` file of :func:`unit_cell`, the tiled shell's
+    vertices and triangles first, then the strut solid's (``labels`` -1)."""
+    vertices, triangles, _, _, labels, cells = tiling(shell, k)
+    solid = _hybrid_solid(frame, radius, k)
+    centroids = solid.vertices[solid.triangles].mean(axis=1)
+    block = np.clip(np.floor(centroids / cell.size + 0.5).astype(np.int64), 0, k - 1)
+    strut_cells = (block[:, 0] * k + block[:, 1]) * k + block[:, 2]
+    mesh = context.save(
+        "mesh", vertices=np.vstack([vertices, solid.vertices]),
+        triangles=np.vstack([triangles, solid.triangles + len(vertices)]),
+        labels=np.concatenate([labels, np.full(len(solid.triangles), -1, dtype=np.int64)]),
+        cells=np.concatenate([cells, strut_cells]), sites=cell.sites,
+        shell_vertices=len(vertices), shell_triangles=len(triangles))
+    return {"mesh": mesh}, {
+        "sites": len(cell.sites), "size": cell.size, "tiles": k, "structure": "hybrid", "strut_radius": radius,
+        "vertices": len(vertices) + len(solid.vertices), "triangles": len(triangles) + len(solid.triangles),
+        "shell_vertices": len(vertices), "shell_triangles": len(triangles), "struts": len(frame.edges),
+        "dropped_struts": dropped, "area": shell.area, "strut_density": solid.relative_density,
+        "connectivity": shell.connectivity["message"],
+        "spanning": shell.connectivity["spanning"]}
 
 
 def _strut_tiling(network, k):
@@ -94,11 +159,14 @@ def _strut_cell_mesh(context, cell, network, k, radius):
 
 
 def unit_cell(params, inputs, context):
-    """A periodic unit cell's shell (or strut solid), tiled ``k x k x k``.
+    """A periodic unit cell's shell (or strut solid, or both), tiled ``k x k x k``.
 
-    Params: ``cell`` (cell spec), ``tiles`` (k, default 1), ``structure`` (``"shell"``, default, or
+    Params: ``cell`` (cell spec), ``tiles`` (k, default 1), ``structure`` (``"shell"``, default,
     ``"struts"``: the printable strut solid ``network.solid(strut_radius, k)``, one closed mesh, its
-    ``cells`` the block cell of each triangle, ``labels`` 0), ``strut_radius`` (m, struts only).
+    ``cells`` the block cell of each triangle, ``labels`` 0, or ``"hybrid"``: the unrefined shell and the
+    strut solid of the struts on it (:func:`_hybrid_structure`) joined into one display mesh, the shell's
+    ``shell_vertices`` vertices and ``shell_triangles`` triangles first, the struts' ``labels`` -1),
+    ``strut_radius`` (m, struts and hybrids).
 
     Files: ``mesh``: ``vertices (nv, 3)`` m, ``triangles (nt, 3)`` (wound consistently per piece),
     ``labels (nt,)`` (lower site of each triangle), ``cells (nt,)`` (the block's cell each triangle bounds),
@@ -114,6 +182,13 @@ def unit_cell(params, inputs, context):
         context.check()
         context.report(0.3, f"joining the struts of {k}x{k}x{k} cells")
         files, summary = _strut_cell_mesh(context, cell, network, k, radius)
+        return {"files": files, "summary": summary}
+    if structure == "hybrid":
+        context.report(0.0, "building the periodic diagram, its shell and the struts on it")
+        cell, shell, frame, dropped = _hybrid_structure(params.get("cell"))
+        context.check()
+        context.report(0.3, f"joining the struts of {k}x{k}x{k} cells")
+        files, summary = _hybrid_cell_mesh(context, cell, shell, frame, dropped, k, radius)
         return {"files": files, "summary": summary}
     context.report(0.0, "building the periodic diagram and its shell")
     cell, shell = shell_from_spec(params.get("cell"), tiles=k)
@@ -142,8 +217,10 @@ def stretch(params, inputs, context):
 
     Params: ``cell``, ``material``, ``direction`` (3 numbers, default x), ``strains`` or ``max_strain``
     and ``steps``, ``tiles``, ``structure`` and ``strut_radius`` (as for :func:`unit_cell`: with struts, the
-    frame model, and the strut solid's vertices carried along by the struts' chords, for display). Stops at
-    the first step that does not converge (the summary says where).
+    frame model, and the strut solid's vertices carried along by the struts' chords, for display; with a
+    hybrid, :class:`~starvoronoi.mechanics.HybridHomogenization`, the shell's vertices and the strut solid's
+    carried along by the struts, whose ends are shell vertices). Stops at the first step that does not
+    converge (the summary says where).
 
     Files: ``deformation``: ``rest (nv, 3)``, ``positions (s, nv, 3)`` of the tiled block (m) for the
     converged steps, ``strains (s,)``, ``energy (s,)`` J, ``stress (s,)`` Pa, ``F (s, 3, 3)``.
@@ -167,6 +244,22 @@ def stretch(params, inputs, context):
             moved = result.x[sources] + size * shifts @ result.F.T
             return follow_struts(rest, nodes[edges[:, 0]], nodes[edges[:, 1]], moved[edges[:, 0]],
                                  moved[edges[:, 1]], result.F)
+    elif structure == "hybrid":
+        _, shell, frame, _ = _hybrid_structure(params.get("cell"))
+        simulation = HybridHomogenization(shell, frame, material, radius=radius)
+        shell_rest, _, sources, shifts, _, _ = tiling(shell, k)
+        strut_rest = _hybrid_solid(frame, radius, k).vertices
+        rest = np.vstack([shell_rest, strut_rest])
+        node_vertex, node_shift = _frame_positions(shell, frame)
+        ends, offsets = _block_struts(frame, k)
+        size = shell.size
+        p0, p1 = (frame.nodes[ends[:, i]] + size * offsets for i in (0, 1))
+
+        def block_positions(result):
+            nodes = result.x[node_vertex] + size * node_shift @ result.F.T
+            q0, q1 = (nodes[ends[:, i]] + size * offsets @ result.F.T for i in (0, 1))
+            return np.vstack([result.x[sources] + size * shifts @ result.F.T,
+                              follow_struts(strut_rest, p0, p1, q0, q1, result.F)])
     else:
         cell, shell = shell_from_spec(params.get("cell"), tiles=k)
         simulation = Homogenization(shell, material)
@@ -305,7 +398,8 @@ def infill(params, inputs, context):
     and the skin the result is every cell's closed surface: the plain bounded diagram.
 
     ``structure`` and ``strut_radius``: with ``"struts"``, the infill's strut solid
-    (``infill.struts().solid(strut_radius, skin=skin)``, one closed mesh, ``cells`` 0) instead of its shell.
+    (``infill.struts().solid(strut_radius, skin=skin)``, one closed mesh, ``cells`` 0) instead of its shell;
+    ``"hybrid"`` is refused (hybrids are unit cells).
 
     Files: ``infill``: ``vertices (V, 3)``, ``triangles (T, 3)`` (wound consistently per piece),
     ``cells (T,)`` (the first cell of each triangle), ``sites (n, 3)``, ``metric_index (n,)`` (distinct-metric
@@ -315,6 +409,9 @@ def infill(params, inputs, context):
 
     params = take(params, "params", ("layout", "field", "exclusion", "skin", "structure", "strut_radius"))
     structure, radius = _structure(params)
+    if structure == "hybrid":
+        raise ValueError('params.structure: hybrids (shell + struts) are for unit cells; an infill is "shell" '
+                         'or "struts"')
     vertices, faces = _load(inputs, "domain", ("vertices", "faces"))
     domain = Domain(vertices, faces)
     context.report(0.0, "placing the sites")
