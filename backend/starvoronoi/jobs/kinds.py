@@ -16,6 +16,7 @@ from starvoronoi.io import read_mesh, write_mesh
 from scipy.spatial import cKDTree
 
 from starvoronoi.mechanics import FrameHomogenization, HybridHomogenization, Homogenization, sphere_directions
+from starvoronoi.mechanics.frame import strut_radii
 from starvoronoi.mechanics.hybrid import strut_vertices, struts_on_shell
 from starvoronoi.periodic.tiling import tiling
 from starvoronoi.solid import block_solid
@@ -110,6 +111,7 @@ def _hybrid_solid(frame, radius, k):
 def _hybrid_cell_mesh(context, cell, shell, frame, dropped, k, radius):
     """``(files, summary)`` of a hybrid cell: the ``mesh`` file of :func:`unit_cell`, the tiled shell's
     vertices and triangles first, then the strut solid's (``labels`` -1)."""
+    strut_radii(radius, frame.lengths)  # the stretch test's radius checks, before the solid's
     vertices, triangles, _, _, labels, cells = tiling(shell, k)
     solid = _hybrid_solid(frame, radius, k)
     centroids = solid.vertices[solid.triangles].mean(axis=1)
