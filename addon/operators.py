@@ -180,8 +180,12 @@ def _active_cell(context):
 
 
 def _shell_only(obj, what):
-    """``ValueError`` for a strut cell: ``what`` runs on shells only."""
-    if scene_objects.structure_of(obj):
+    """``ValueError`` for a strut or hybrid cell: ``what`` runs on shells only."""
+    structure = scene_objects.structure_of(obj).get("structure")
+    if structure == "hybrid":
+        raise ValueError(f"{what} runs on shell cells; {obj.name} is a hybrid (walls and struts; its Stretch "
+                         "test runs both). Build the cell with Structure 'Shell'")
+    if structure:
         raise ValueError(f"{what} runs on shell cells; {obj.name} shows struts (the strut solid is printable "
                          "as it is: File > Export). Build the cell with Structure 'Shell'")
 
@@ -218,11 +222,15 @@ class STARVORONOI_OT_unit_cell(JobOperator, bpy.types.Operator):
         target = None
         if self.replace and scene_objects.cell_spec_of(context.active_object) is not None:
             target = context.active_object
-        kind = "struts" if self._structure else "cell"
+        kind = self._structure.get("structure", "cell")
         name = f"SV {kind} {settings.lattice} {settings.metric.shape}"
         scene_objects.cell_object(context, name, arrays, self._spec, self._tiles, target, self._structure)
         s = result["summary"]
-        struts = f", {s['struts']} struts, relative density {s['relative_density']:.4f}" if self._structure else ""
+        struts = ""
+        if kind == "struts":
+            struts = f", {s['struts']} struts, relative density {s['relative_density']:.4f}"
+        elif kind == "hybrid":
+            struts = f", {s['struts']} struts on the walls, strut density {s['strut_density']:.4f}"
         return (f"{s['vertices']} vertices, {s['triangles']} triangles ({s['sites']} sites{struts}); "
                 f"{s['connectivity']}")
 

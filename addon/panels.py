@@ -60,13 +60,14 @@ class STARVORONOI_PT_unit_cell(SubPanel, bpy.types.Panel):
         cell.metric.draw(box)
         layout.prop(cell, "exclude_self")
         row = layout.row(align=True)
+        row.active = cell.structure != "hybrid"  # a hybrid's walls are not refined
         row.prop(cell, "refine")
         sub = row.row(align=True)
         sub.active = cell.refine
         sub.prop(cell, "edge_length")
         layout.prop(cell, "tiles")
         layout.prop(cell, "structure", expand=True)
-        if cell.structure == "struts":
+        if cell.structure in ("struts", "hybrid"):
             layout.prop(cell, "strut_radius")
         row = layout.row(align=True)
         row.operator("starvoronoi.unit_cell", icon="MESH_ICOSPHERE")

@@ -182,6 +182,8 @@ class MaterialSettings(bpy.types.PropertyGroup):
 
 STRUCTURES = [("shell", "Shell", "The walls between the cells (interfaces)"),
               ("struts", "Struts", "The Voronoi edges as cylinders of a radius, joined at the nodes")]
+CELL_STRUCTURES = STRUCTURES + [
+    ("hybrid", "Hybrid", "The walls with struts on their Voronoi edges, simulated together (unrefined walls)")]
 
 
 class CellSettings(bpy.types.PropertyGroup):
@@ -201,16 +203,26 @@ class CellSettings(bpy.types.PropertyGroup):
                                description="Longest edge after refinement, in percent of the cell size "
                                            "(refinements of more than 300,000 triangles are refused)")
     tiles: IntProperty(name="Tiling k", default=2, min=1, max=6, description="Show a k x k x k block of cells")
-    structure: EnumProperty(name="Structure", items=STRUCTURES, default="shell",
-                            description="Show the cell's walls or its Voronoi edges as struts")
+    structure: EnumProperty(name="Structure", items=CELL_STRUCTURES, default="shell",
+                            description="Show the cell's walls, its Voronoi edges as struts, or both (a hybrid)")
     strut_radius: FloatProperty(name="Strut radius", default=3.0, min=0.1, max=25.0, subtype="PERCENTAGE",
-                                description="Radius of the struts, in percent of the cell size")
+                                description="Radius of the struts (of a strut or hybrid cell), in percent of the "
+                                            "cell size")
 
     def structure_params(self):
-        """The ``structure`` / ``strut_radius`` (m) job parameters (none for shells)."""
+        """The ``structure`` / ``strut_radius`` (m) job parameters (none for shells).
+
+        Raises
+        ------
+        ValueError
+            A hybrid with Refine on (its walls are not refined: the struts join the Voronoi vertices).
+        """
         if self.structure == "shell":
             return {}
-        return {"structure": "struts", "strut_radius": self.strut_radius / 100.0 * self.size}
+        if self.structure == "hybrid" and self.refine:
+            raise ValueError("a Hybrid cell's walls are not refined (its struts join the Voronoi vertices): "
+                             "turn Refine off")
+        return {"structure": self.structure, "strut_radius": self.strut_radius / 100.0 * self.size}
 
     def spec(self):
         """The cell spec of ``starvoronoi.jobs``."""
