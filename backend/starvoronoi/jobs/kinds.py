@@ -20,7 +20,7 @@ from starvoronoi.mechanics.frame import strut_radii
 from starvoronoi.mechanics.hybrid import strut_vertices, struts_on_shell
 from starvoronoi.periodic.tiling import tiling
 from starvoronoi.solid import block_solid
-from starvoronoi.solid.struts import cell_solid, follow_struts
+from starvoronoi.solid.struts import cell_solid, follow_struts, nearest_struts
 from starvoronoi.specs.cell import CellSpec
 from starvoronoi.specs import MetricSpec, built_metrics, flag, material_from_spec, number, shell_from_spec, take, vector
 from starvoronoi.specs.grading import FieldSpec, LayoutSpec
@@ -95,12 +95,16 @@ def _frame_positions(shell, frame):
     return vertex[source], shift[source] + frame.periodic_shift
 
 
-def _block_struts(frame, k):
-    """``(ends (s, 2), offsets (s, 3))``: every strut of ``frame`` in each cell of the ``k x k x k`` block and
-    its neighbours (the strut solid's rods reach in from them), as node pairs and lattice offsets."""
+def _block_struts(frame, k, vertices):
+    """``(ends (s, 2), offsets (s, 3))``: the struts of ``frame`` in the cells of the ``k x k x k`` block and
+    its neighbours (the strut solid's rods reach in from them) that are the nearest to one of the solid's
+    ``vertices``, as node pairs and lattice offsets."""
     r = np.arange(-1, k + 1)
     offsets = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
-    return np.tile(frame.edges, (len(offsets), 1)), np.repeat(offsets, len(frame.edges), axis=0)
+    ends, offsets = np.tile(frame.edges, (len(offsets), 1)), np.repeat(offsets, len(frame.edges), axis=0)
+    p0, p1 = (frame.nodes[ends[:, i]] + frame.size * offsets for i in (0, 1))
+    used = np.unique(nearest_struts(vertices, p0, p1)[0])  # fewer segments for every step's nearest search
+    return ends[used], offsets[used]
 
 
 def _hybrid_solid(frame, radius, k):
@@ -253,7 +257,7 @@ def stretch(params, inputs, context):
         strut_rest = _hybrid_solid(frame, radius, k).vertices
         rest = np.vstack([shell_rest, strut_rest])
         node_vertex, node_shift = _frame_positions(shell, frame)
-        ends, offsets = _block_struts(frame, k)
+        ends, offsets = _block_struts(frame, k, strut_rest)
         size = shell.size
         p0, p1 = (frame.nodes[ends[:, i]] + size * offsets for i in (0, 1))
 
