@@ -283,7 +283,8 @@ class STARVORONOI_OT_infill(JobOperator, bpy.types.Operator):
         arrays = scene_objects.load_arrays(result["files"]["infill"])
         name = f"{self._domain_name or result['summary'].get('name', 'part')} infill"
         previous = bpy.data.objects.get(self._previous) if self._previous else None
-        scene_objects.infill_object(context, name, arrays, self._graded, self._domain_name, target=previous)
+        scene_objects.infill_object(context, name, arrays, self._graded, self._domain_name, target=previous,
+                                    structure=result["summary"].get("structure"))
         domain = bpy.data.objects.get(self._domain_name) if self._domain_name else None
         if domain is not None:
             domain.display_type = "WIRE"
@@ -408,6 +409,10 @@ class STARVORONOI_OT_make_printable(CellOperator, bpy.types.Operator):
         """The job of an infill object: its world-space mesh and its part's (the skin is the part's)."""
         if self.chamfer:
             raise ValueError("the chamfer is for unit cells; an infill's junctions stay sharp")
+        structure = scene_objects.structure_of(obj).get("structure")
+        if structure:
+            raise ValueError(f"Make printable thickens an infill's walls; {obj.name} is a {structure} infill "
+                             "(its struts are a solid already: bake a Shell infill to thicken its walls)")
         self._object_name, self._in_world = obj.name, True
         inputs = {"infill": str(self._work / "infill.npz"), "domain": str(self._work / "domain.npz")}
         vertices, triangles = scene_objects.domain_arrays(context, obj)

@@ -119,7 +119,7 @@ class STARVORONOI_PT_infill(SubPanel, bpy.types.Panel):
                 box.prop(control, "seed")
         if infill.source == "PANEL":
             layout.prop(infill, "structure", expand=True)
-            if infill.structure == "struts":
+            if infill.structure in ("struts", "hybrid"):
                 layout.prop(infill, "strut_radius")
         part = operators.part_to_fill(context)
         layout.label(text=f"Part: {part.name}" if part is not None else "Part: select a closed mesh")

@@ -184,6 +184,7 @@ STRUCTURES = [("shell", "Shell", "The walls between the cells (interfaces)"),
               ("struts", "Struts", "The Voronoi edges as cylinders of a radius, joined at the nodes")]
 CELL_STRUCTURES = STRUCTURES + [
     ("hybrid", "Hybrid", "The walls with struts on their Voronoi edges, simulated together (unrefined walls)")]
+INFILL_STRUCTURES = STRUCTURES + [("hybrid", "Hybrid", "The walls with struts on their Voronoi edges")]
 
 
 class CellSettings(bpy.types.PropertyGroup):
@@ -295,8 +296,8 @@ class InfillSettings(bpy.types.PropertyGroup):
     exclusion: EnumProperty(name="Exclusion", items=EXCLUSIONS, default="same_metric",
                             description="Which faces between cells are dropped")
     skin: BoolProperty(name="Skin", default=True, description="Keep the part's boundary")
-    structure: EnumProperty(name="Structure", items=STRUCTURES, default="shell",
-                            description="Bake the infill's walls or its Voronoi edges as struts")
+    structure: EnumProperty(name="Structure", items=INFILL_STRUCTURES, default="shell",
+                            description="Bake the infill's walls, its Voronoi edges as struts, or both")
     strut_radius: FloatProperty(name="Strut radius", default=0.01, min=1e-6, subtype="DISTANCE", unit="LENGTH",
                                 description="Radius of the struts (the skin is as thick as their diameter)")
 
@@ -448,7 +449,7 @@ def infill_params(scene):
         layout = {"kind": "lattice", "lattice": s.lattice, "cell_size": s.cell_size, "seed": s.seed,
                   "origin": [0.5 * s.cell_size] * 3}
     checked(layout, "layout")
-    structure = {} if s.structure == "shell" else {"structure": "struts", "strut_radius": s.strut_radius}
+    structure = {} if s.structure == "shell" else {"structure": s.structure, "strut_radius": s.strut_radius}
     if s.mode == "BOUNDED":
         return {"layout": layout, "field": {"kind": "constant", "metric": s.metric.spec()},
                 "exclusion": "none", "skin": True, **structure}

@@ -236,18 +236,20 @@ def profile_object(context, name, arrays, radius, location):
     return obj
 
 
-def infill_object(context, name, arrays, by_metric, domain_name=None, target=None):
+def infill_object(context, name, arrays, by_metric, domain_name=None, target=None, structure=None):
     """The object of an ``infill``/``grade`` result: faces labelled ``sv_cell`` and ``sv_metric`` (the
     distinct metric of the face's cell), coloured by cell or, for graded infills, by metric. New, or
-    ``target``'s mesh replaced (a re-bake); it remembers ``domain_name``, the part it fills."""
+    ``target``'s mesh replaced (a re-bake); it remembers ``domain_name``, the part it fills, and its
+    ``structure`` (``"struts"``/``"hybrid"``; none for walls)."""
     cells = arrays["cells"]
-    metric = arrays["metric_index"][cells]
+    metric = np.where(cells >= 0, arrays["metric_index"][cells], -1)  # -1: a hybrid's struts
     mesh = colored_mesh(name, arrays["vertices"], arrays["triangles"], metric if by_metric else cells)
     set_face_labels(mesh, "sv_cell", cells)
     set_face_labels(mesh, "sv_metric", metric)
     obj = new_object(context, name, mesh) if target is None else replace_mesh(target, mesh)
     if domain_name:
         obj[DOMAIN_PROPERTY] = domain_name
+    obj[STRUCTURE_PROPERTY] = json.dumps({"structure": structure} if structure else {})
     return obj
 
 

@@ -1,6 +1,6 @@
 """The add-on's Hybrid structure (issue 24) in headless Blender: a hybrid cell is the backend's shell with the
-strut solid on it, its stretch test is :class:`HybridHomogenization`'s, and the shell-only operators and a
-refined hybrid are refused by name."""
+strut solid on it, its stretch test is :class:`HybridHomogenization`'s, a hybrid infill is the walls then the
+strut solid of their edges, and the shell-only operators and a refined hybrid are refused by name."""
 
 import addon_support  # noqa: F401  (before bpy)
 import numpy as np
@@ -9,9 +9,9 @@ import pytest
 bpy = addon_support.import_bpy()
 
 import starvoronoi as sv  # noqa: E402
-from starvoronoi import specs  # noqa: E402
+from starvoronoi import grading, specs  # noqa: E402
 from starvoronoi.periodic.tiling import tiling  # noqa: E402
-from test_addon_operators import addon, mesh_arrays, scene  # noqa: E402,F401
+from test_addon_operators import add_cube, addon, domain_of, mesh_arrays, scene  # noqa: E402,F401
 
 
 def hybrid_cell(scene, tiles=1, radius=4.0):
@@ -62,3 +62,23 @@ def test_shell_only_operators_and_refinement_refuse_hybrids_by_name(scene):
     scene.starvoronoi.cell.refine = True
     with pytest.raises(RuntimeError, match="walls are not refined.*turn Refine off"):
         bpy.ops.starvoronoi.unit_cell()
+
+
+def test_hybrid_infill_of_the_active_mesh_is_its_walls_then_its_struts(scene):
+    cube = add_cube(location=(0.0, 0.0, 0.0), size=1.0)
+    infill = scene.starvoronoi.infill
+    infill.mode, infill.layout_kind, infill.lattice, infill.cell_size = "BOUNDED", "lattice", "bcc", 0.5
+    infill.metric.shape = "octahedron"
+    infill.structure, infill.strut_radius = "hybrid", 0.02
+    assert bpy.ops.starvoronoi.infill() == {"FINISHED"}
+    obj = bpy.context.active_object
+    vertices, triangles = mesh_arrays(obj)
+    domain = domain_of(cube)
+    layout = grading.lattice_layout(domain, "bcc", cell_size=0.5, origin=(0.25, 0.25, 0.25))
+    result = grading.graded_infill(domain, layout, sv.Metric.octahedron(), exclusion="none")
+    walls, struts = result.shell(skin=True), result.struts().solid(0.02, skin=False)
+    assert len(triangles) == len(walls.triangles) + len(struts.triangles)
+    np.testing.assert_allclose(vertices[len(walls.vertices):], struts.vertices, atol=1e-6)
+    assert '"structure": "hybrid"' in obj["starvoronoi_structure"]
+    with pytest.raises(RuntimeError, match="is a hybrid infill"):
+        bpy.ops.starvoronoi.make_printable()

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import starvoronoi as sv
-from starvoronoi import specs
+from starvoronoi import grading, specs
 from starvoronoi.mechanics.hybrid import strut_vertices
 from starvoronoi.periodic.tiling import tiling
 from test_jobs_kinds import box_domain, load, outcome, run_job  # noqa: F401  (box_domain: a fixture)
@@ -84,9 +84,27 @@ def test_hybrid_radius_errors_are_named(kind, extra, words):
     assert event["event"] == "error" and event["type"] == "ValueError" and words in event["message"], event
 
 
-def test_hybrid_refined_cell_and_hybrid_infill_are_refused_by_name(box_domain):
+def test_hybrid_refined_cell_is_refused_by_name():
     refined = {**CELL, "target_edge_length": 1e-3}
     event = run_job("unit_cell", {"cell": refined, "structure": "hybrid", "strut_radius": RADIUS})[-1]
     assert event["event"] == "error" and "a hybrid's shell is not refined" in event["message"], event
-    event = run_job("infill", {"structure": "hybrid", "strut_radius": 0.01}, inputs={"domain": box_domain[1]})[-1]
-    assert event["event"] == "error" and "hybrids (shell + struts) are for unit cells" in event["message"], event
+
+
+def test_hybrid_infill_is_the_shell_then_the_strut_solid_of_its_edges(box_domain):
+    box, path = box_domain
+    params = {"layout": {"kind": "lattice", "lattice": "bcc", "cell_size": 0.4}, "exclusion": "none"}
+    walls = load(outcome("infill", params, inputs={"domain": path})["files"]["infill"])
+    result = outcome("infill", {**params, "structure": "hybrid", "strut_radius": 0.01}, inputs={"domain": path})
+    mesh = load(result["files"]["infill"])
+    nv, nt = int(mesh["shell_vertices"]), int(mesh["shell_triangles"])
+    np.testing.assert_array_equal(mesh["vertices"][:nv], walls["vertices"])
+    np.testing.assert_array_equal(mesh["triangles"][:nt], walls["triangles"])
+    np.testing.assert_array_equal(mesh["cells"][:nt], walls["cells"])
+    layout = grading.lattice_layout(sv.Domain(box.vertices, box.faces), "bcc", cell_size=0.4)
+    struts = grading.graded_infill(sv.Domain(box.vertices, box.faces), layout, sv.Metric.icosahedron(),
+                                   exclusion="none").struts().solid(0.01, skin=False)
+    np.testing.assert_allclose(mesh["vertices"][nv:], struts.vertices, atol=1e-15)
+    np.testing.assert_array_equal(mesh["triangles"][nt:], struts.triangles + nv)
+    assert len(struts.triangles) > 0 and np.all(mesh["cells"][nt:] == -1)
+    assert result["summary"]["structure"] == "hybrid"
+    assert result["summary"]["strut_density"] == pytest.approx(struts.relative_density, rel=1e-12)

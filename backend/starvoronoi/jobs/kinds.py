@@ -405,7 +405,9 @@ def infill(params, inputs, context):
 
     ``structure`` and ``strut_radius``: with ``"struts"``, the infill's strut solid
     (``infill.struts().solid(strut_radius, skin=skin)``, one closed mesh, ``cells`` 0) instead of its shell;
-    ``"hybrid"`` is refused (hybrids are unit cells).
+    with ``"hybrid"``, the shell and then the strut solid of its edges (``skin=False``: the shell has the
+    skin) as one display mesh, ``cells`` -1 on the struts, ``shell_vertices``/``shell_triangles`` where the
+    struts begin (an infill is not simulated, so nothing couples them).
 
     Files: ``infill``: ``vertices (V, 3)``, ``triangles (T, 3)`` (wound consistently per piece),
     ``cells (T,)`` (the first cell of each triangle), ``sites (n, 3)``, ``metric_index (n,)`` (distinct-metric
@@ -415,9 +417,6 @@ def infill(params, inputs, context):
 
     params = take(params, "params", ("layout", "field", "exclusion", "skin", "structure", "strut_radius"))
     structure, radius = _structure(params)
-    if structure == "hybrid":
-        raise ValueError('params.structure: hybrids (shell + struts) are for unit cells; an infill is "shell" '
-                         'or "struts"')
     vertices, faces = _load(inputs, "domain", ("vertices", "faces"))
     domain = Domain(vertices, faces)
     context.report(0.0, "placing the sites")
@@ -440,11 +439,23 @@ def infill(params, inputs, context):
             "relative_density": solid.relative_density}}
     shell = result.shell(skin=skin)
     triangles = orient_pieces(shell.vertices, shell.triangles)
+    summary = {"sites": len(layout), "distinct_metrics": len(result.distinct), "excluded": int(result.excluded.sum())}
+    if structure == "hybrid":
+        context.report(0.5, "joining the struts on the walls")
+        struts = result.struts().solid(radius, skin=False)
+        nv, nt = len(shell.vertices), len(triangles)
+        path = context.save("infill", vertices=np.vstack([shell.vertices, struts.vertices]),
+                            triangles=np.vstack([triangles, struts.triangles + nv]),
+                            cells=np.concatenate([shell.triangle_cells[:, 0], np.full(len(struts.triangles), -1)]),
+                            shell_vertices=nv, shell_triangles=nt, sites=result.sites,
+                            metric_index=result.metric_index)
+        return {"files": {"infill": path}, "summary": {
+            **summary, "vertices": nv + len(struts.vertices), "triangles": nt + len(struts.triangles),
+            "structure": "hybrid", "strut_density": struts.relative_density}}
     path = context.save("infill", vertices=shell.vertices, triangles=triangles,
                         cells=shell.triangle_cells[:, 0], sites=result.sites, metric_index=result.metric_index)
     return {"files": {"infill": path}, "summary": {
-        "sites": len(layout), "distinct_metrics": len(result.distinct), "vertices": len(shell.vertices),
-        "triangles": len(shell.triangles), "excluded": int(result.excluded.sum())}}
+        **summary, "vertices": len(shell.vertices), "triangles": len(shell.triangles)}}
 
 
 def grade(params, inputs, context):
