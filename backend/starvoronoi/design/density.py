@@ -115,6 +115,11 @@ def strut_density(network, radius, jacobian=None):
                                                                                           network.edges), jacobian)
 
 
+def rod_density(lengths, radius, size):
+    """``pi r^2 L / a^3``: the relative density of struts of ``lengths`` (m) and one ``radius`` in a cell of ``size``."""
+    return float(np.sum(np.pi * radius**2 * lengths) / size**3)
+
+
 def hybrid_density(shell, network, thickness, radius, jacobian=None):
     """``rho`` of a shell and struts on its vertices (both estimates added) and, given the shell's ``dX/dp``, its
     gradient: each strut node's length gradient goes to the shell vertex it is an image of (twins share rows)."""
@@ -123,7 +128,7 @@ def hybrid_density(shell, network, thickness, radius, jacobian=None):
     dX = thickness / shell.size**3 * triangle_area_gradient(shell.vertices, shell.triangles)
     np.add.at(dX, vertex[free[network.periodic_source]], np.pi * radius**2 / shell.size**3
               * strut_length_gradient(network.nodes, network.edges))
-    rho = shell.relative_density(thickness) + float(np.sum(np.pi * radius**2 * network.lengths) / shell.size**3)
+    rho = shell.relative_density(thickness) + rod_density(network.lengths, radius, shell.size)
     return _with_gradient(rho, dX, jacobian)
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from starvoronoi.design.density import hybrid_density, shell_density, strut_density
+from starvoronoi.design.density import hybrid_density, rod_density, shell_density, strut_density
 from starvoronoi.mechanics import FrameHomogenization, Homogenization, HybridHomogenization, NewtonOptions
 from starvoronoi.design.rest_derivatives import (F_thickness_derivative, doubled_energy,
                                                  elasticity_rest_gradient, elasticity_thickness_derivative,
@@ -140,36 +140,18 @@ class HybridStructure:
 
 
 @dataclass(frozen=True)
-class HybridSettings:
+class HybridSettings(StrutSettings):
     """Each design as its shell with struts on its Voronoi edges, simulated together
-    (:class:`HybridHomogenization`); the shell unrefined, with ``exclude_self`` for both.
+    (:class:`HybridHomogenization`); the shell unrefined, with ``exclude_self`` for both. Attributes and
+    :meth:`spec` as :class:`StrutSettings`."""
 
-    Attributes
-    ----------
-    radius : float
-        Strut radius relative to the cell size.
-    exclude_self : bool
-    merge_tolerance : float or None
-    """
-
-    radius: float = 0.01
-    exclude_self: bool = True
-    merge_tolerance: float = None
-
-    def _parts(self):
-        return (MeshSettings(self.exclude_self, None, self.merge_tolerance),
-                StrutSettings(self.radius, self.exclude_self, self.merge_tolerance))
+    def _shell_settings(self):
+        return MeshSettings(self.exclude_self, None, self.merge_tolerance)
 
     def build(self, cell):
-        shell, struts = self._parts()
-        shell = shell.build(cell)
-        network = struts.build(cell)
-        frame, keep = struts_on_shell(shell, network)
+        shell = self._shell_settings().build(cell)
+        frame, keep = struts_on_shell(shell, super().build(cell))
         return HybridStructure(shell, frame, int(np.sum(~keep)))
-
-    def spec(self, size):
-        """The :class:`~starvoronoi.specs.MeshSpec` of the cell's shell."""
-        return self._parts()[0].spec(size)
 
     def homogenization(self, structure, material, options):
         return HybridHomogenization(structure.shell, structure.network, material, self.radius * structure.size,
@@ -186,11 +168,11 @@ class HybridSettings:
 
     def facts(self, structure, material):
         """What a design run reports: the shell's facts, the struts', and the total relative density."""
-        out = self._parts()[0].facts(structure.shell, material)
+        out = self._shell_settings().facts(structure.shell, material)
         radius = self.radius * structure.size
         lengths = structure.network.lengths
         out["shell_density"] = out["relative_density"]
-        out["strut_density"] = float(np.sum(np.pi * radius**2 * lengths) / structure.size**3)
+        out["strut_density"] = rod_density(lengths, radius, structure.size)
         out["relative_density"] = out["shell_density"] + out["strut_density"]
         out.update({"strut_radius": radius, "struts": len(lengths), "struts_off_shell": structure.dropped,
                     "shortest_strut": float(lengths.min())})
